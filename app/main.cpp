@@ -1,0 +1,122 @@
+// agglo: the command-line workstation. The only place that wires the engine to its sinks.
+#include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "agglo/case_config.hpp"
+#include "agglo/impact_case.hpp"
+#include "agglo/json.hpp"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace {
+
+std::vector<std::pair<std::string, std::string>> parse_sets(const std::vector<std::string>& sets) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& s : sets) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0) throw agglo::InputError("--set " + s + ": expected key=value");
+    out.emplace_back(s.substr(0, eq), s.substr(eq + 1));
+  }
+  return out;
+}
+
+int threads() {
+#ifdef _OPENMP
+  return omp_get_max_threads();
+#else
+  return 1;
+#endif
+}
+
+int run_case(const std::string& case_path, const std::string& out_override, const std::vector<std::string>& sets) {
+  const auto start = std::chrono::steady_clock::now();
+  agglo::CaseConfig c = agglo::read_case_config(case_path, parse_sets(sets));
+  if (!out_override.empty()) c.output.dir = out_override;
+  const std::string out = c.output.dir;
+  std::filesystem::create_directories(out);
+  const std::string summary_path = (std::filesystem::path(out) / "summary.json").string();
+  std::cerr << "agglo: case " << case_path << " -> " << out << " (" << threads() << " threads)\n";
+
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  auto progress = [&](double fraction, const agglo::Simulation& sim) {
+    if (!tty) return;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::fprintf(stderr, "\r  %5.1f %%  t = %.3e s  %zu bonds broken  ETA %.0f s   ", 100.0 * fraction, sim.time(),
+                 sim.bonds_broken(), fraction > 0 ? elapsed * (1.0 - fraction) / fraction : 0.0);
+    std::fflush(stderr);
+  };
+  try {
+    const agglo::RunSummary r = agglo::run_impact_case(c, out, std::cerr, {}, progress);
+    if (tty) std::fputs("\n", stderr);
+    const double wall_clock = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    agglo::JsonObject timers;
+    for (std::size_t k = 0; k < agglo::phase_names.size(); ++k)
+      timers.set(std::string(agglo::phase_names[k]), r.timers.seconds(static_cast<agglo::Phase>(k)));
+    agglo::JsonObject s;
+    s.set("status", "completed")
+        .set("particles", static_cast<std::uint64_t>(r.particles))
+        .set("bonds_initial", static_cast<std::uint64_t>(r.bonds_initial))
+        .set("bonds_broken", static_cast<std::uint64_t>(r.bonds_broken))
+        .set("bonds_broken_tensile", static_cast<std::uint64_t>(r.bonds_broken_tensile))
+        .set("bonds_broken_shear", static_cast<std::uint64_t>(r.bonds_broken_shear))
+        .set("damage_ratio", r.damage_ratio)
+        .set("max_wall_force", r.max_wall_force)
+        .set("steps", r.steps)
+        .set("time_step", r.time_step)
+        .set("critical_time_step", r.critical_time_step)
+        .set("simulated_time", r.simulated_time)
+        .set("threads", threads())
+        .set("wall_clock_seconds", wall_clock)
+        .set("loop_seconds", r.loop_seconds)
+        .set("particle_steps_per_second",
+             r.loop_seconds > 0 ? static_cast<double>(r.particles) * static_cast<double>(r.steps) / r.loop_seconds : 0.0)
+        .set("phase_seconds", timers);
+    agglo::write_file_atomically(summary_path, s.str() + "\n");
+    std::cerr << "agglo: " << r.steps << " steps in " << r.loop_seconds << " s; damage ratio " << r.damage_ratio
+              << ", max wall force " << r.max_wall_force << " N; wrote " << out << "\n";
+    return 0;
+  } catch (const std::exception& e) {
+    if (tty) std::fputs("\n", stderr);
+    // a failed run still leaves a valid summary that says so; series.h5 is closed cleanly
+    agglo::JsonObject s;
+    s.set("status", "failed").set("error", e.what());
+    agglo::write_file_atomically(summary_path, s.str() + "\n");
+    throw;
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"agglo: breakage of bonded agglomerates striking a wall (DEM, parallel bonds)"};
+  app.require_subcommand(1);
+
+  auto* run = app.add_subcommand("run", "Run one case: a specimen striking the wall");
+  std::string case_path, out_dir;
+  std::vector<std::string> sets;
+  run->add_option("case", case_path, "case TOML file")->required()->check(CLI::ExistingFile);
+  run->add_option("--out", out_dir, "output folder (overrides [output] dir)");
+  run->add_option("--set", sets, "override a config key: --set impact.velocity=5 (repeatable)");
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (run->parsed()) return run_case(case_path, out_dir, sets);
+  } catch (const agglo::InputError& e) {
+    std::cerr << "agglo: error: " << e.what() << "\n";
+    return 2;
+  } catch (const agglo::SimulationError& e) {
+    std::cerr << "agglo: error: " << e.what() << "\n";
+    return 3;
+  } catch (const std::exception& e) {
+    std::cerr << "agglo: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,18 @@
+add_library(agglo_engine
+  src/particles.cpp
+  src/material.cpp
+  src/strength.cpp
+  src/bonds.cpp
+  src/neighbours.cpp
+  src/simulation.cpp
+  src/particles_csv.cpp
+  src/case_config.cpp
+  src/series_h5.cpp
+  src/json.cpp
+  src/impact_case.cpp
+)
+target_include_directories(agglo_engine PUBLIC include)
+target_link_libraries(agglo_engine
+  PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
+  PRIVATE PkgConfig::TOMLPP ${HDF5_C_LIBRARIES})
+target_include_directories(agglo_engine PRIVATE ${HDF5_C_INCLUDE_DIRS})

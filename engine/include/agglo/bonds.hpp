@@ -1,0 +1,55 @@
+#pragma once
+// Parallel bonds (Potyondy & Cundall 2004) as flat arrays, sorted by (a, b) with a < b so that
+// each particle a owns a contiguous range [start[a], start[a+1]).
+#include <cstdint>
+#include <vector>
+
+#include "agglo/types.hpp"
+
+namespace agglo {
+
+enum class BondStatus : std::uint8_t { intact = 0, broken_tensile = 1, broken_shear = 2 };
+
+struct Bonds {
+  std::vector<Index> a, b;                 // particle indices, a < b
+  std::vector<double> rest_length;         // m, centre distance at installation
+  std::vector<double> normal_force;        // N, F-bar_n, tension positive
+  std::vector<Vec3> shear_force;           // N, F-bar_s acting on a
+  std::vector<double> twist_moment;        // N m, M-bar_t acting on a (about n)
+  std::vector<Vec3> bending_moment;        // N m, M-bar_b acting on a
+  std::vector<double> tensile_strength;    // Pa, sigma-bar_c
+  std::vector<double> cohesion;            // Pa, c-bar
+  std::vector<BondStatus> status;
+  std::vector<double> break_time;          // s, -1 while intact
+
+  // CSR by a (size N+1): bonds of particle p as 'a' are start[p]..start[p+1].
+  std::vector<Index> start;
+  // CSR by b: b_list[b_start[p]..b_start[p+1]] are the bonds where p is 'b'.
+  std::vector<Index> b_start, b_list;
+  // Per-bond output slot for the b side, gathered per particle in a fixed order.
+  std::vector<Vec3> slot_force_b, slot_torque_b;
+
+  std::size_t initial_count = 0;
+
+  [[nodiscard]] std::size_t size() const { return a.size(); }
+  [[nodiscard]] std::size_t broken_count() const;
+  [[nodiscard]] std::size_t broken_count(BondStatus mode) const;
+};
+
+struct Particles;
+struct BondParameters;
+
+// Installs a bond between every pair whose surface gap |x_b - x_a| - R_a - R_b is below
+// `installation_gap`, assigns strengths from the material's distributions keyed by `seed`, and
+// builds the CSR tables. Linear in the number of particles (linked cells).
+Bonds install_bonds(const Particles& p, const BondParameters& bp, std::uint64_t seed);
+
+// Builds the CSR tables for bonds already sorted by (a, b); used by install_bonds and by tests
+// that craft bonds by hand.
+void finalize_bonds(Bonds& bonds, std::size_t particle_count);
+
+// Appends a bond (a < b after swapping) with zero load; call finalize_bonds afterwards.
+void add_bond(Bonds& bonds, const Particles& p, Index a, Index b, double tensile_strength,
+              double cohesion);
+
+}  // namespace agglo

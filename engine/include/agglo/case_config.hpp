@@ -1,0 +1,63 @@
+#pragma once
+// A case: what `agglo run CASE.toml` simulates. Parsed from TOML (keys and defaults in
+// docs/config.md); every value is kept so the resolved config can be written back.
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "agglo/material.hpp"
+
+namespace agglo {
+
+struct SpecimenConfig {
+  std::string shape;               // "particles" (file) for now; packed shapes come with the specimen builder
+  std::string file;                // resolved path of the particle CSV
+  double equivalent_diameter = 0.01;  // m
+  double radius_min = 0.4e-3;      // m
+  double radius_max = 0.6e-3;      // m
+  std::int64_t seed = 1;
+  double overlap_tolerance = 0.01;  // largest accepted CSV overlap, fraction of the smaller radius
+};
+
+struct ImpactConfig {
+  std::string mode = "face";   // face | edge | vertex
+  double velocity = 10.0;      // m/s toward the wall
+  double angle = 0.0;          // degrees between velocity and wall normal
+  double gap = 1e-5;           // m, nearest particle surface to wall
+  bool wall = true;
+  double duration = 1e-3;      // s
+};
+
+struct TimeConfig {
+  double step = 0.0;           // s; 0 means "auto"
+  double safety = 0.2;
+};
+
+struct OutputConfig {
+  std::string dir = "outputs/default";
+  double frame_interval = 1e-4;  // s between saved frames
+  double series_interval = 0.0;  // s between series samples; 0 = every step
+  bool render = false;
+};
+
+struct CaseConfig {
+  std::string source;          // the config file
+  std::string material_file;   // resolved [material] file, or empty
+  Material material;
+  SpecimenConfig specimen;
+  ImpactConfig impact;
+  TimeConfig time;
+  OutputConfig output;
+};
+
+// Reads a case file. `overrides` are key=value pairs (dotted keys, TOML values) applied on top.
+// Throws InputError naming file, line and key for an unknown key, a wrong type or a value out
+// of range.
+CaseConfig read_case_config(const std::string& path,
+                            const std::vector<std::pair<std::string, std::string>>& overrides = {});
+
+// Every parameter actually used, defaults included, as TOML.
+std::string resolved_toml(const CaseConfig& c);
+
+}  // namespace agglo

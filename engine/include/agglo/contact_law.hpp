@@ -1,0 +1,170 @@
+#pragma once
+// Contact laws between unbonded surfaces (particle-particle and particle-wall). One struct per
+// law; each is a small inline kernel so the step loop can be specialised on it without virtual
+// calls. See docs/physics.md and PHYSICS.md for the equations.
+#include <algorithm>
+#include <cmath>
+
+#include "agglo/material.hpp"
+#include "agglo/types.hpp"
+
+namespace agglo {
+
+// Geometry and kinematics of one contact, as seen from side a.
+struct ContactPoint {
+  Vec3 normal;          // unit, from a towards b
+  double overlap;       // m, > 0 in contact
+  Vec3 shear_velocity;  // m/s, tangential velocity of b's surface point relative to a's
+  double normal_velocity;  // m/s, (v_rel . n), positive when opening
+  double radius_min;    // m, min(R_a, R_b); R for a wall
+  double radius_sum;    // m, R_a + R_b; R for a wall (the linear model's L)
+  double radius_eff;    // m, R_a R_b / (R_a + R_b); R for a wall
+  double mass_eff;      // kg, m_a m_b / (m_a + m_b); m for a wall
+};
+
+struct ContactEnergy {
+  double normal = 0.0;  // J, elastic energy of the normal spring
+  double shear = 0.0;   // J, elastic energy of the shear spring
+};
+
+namespace detail {
+// Coulomb-limited incremental shear spring with a dashpot that acts while sticking.
+// `shear` is the elastic shear force on a (history), already rotated into the contact plane.
+inline Vec3 shear_and_total_force(const ContactPoint& c, double normal_force_elastic,
+                                  double normal_damping, double shear_stiffness,
+                                  double shear_damping, double friction, Vec3& shear,
+                                  double dt) {
+  // Force on a along n is negative (repulsive); damping opposes the relative normal motion.
+  double normal_force = normal_force_elastic + normal_damping * c.normal_velocity;
+  normal_force = std::min(normal_force, 0.0);  // a dashpot must not pull surfaces together
+  shear += shear_stiffness * dt * c.shear_velocity;
+  const double limit = friction * -normal_force_elastic;
+  const double s2 = shear.squaredNorm();
+  Vec3 shear_total;
+  if (s2 > limit * limit) {  // sliding: Coulomb, dashpot inactive (as in PFC)
+    shear *= limit / std::sqrt(s2);
+    shear_total = shear;
+  } else {
+    shear_total = shear + shear_damping * c.shear_velocity;
+  }
+  return normal_force * c.normal + shear_total;
+}
+}  // namespace detail
+
+// PFC linear model: k_n = A E_c / L, A = pi min(R)^2, L = R_a + R_b (R at a wall), k_s = k_n/kappa;
+// dashpots c = 2 zeta sqrt(m* k).
+struct LinearContactLaw {
+  double modulus;
+  double inverse_stiffness_ratio;
+  double friction;
+  double viscous_ratio;
+
+  explicit LinearContactLaw(const Material& m)
+      : modulus(m.contact.effective_modulus),
+        inverse_stiffness_ratio(1.0 / m.contact.stiffness_ratio),
+        friction(m.contact.friction),
+        viscous_ratio(m.damping.viscous_ratio) {}
+
+  [[nodiscard]] double normal_stiffness(const ContactPoint& c) const {
+    return pi * c.radius_min * c.radius_min * modulus / c.radius_sum;
+  }
+
+  // Force on a for contact `c`; updates the shear history. `wall` is unused (the geometry
+  // already carries the wall's A and L).
+  Vec3 force(const ContactPoint& c, bool /*wall*/, Vec3& shear, double dt) const {
+    const double kn = normal_stiffness(c);
+    const double ks = kn * inverse_stiffness_ratio;
+    const double cn = 2.0 * viscous_ratio * std::sqrt(c.mass_eff * kn);
+    const double cs = 2.0 * viscous_ratio * std::sqrt(c.mass_eff * ks);
+    return detail::shear_and_total_force(c, -kn * c.overlap, cn, ks, cs, friction, shear, dt);
+  }
+
+  [[nodiscard]] ContactEnergy energy(const ContactPoint& c, bool /*wall*/,
+                                     const Vec3& shear) const {
+    const double kn = normal_stiffness(c);
+    const double ks = kn * inverse_stiffness_ratio;
+    return {0.5 * kn * c.overlap * c.overlap, 0.5 * shear.squaredNorm() / ks};
+  }
+
+  // Stiffness for the critical time step: the linear spring does not depend on overlap.
+  [[nodiscard]] double normal_stiffness_bound(const ContactPoint& c, bool /*wall*/,
+                                              double /*speed*/) const {
+    return normal_stiffness(c);
+  }
+  [[nodiscard]] double shear_stiffness_bound(const ContactPoint& c, bool wall,
+                                             double speed) const {
+    return normal_stiffness_bound(c, wall, speed) * inverse_stiffness_ratio;
+  }
+};
+
+// Hertz normal force F_n = 4/3 E* sqrt(R*) delta^{3/2} with Mindlin's tangential stiffness
+// 8 G* sqrt(R* delta); damping from restitution e: c = 2 sqrt(5/6) |beta| sqrt(S m*),
+// beta = ln e / sqrt(ln^2 e + pi^2) (Tsuji et al. 1992 form, as in EDEM/LIGGGHTS).
+// Two like spheres: E* = E / (2 (1 - nu^2)), G* = G / (2 (2 - nu)); rigid wall: E* = E/(1-nu^2),
+// G* = G/(2 - nu), G = E / (2 (1 + nu)).
+struct HertzMindlinContactLaw {
+  double e_star_pair, g_star_pair, e_star_wall, g_star_wall;
+  double friction;
+  double damping_factor;  // 2 sqrt(5/6) |beta|
+
+  explicit HertzMindlinContactLaw(const Material& m) : friction(m.contact.friction) {
+    const double e = m.contact.youngs_modulus;
+    const double nu = m.contact.poisson_ratio;
+    const double g = e / (2.0 * (1.0 + nu));
+    e_star_wall = e / (1.0 - nu * nu);
+    g_star_wall = g / (2.0 - nu);
+    e_star_pair = 0.5 * e_star_wall;
+    g_star_pair = 0.5 * g_star_wall;
+    const double restitution = m.contact.restitution;
+    if (restitution >= 1.0) {
+      damping_factor = 0.0;
+    } else {
+      const double ln_e = std::log(restitution);
+      const double beta = ln_e / std::sqrt(ln_e * ln_e + pi * pi);
+      damping_factor = 2.0 * std::sqrt(5.0 / 6.0) * std::abs(beta);
+    }
+  }
+
+  Vec3 force(const ContactPoint& c, bool wall, Vec3& shear, double dt) const {
+    const double es = wall ? e_star_wall : e_star_pair;
+    const double gs = wall ? g_star_wall : g_star_pair;
+    const double root = std::sqrt(c.radius_eff * c.overlap);
+    const double fn_elastic = -(4.0 / 3.0) * es * root * c.overlap;
+    const double sn = 2.0 * es * root;  // dF_n / d delta
+    const double st = 8.0 * gs * root;  // Mindlin tangential stiffness
+    const double cn = damping_factor * std::sqrt(sn * c.mass_eff);
+    const double cs = damping_factor * std::sqrt(st * c.mass_eff);
+    return detail::shear_and_total_force(c, fn_elastic, cn, st, cs, friction, shear, dt);
+  }
+
+  [[nodiscard]] ContactEnergy energy(const ContactPoint& c, bool wall, const Vec3& shear) const {
+    const double es = wall ? e_star_wall : e_star_pair;
+    const double gs = wall ? g_star_wall : g_star_pair;
+    const double root = std::sqrt(c.radius_eff * c.overlap);
+    const double st = 8.0 * gs * root;
+    // integral of F_n d delta = 8/15 E* sqrt(R*) delta^{5/2}
+    return {(8.0 / 15.0) * es * root * c.overlap * c.overlap,
+            st > 0.0 ? 0.5 * shear.squaredNorm() / st : 0.0};
+  }
+
+  // Largest overlap an impact at `speed` can produce (Hertz): delta = (15 m* v^2 / (16 E* sqrt R*))^{2/5}.
+  [[nodiscard]] double max_overlap(const ContactPoint& c, bool wall, double speed) const {
+    const double es = wall ? e_star_wall : e_star_pair;
+    return std::pow(15.0 * c.mass_eff * speed * speed / (16.0 * es * std::sqrt(c.radius_eff)),
+                    0.4);
+  }
+  [[nodiscard]] double normal_stiffness_bound(const ContactPoint& c, bool wall,
+                                              double speed) const {
+    const double es = wall ? e_star_wall : e_star_pair;
+    const double delta = std::max(max_overlap(c, wall, speed), c.overlap);
+    return 2.0 * es * std::sqrt(c.radius_eff * delta);
+  }
+  [[nodiscard]] double shear_stiffness_bound(const ContactPoint& c, bool wall,
+                                             double speed) const {
+    const double gs = wall ? g_star_wall : g_star_pair;
+    const double delta = std::max(max_overlap(c, wall, speed), c.overlap);
+    return 8.0 * gs * std::sqrt(c.radius_eff * delta);
+  }
+};
+
+}  // namespace agglo

@@ -1,0 +1,47 @@
+#pragma once
+// The impact scenario: a specimen moving toward the wall z = 0 (normal +z), run for a set
+// duration, streaming the time series and writing the summary. Output sinks that live outside
+// the engine (VTK frames, fragments, images) plug in through FrameSink.
+#include <functional>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "agglo/case_config.hpp"
+#include "agglo/simulation.hpp"
+
+namespace agglo {
+
+class FrameSink {
+ public:
+  virtual ~FrameSink() = default;
+  virtual void on_frame(const Simulation& sim, std::size_t frame) = 0;
+  virtual void finish(const Simulation& /*sim*/) {}
+};
+
+struct ImpactSetup {
+  Particles particles;
+  Bonds bonds;
+  std::vector<Wall> walls;
+  SimulationOptions options;
+};
+
+// Builds the specimen, places it at the gap above the wall and gives it the impact velocity.
+ImpactSetup prepare_impact(const CaseConfig& c);
+
+struct RunSummary {
+  std::size_t particles = 0, bonds_initial = 0, bonds_broken = 0, bonds_broken_tensile = 0, bonds_broken_shear = 0;
+  double damage_ratio = 0.0, max_wall_force = 0.0, time_step = 0.0, critical_time_step = 0.0;
+  double simulated_time = 0.0, loop_seconds = 0.0;
+  std::uint64_t steps = 0;
+  PhaseTimers timers;
+};
+
+// Runs the case into `out_dir` (series.h5 and case.resolved.toml; the caller writes
+// summary.json with the whole-run wall clock). Messages go to `log`; `progress` is called now
+// and then with the fraction done.
+RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std::ostream& log,
+                           const std::vector<FrameSink*>& sinks = {},
+                           const std::function<void(double, const Simulation&)>& progress = {});
+
+}  // namespace agglo

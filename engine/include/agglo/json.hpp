@@ -1,0 +1,32 @@
+#pragma once
+// A small ordered JSON object writer for summaries (numbers at round-trip precision).
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace agglo {
+
+class JsonObject {
+ public:
+  JsonObject& set(const std::string& key, double v);
+  JsonObject& set(const std::string& key, std::int64_t v);
+  JsonObject& set(const std::string& key, std::uint64_t v);
+  JsonObject& set(const std::string& key, int v) { return set(key, static_cast<std::int64_t>(v)); }
+  JsonObject& set(const std::string& key, const std::string& v);
+  JsonObject& set(const std::string& key, const char* v) { return set(key, std::string(v)); }
+  JsonObject& set(const std::string& key, bool v);
+  JsonObject& set(const std::string& key, const JsonObject& v);
+  [[nodiscard]] std::string str(int indent = 0) const;
+
+ private:
+  std::vector<std::pair<std::string, std::string>> items_;  // key, encoded value
+};
+
+std::string json_escape(const std::string& s);
+
+// Writes `text` to `path` through a temporary file and a rename, so a reader never sees a
+// half-written file.
+void write_file_atomically(const std::string& path, const std::string& text);
+
+}  // namespace agglo

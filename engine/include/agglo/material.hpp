@@ -1,0 +1,49 @@
+#pragma once
+// Material parameters, SI units, with the defaults documented in docs/config.md.
+#include <string>
+
+namespace agglo {
+
+enum class ContactModel { linear, hertz_mindlin };
+
+std::string to_string(ContactModel m);
+
+struct ContactParameters {
+  ContactModel model = ContactModel::linear;
+  double effective_modulus = 2.3e9;  // Pa, E_c of the linear model (k_n = A E_c / L)
+  double stiffness_ratio = 2.17;     // k_n / k_s of the linear model
+  double youngs_modulus = 2.3e9;     // Pa, E of the Hertz–Mindlin model
+  double poisson_ratio = 0.29;       // Hertz–Mindlin
+  double restitution = 1.0;          // Hertz–Mindlin viscous damping (1 = none)
+  double friction = 0.3;             // Coulomb coefficient, also at walls
+};
+
+struct BondParameters {
+  double effective_modulus = 2.3e9;  // Pa, bond E-bar
+  double stiffness_ratio = 2.17;     // k-bar_n / k-bar_s
+  double radius_multiplier = 1.0;    // lambda-bar, bond radius = lambda-bar * min(R_a, R_b)
+  double tensile_strength = 7.9e6;   // Pa, mean sigma-bar_c
+  double tensile_strength_std = 0.0; // Pa
+  double cohesion = 3.95e6;          // Pa, mean c-bar
+  double cohesion_std = 0.0;         // Pa
+  double friction_angle = 28.0;      // degrees, phi-bar
+  double moment_factor = 1.0;        // beta-bar, weight of the moment terms in the stresses
+  double installation_gap = 1e-4;    // m, bonds where surface gap < this
+};
+
+struct DampingParameters {
+  double viscous_ratio = 0.0;  // zeta of the linear contact dashpots
+  double local = 0.0;          // PFC local non-viscous damping alpha
+};
+
+struct Material {
+  double density = 1540.0;  // kg/m^3
+  ContactParameters contact;
+  BondParameters bond;
+  DampingParameters damping;
+};
+
+// Throws InputError naming the first non-physical parameter and its value.
+void validate(const Material& m);
+
+}  // namespace agglo

@@ -1,0 +1,53 @@
+#pragma once
+// Verlet half list of particle pairs (i < j) within R_i + R_j + skin, built over a linked-cell
+// grid and rebuilt only when some particle has moved more than skin/2 since the last build.
+// Each pair owns its contact history and an output slot for the j side, so contacts are
+// computed once per pair and gathered per particle in a fixed order (no atomics,
+// bit-identical for any thread count).
+#include <vector>
+
+#include "agglo/cell_grid.hpp"
+#include "agglo/particles.hpp"
+#include "agglo/types.hpp"
+
+namespace agglo {
+
+class NeighbourList {
+ public:
+  explicit NeighbourList(double skin = 0.0) : skin_(skin) {}
+
+  void set_skin(double skin) { skin_ = skin; }
+  [[nodiscard]] double skin() const { return skin_; }
+
+  // Rebuilds the list, carrying the shear history of pairs that persist.
+  void build(const Particles& p);
+  // True when a particle moved more than skin/2 since the last build.
+  [[nodiscard]] bool needs_rebuild(const Particles& p) const;
+  [[nodiscard]] std::size_t pair_count() const { return partner.size(); }
+  [[nodiscard]] std::size_t build_count() const { return builds_; }
+
+  // CSR by i: pairs of particle i (as the smaller index) are start[i]..start[i+1].
+  std::vector<Index> start;
+  std::vector<Index> partner;     // j of each pair
+  std::vector<Vec3> shear;        // N, elastic shear force on i (contact history)
+  std::vector<std::uint8_t> in_contact;  // 1 while the pair overlaps (slot and shear valid)
+  std::vector<Vec3> slot_force_j, slot_torque_j;  // output for the j side
+  // CSR by j: j_list[j_start[p]..j_start[p+1]] are the pairs where p is j.
+  std::vector<Index> j_start, j_list;
+
+ private:
+  double skin_;
+  std::size_t builds_ = 0;
+  std::vector<Vec3> position_at_build_;
+  // grid and scratch, kept between builds so rebuilding does not allocate in steady state
+  detail::CellGrid grid_;
+  std::vector<Index> count_;
+  std::vector<Index> old_start_, old_partner_;
+  std::vector<Vec3> old_shear_;
+  std::vector<std::uint8_t> old_in_contact_;
+
+ public:
+  [[nodiscard]] const std::vector<Vec3>& positions_at_build() const { return position_at_build_; }
+};
+
+}  // namespace agglo

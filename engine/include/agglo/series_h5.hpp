@@ -1,0 +1,34 @@
+#pragma once
+// HDF5 time series: /series/<name> one extendible 1-D dataset per quantity, all the same
+// length. Samples are buffered and appended in chunks; the file is flushed after every chunk
+// and closed cleanly on destruction, so it stays readable if the run stops with an error.
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace agglo {
+
+class SeriesWriter {
+ public:
+  SeriesWriter(const std::string& path, std::vector<std::string> names, std::size_t chunk = 4096);
+  ~SeriesWriter();
+  SeriesWriter(const SeriesWriter&) = delete;
+  SeriesWriter& operator=(const SeriesWriter&) = delete;
+
+  // One value per name, in the order given to the constructor.
+  void append(const double* values);
+  void flush();
+  // Attribute on /series (units, descriptions).
+  void set_attribute(const std::string& dataset, const std::string& key, const std::string& value);
+  [[nodiscard]] std::size_t rows() const { return written_ + buffered_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::vector<std::string> names_;
+  std::size_t chunk_;
+  std::vector<double> buffer_;  // names x chunk, column-major per name
+  std::size_t buffered_ = 0, written_ = 0;
+};
+
+}  // namespace agglo

@@ -1,0 +1,116 @@
+#include "agglo/bonds.hpp"
+
+#include <algorithm>
+#include <numeric>
+
+#include "agglo/cell_grid.hpp"
+#include "agglo/material.hpp"
+#include "agglo/particles.hpp"
+#include "agglo/strength.hpp"
+
+namespace agglo {
+
+std::size_t Bonds::broken_count() const {
+  return static_cast<std::size_t>(
+      std::count_if(status.begin(), status.end(), [](BondStatus s) { return s != BondStatus::intact; }));
+}
+
+std::size_t Bonds::broken_count(BondStatus mode) const {
+  return static_cast<std::size_t>(std::count(status.begin(), status.end(), mode));
+}
+
+void add_bond(Bonds& bonds, const Particles& p, Index a, Index b, double tensile_strength,
+              double cohesion) {
+  if (a > b) std::swap(a, b);
+  bonds.a.push_back(a);
+  bonds.b.push_back(b);
+  bonds.rest_length.push_back((p.position[b] - p.position[a]).norm());
+  bonds.normal_force.push_back(0.0);
+  bonds.shear_force.push_back(Vec3::Zero());
+  bonds.twist_moment.push_back(0.0);
+  bonds.bending_moment.push_back(Vec3::Zero());
+  bonds.tensile_strength.push_back(tensile_strength);
+  bonds.cohesion.push_back(cohesion);
+  bonds.status.push_back(BondStatus::intact);
+  bonds.break_time.push_back(-1.0);
+}
+
+void finalize_bonds(Bonds& bonds, std::size_t particle_count) {
+  const std::size_t m = bonds.size();
+  // sort by (a, b) if the caller did not
+  std::vector<Index> order(m);
+  std::iota(order.begin(), order.end(), Index{0});
+  const bool sorted = std::is_sorted(order.begin(), order.end(), [&](Index x, Index y) {
+    return std::pair(bonds.a[x], bonds.b[x]) < std::pair(bonds.a[y], bonds.b[y]);
+  });
+  if (!sorted) {
+    std::sort(order.begin(), order.end(), [&](Index x, Index y) {
+      return std::pair(bonds.a[x], bonds.b[x]) < std::pair(bonds.a[y], bonds.b[y]);
+    });
+    auto permute = [&](auto& v) {
+      auto copy = v;
+      for (std::size_t k = 0; k < m; ++k) v[k] = copy[order[k]];
+    };
+    permute(bonds.a);
+    permute(bonds.b);
+    permute(bonds.rest_length);
+    permute(bonds.normal_force);
+    permute(bonds.shear_force);
+    permute(bonds.twist_moment);
+    permute(bonds.bending_moment);
+    permute(bonds.tensile_strength);
+    permute(bonds.cohesion);
+    permute(bonds.status);
+    permute(bonds.break_time);
+  }
+  bonds.start.assign(particle_count + 1, 0);
+  bonds.b_start.assign(particle_count + 1, 0);
+  for (std::size_t k = 0; k < m; ++k) {
+    ++bonds.start[bonds.a[k] + 1];
+    ++bonds.b_start[bonds.b[k] + 1];
+  }
+  for (std::size_t i = 0; i < particle_count; ++i) {
+    bonds.start[i + 1] += bonds.start[i];
+    bonds.b_start[i + 1] += bonds.b_start[i];
+  }
+  bonds.b_list.resize(m);
+  std::vector<Index> cursor(bonds.b_start.begin(), bonds.b_start.end() - 1);
+  for (std::size_t k = 0; k < m; ++k) bonds.b_list[cursor[bonds.b[k]]++] = static_cast<Index>(k);
+  bonds.slot_force_b.assign(m, Vec3::Zero());
+  bonds.slot_torque_b.assign(m, Vec3::Zero());
+  bonds.initial_count = m;
+}
+
+Bonds install_bonds(const Particles& p, const BondParameters& bp, std::uint64_t seed) {
+  const std::size_t n = p.size();
+  double max_radius = 0.0;
+  for (double r : p.radius) max_radius = std::max(max_radius, r);
+  detail::CellGrid grid;
+  grid.build(p.position, 2.0 * max_radius + bp.installation_gap);
+
+  // Strengths keyed by the pair (a, b), not by install order, so a bond keeps its strength
+  // however the list is built. Different streams for the two strengths.
+  const auto tensile = make_strength_distribution(bp.tensile_strength, bp.tensile_strength_std,
+                                                  mix64(seed ^ 0x7465'6e73'696c'6531ULL));
+  const auto cohesion = make_strength_distribution(bp.cohesion, bp.cohesion_std,
+                                                   mix64(seed ^ 0x636f'6865'7369'6f6eULL));
+  Bonds bonds;
+  std::vector<Index> partners;
+  for (std::size_t ii = 0; ii < n; ++ii) {
+    const auto i = static_cast<Index>(ii);
+    partners.clear();
+    grid.for_each_candidate(i, [&](Index j) {
+      const double gap = (p.position[j] - p.position[i]).norm() - p.radius[i] - p.radius[j];
+      if (gap < bp.installation_gap) partners.push_back(j);
+    });
+    std::sort(partners.begin(), partners.end());
+    for (Index j : partners) {
+      const std::uint64_t key = (static_cast<std::uint64_t>(i) << 32) | j;
+      add_bond(bonds, p, i, j, tensile->sample(key), cohesion->sample(key));
+    }
+  }
+  finalize_bonds(bonds, n);
+  return bonds;
+}
+
+}  // namespace agglo

@@ -1,0 +1,377 @@
+#include "agglo/case_config.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <algorithm>
+#include <set>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+#include "agglo/types.hpp"
+
+namespace agglo {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string where(const std::string& file, const toml::node& n, const std::string& key) {
+  const auto& src = n.source();
+  std::ostringstream s;
+  if (src.begin.line == 0)
+    s << "--set " << key;
+  else
+    s << file << ":" << src.begin.line << ":" << src.begin.column << ": key '" << key << "'";
+  return s.str();
+}
+
+enum class Range { any, positive, non_negative, unit_interval, unit_open_closed, poisson, angle_0_90 };
+
+class Reader {
+ public:
+  Reader(const toml::table& root, std::string file) : root_(root), file_(std::move(file)) {}
+
+  const toml::node* find(const std::string& dotted) const { return root_.at_path(dotted).node(); }
+
+  void number(const std::string& key, double& out, Range range = Range::any) {
+    known_.insert(key);
+    const toml::node* n = find(key);
+    if (!n) return;
+    if (!(n->is_integer() || n->is_floating_point()))
+      throw InputError(where(file_, *n, key) + " must be a number, got " + type_name(*n));
+    const double v = n->value<double>().value();
+    check_range(*n, key, v, range);
+    out = v;
+  }
+
+  void integer(const std::string& key, std::int64_t& out) {
+    known_.insert(key);
+    const toml::node* n = find(key);
+    if (!n) return;
+    if (!n->is_integer()) throw InputError(where(file_, *n, key) + " must be an integer, got " + type_name(*n));
+    out = n->value<std::int64_t>().value();
+  }
+
+  void boolean(const std::string& key, bool& out) {
+    known_.insert(key);
+    const toml::node* n = find(key);
+    if (!n) return;
+    if (!n->is_boolean()) throw InputError(where(file_, *n, key) + " must be true or false, got " + type_name(*n));
+    out = n->value<bool>().value();
+  }
+
+  // A string, or one of `choices` when given.
+  bool string(const std::string& key, std::string& out, const std::vector<std::string>& choices = {}) {
+    known_.insert(key);
+    const toml::node* n = find(key);
+    if (!n) return false;
+    if (!n->is_string()) throw InputError(where(file_, *n, key) + " must be a string, got " + type_name(*n));
+    const std::string v = n->value<std::string>().value();
+    if (!choices.empty() && std::find(choices.begin(), choices.end(), v) == choices.end()) {
+      std::string list;
+      for (const auto& c : choices) list += (list.empty() ? "" : "|") + c;
+      throw InputError(where(file_, *n, key) + " = \"" + v + "\" is not one of " + list);
+    }
+    out = v;
+    return true;
+  }
+
+  // "auto" or a positive number of seconds; auto is stored as 0.
+  void auto_or_number(const std::string& key, double& out) {
+    known_.insert(key);
+    const toml::node* n = find(key);
+    if (!n) return;
+    if (n->is_string()) {
+      if (n->value<std::string>().value() != "auto")
+        throw InputError(where(file_, *n, key) + " must be \"auto\" or a number of seconds");
+      out = 0.0;
+      return;
+    }
+    number(key, out, Range::positive);
+  }
+
+  void mark_known(const std::string& key) { known_.insert(key); }
+  [[nodiscard]] const toml::node* node(const std::string& key) const { return find(key); }
+  [[nodiscard]] std::string location(const toml::node& n, const std::string& key) const { return where(file_, n, key); }
+
+  // Throws for the first key in the file that no reader asked for.
+  void reject_unknown() const { walk(root_, ""); }
+
+ private:
+  static std::string type_name(const toml::node& n) {
+    switch (n.type()) {
+      case toml::node_type::string: return "a string";
+      case toml::node_type::integer: return "an integer";
+      case toml::node_type::floating_point: return "a float";
+      case toml::node_type::boolean: return "a boolean";
+      case toml::node_type::table: return "a table";
+      case toml::node_type::array: return "an array";
+      default: return "a date or time";
+    }
+  }
+
+  void check_range(const toml::node& n, const std::string& key, double v, Range range) const {
+    bool ok = std::isfinite(v);
+    const char* expected = "a finite number";
+    switch (range) {
+      case Range::any: break;
+      case Range::positive: ok = ok && v > 0; expected = "> 0"; break;
+      case Range::non_negative: ok = ok && v >= 0; expected = ">= 0"; break;
+      case Range::unit_interval: ok = ok && v >= 0 && v < 1; expected = "in [0, 1)"; break;
+      case Range::unit_open_closed: ok = ok && v > 0 && v <= 1; expected = "in (0, 1]"; break;
+      case Range::poisson: ok = ok && v > -1 && v < 0.5; expected = "in (-1, 0.5)"; break;
+      case Range::angle_0_90: ok = ok && v >= 0 && v < 90; expected = "in [0, 90) degrees"; break;
+    }
+    if (!ok) {
+      std::ostringstream s;
+      s.precision(17);
+      s << where(file_, n, key) << " = " << v << " is out of range (must be " << expected << ")";
+      throw InputError(s.str());
+    }
+  }
+
+  void walk(const toml::table& t, const std::string& prefix) const {
+    for (const auto& [k, v] : t) {
+      const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+      if (known_.count(key)) continue;
+      if (const auto* sub = v.as_table()) {
+        walk(*sub, key);
+        continue;
+      }
+      throw InputError(where(file_, v, key) + " is not a known key (see docs/config.md)");
+    }
+  }
+
+  const toml::table& root_;
+  std::string file_;
+  std::set<std::string> known_;
+};
+
+toml::table parse_file(const std::string& path) {
+  try {
+    return toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream s;
+    s << path << ":" << e.source().begin.line << ":" << e.source().begin.column << ": " << e.description();
+    throw InputError(s.str());
+  }
+}
+
+void read_material(Reader& r, Material& m) {
+  r.number("material.density", m.density, Range::positive);
+  auto& c = m.contact;
+  std::string model;
+  if (r.string("material.contact.model", model, {"linear", "hertz_mindlin"}))
+    c.model = model == "linear" ? ContactModel::linear : ContactModel::hertz_mindlin;
+  r.number("material.contact.effective_modulus", c.effective_modulus, Range::positive);
+  r.number("material.contact.stiffness_ratio", c.stiffness_ratio, Range::positive);
+  r.number("material.contact.youngs_modulus", c.youngs_modulus, Range::positive);
+  r.number("material.contact.poisson_ratio", c.poisson_ratio, Range::poisson);
+  r.number("material.contact.restitution", c.restitution, Range::unit_open_closed);
+  r.number("material.contact.friction", c.friction, Range::non_negative);
+  auto& b = m.bond;
+  r.number("material.bond.effective_modulus", b.effective_modulus, Range::positive);
+  r.number("material.bond.stiffness_ratio", b.stiffness_ratio, Range::positive);
+  r.number("material.bond.radius_multiplier", b.radius_multiplier, Range::positive);
+  r.number("material.bond.tensile_strength", b.tensile_strength, Range::non_negative);
+  r.number("material.bond.tensile_strength_std", b.tensile_strength_std, Range::non_negative);
+  r.number("material.bond.cohesion", b.cohesion, Range::non_negative);
+  r.number("material.bond.cohesion_std", b.cohesion_std, Range::non_negative);
+  r.number("material.bond.friction_angle", b.friction_angle, Range::angle_0_90);
+  r.number("material.bond.moment_factor", b.moment_factor, Range::non_negative);
+  r.number("material.bond.installation_gap", b.installation_gap, Range::non_negative);
+  r.number("material.damping.viscous_ratio", m.damping.viscous_ratio, Range::non_negative);
+  r.number("material.damping.local", m.damping.local, Range::unit_interval);
+}
+
+// Inserts `key = value` (value in TOML syntax, or a bare string) into the tree.
+void apply_override(toml::table& root, const std::string& key, const std::string& value) {
+  toml::table parsed;
+  try {
+    parsed = toml::parse("v = " + value);
+  } catch (const toml::parse_error&) {
+    parsed = toml::table{{"v", value}};
+  }
+  toml::table* t = &root;
+  std::size_t pos = 0;
+  for (;;) {
+    const auto dot = key.find('.', pos);
+    const std::string part = key.substr(pos, dot == std::string::npos ? std::string::npos : dot - pos);
+    if (part.empty()) throw InputError("--set " + key + ": empty key part");
+    if (dot == std::string::npos) {
+      // re-create the value without a source region, so errors about it say "--set"
+      const toml::node& v = *parsed.get("v");
+      if (v.is_integer())
+        t->insert_or_assign(part, *v.value<std::int64_t>());
+      else if (v.is_floating_point())
+        t->insert_or_assign(part, *v.value<double>());
+      else if (v.is_boolean())
+        t->insert_or_assign(part, *v.value<bool>());
+      else if (v.is_string())
+        t->insert_or_assign(part, *v.value<std::string>());
+      else
+        throw InputError("--set " + key + "=" + value + ": only numbers, booleans and strings can be set");
+      return;
+    }
+    auto [it, inserted] = t->insert(part, toml::table{});
+    (void)inserted;
+    t = it->second.as_table();
+    if (!t) throw InputError("--set " + key + ": '" + part + "' is not a table");
+    pos = dot + 1;
+  }
+}
+
+std::string fmt(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  std::string s(buf);
+  // keep TOML floats floats
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+std::string quoted(const std::string& s) {
+  std::string out = "\"";
+  for (char ch : s) {
+    if (ch == '"' || ch == '\\') out += '\\';
+    out += ch;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+CaseConfig read_case_config(const std::string& path,
+                            const std::vector<std::pair<std::string, std::string>>& overrides) {
+  CaseConfig c;
+  c.source = path;
+  toml::table root = parse_file(path);
+  for (const auto& [k, v] : overrides) apply_override(root, k, v);
+  const fs::path base = fs::path(path).parent_path();
+  auto resolve = [&](const std::string& p) { return fs::path(p).is_absolute() ? p : (base / p).lexically_normal().string(); };
+
+  Reader r(root, path);
+  std::string material_file;
+  if (r.string("material.file", material_file)) {
+    c.material_file = resolve(material_file);
+    if (!fs::exists(c.material_file))
+      throw InputError(r.location(*r.node("material.file"), "material.file") + ": file " + c.material_file + " does not exist");
+    toml::table mroot = parse_file(c.material_file);
+    Reader mr(mroot, c.material_file);
+    read_material(mr, c.material);
+    mr.reject_unknown();
+  }
+  read_material(r, c.material);
+
+  auto& s = c.specimen;
+  if (!r.string("specimen.shape", s.shape,
+                {"particles", "sphere", "tetrahedron", "cube", "octahedron", "dodecahedron", "icosahedron"}))
+    throw InputError(path + ": [specimen] shape is required (particles|sphere|tetrahedron|cube|octahedron|dodecahedron|icosahedron)");
+  std::string file;
+  if (r.string("specimen.file", file)) s.file = resolve(file);
+  if (s.shape == "particles" && s.file.empty())
+    throw InputError(path + ": [specimen] shape = \"particles\" needs file = \"PATH.csv\"");
+  r.number("specimen.equivalent_diameter", s.equivalent_diameter, Range::positive);
+  r.number("specimen.radius_min", s.radius_min, Range::positive);
+  r.number("specimen.radius_max", s.radius_max, Range::positive);
+  r.integer("specimen.seed", s.seed);
+  r.number("specimen.overlap_tolerance", s.overlap_tolerance, Range::non_negative);
+  if (s.radius_max < s.radius_min) {
+    std::ostringstream m;
+    m << path << ": [specimen] radius_max = " << s.radius_max << " is below radius_min = " << s.radius_min;
+    throw InputError(m.str());
+  }
+
+  auto& im = c.impact;
+  r.string("impact.mode", im.mode, {"face", "edge", "vertex"});
+  r.number("impact.velocity", im.velocity, Range::non_negative);
+  r.number("impact.angle", im.angle, Range::angle_0_90);
+  r.number("impact.gap", im.gap, Range::non_negative);
+  r.boolean("impact.wall", im.wall);
+  r.number("impact.duration", im.duration, Range::positive);
+
+  r.auto_or_number("time.step", c.time.step);
+  r.number("time.safety", c.time.safety, Range::positive);
+  if (c.time.safety > 1.0) {
+    std::ostringstream m;
+    m << path << ": [time] safety = " << c.time.safety << " is above 1 (the critical step itself)";
+    throw InputError(m.str());
+  }
+
+  auto& o = c.output;
+  o.dir = "outputs/" + fs::path(path).stem().string();  // default: under the working directory
+  std::string dir;
+  if (r.string("output.dir", dir)) o.dir = resolve(dir);
+  r.number("output.frame_interval", o.frame_interval, Range::positive);
+  r.number("output.series_interval", o.series_interval, Range::non_negative);
+  r.boolean("output.render", o.render);
+  r.reject_unknown();
+  validate(c.material);
+  return c;
+}
+
+std::string resolved_toml(const CaseConfig& c) {
+  std::ostringstream s;
+  const Material& m = c.material;
+  s << "# Resolved configuration: every parameter used, defaults included (SI units).\n"
+    << "# source = " << quoted(c.source) << "\n";
+  if (!c.material_file.empty()) s << "# material file = " << quoted(c.material_file) << "\n";
+  s << "\n[material]\n"
+    << "density = " << fmt(m.density) << "\n"
+    << "\n[material.contact]\n"
+    << "model = " << quoted(to_string(m.contact.model)) << "\n"
+    << "effective_modulus = " << fmt(m.contact.effective_modulus) << "\n"
+    << "stiffness_ratio = " << fmt(m.contact.stiffness_ratio) << "\n"
+    << "youngs_modulus = " << fmt(m.contact.youngs_modulus) << "\n"
+    << "poisson_ratio = " << fmt(m.contact.poisson_ratio) << "\n"
+    << "restitution = " << fmt(m.contact.restitution) << "\n"
+    << "friction = " << fmt(m.contact.friction) << "\n"
+    << "\n[material.bond]\n"
+    << "effective_modulus = " << fmt(m.bond.effective_modulus) << "\n"
+    << "stiffness_ratio = " << fmt(m.bond.stiffness_ratio) << "\n"
+    << "radius_multiplier = " << fmt(m.bond.radius_multiplier) << "\n"
+    << "tensile_strength = " << fmt(m.bond.tensile_strength) << "\n"
+    << "tensile_strength_std = " << fmt(m.bond.tensile_strength_std) << "\n"
+    << "cohesion = " << fmt(m.bond.cohesion) << "\n"
+    << "cohesion_std = " << fmt(m.bond.cohesion_std) << "\n"
+    << "friction_angle = " << fmt(m.bond.friction_angle) << "\n"
+    << "moment_factor = " << fmt(m.bond.moment_factor) << "\n"
+    << "installation_gap = " << fmt(m.bond.installation_gap) << "\n"
+    << "\n[material.damping]\n"
+    << "viscous_ratio = " << fmt(m.damping.viscous_ratio) << "\n"
+    << "local = " << fmt(m.damping.local) << "\n";
+  const auto& sp = c.specimen;
+  s << "\n[specimen]\n"
+    << "shape = " << quoted(sp.shape) << "\n";
+  if (!sp.file.empty()) s << "file = " << quoted(fs::absolute(sp.file).lexically_normal().string()) << "\n";
+  s << "equivalent_diameter = " << fmt(sp.equivalent_diameter) << "\n"
+    << "radius_min = " << fmt(sp.radius_min) << "\n"
+    << "radius_max = " << fmt(sp.radius_max) << "\n"
+    << "seed = " << sp.seed << "\n"
+    << "overlap_tolerance = " << fmt(sp.overlap_tolerance) << "\n";
+  const auto& im = c.impact;
+  s << "\n[impact]\n"
+    << "mode = " << quoted(im.mode) << "\n"
+    << "velocity = " << fmt(im.velocity) << "\n"
+    << "angle = " << fmt(im.angle) << "\n"
+    << "gap = " << fmt(im.gap) << "\n"
+    << "wall = " << (im.wall ? "true" : "false") << "\n"
+    << "duration = " << fmt(im.duration) << "\n";
+  s << "\n[time]\n";
+  if (c.time.step > 0.0)
+    s << "step = " << fmt(c.time.step) << "\n";
+  else
+    s << "step = \"auto\"\n";
+  s << "safety = " << fmt(c.time.safety) << "\n";
+  const auto& o = c.output;
+  s << "\n[output]\n"
+    << "dir = " << quoted(fs::absolute(o.dir).lexically_normal().string()) << "\n"
+    << "frame_interval = " << fmt(o.frame_interval) << "\n"
+    << "series_interval = " << fmt(o.series_interval) << "\n"
+    << "render = " << (o.render ? "true" : "false") << "\n";
+  return s.str();
+}
+
+}  // namespace agglo

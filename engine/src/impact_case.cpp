@@ -1,0 +1,124 @@
+#include "agglo/impact_case.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <ostream>
+
+#include "agglo/json.hpp"
+#include "agglo/particles_csv.hpp"
+#include "agglo/series_h5.hpp"
+
+namespace agglo {
+
+ImpactSetup prepare_impact(const CaseConfig& c) {
+  ImpactSetup s;
+  if (c.specimen.shape != "particles")
+    throw InputError(c.source + ": [specimen] shape = \"" + c.specimen.shape +
+                     "\" needs the packed-specimen builder, which this version does not have yet; use shape = "
+                     "\"particles\" with a CSV file");
+  s.particles = read_particles_csv(c.specimen.file, c.material.density);
+  check_overlaps(s.particles, c.specimen.overlap_tolerance, "particle file " + c.specimen.file);
+  s.bonds = install_bonds(s.particles, c.material.bond, static_cast<std::uint64_t>(c.specimen.seed));
+
+  // lowest particle surface at z = gap above the wall
+  double lowest = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < s.particles.size(); ++i)
+    lowest = std::min(lowest, s.particles.position[i].z() - s.particles.radius[i]);
+  const Vec3 shift(0.0, 0.0, c.impact.gap - lowest);
+  const double angle = c.impact.angle * pi / 180.0;
+  const Vec3 impact_velocity = c.impact.velocity * Vec3(std::sin(angle), 0.0, -std::cos(angle));
+  for (std::size_t i = 0; i < s.particles.size(); ++i) {
+    s.particles.position[i] += shift;
+    s.particles.velocity[i] += impact_velocity;  // the file's own velocities are kept
+  }
+  if (c.impact.wall) s.walls.push_back(Wall{Vec3::Zero(), Vec3::UnitZ(), Vec3::Zero()});
+  s.options.time_step = c.time.step;
+  s.options.safety = c.time.safety;
+  s.options.impact_speed = c.impact.velocity;
+  return s;
+}
+
+RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std::ostream& log,
+                           const std::vector<FrameSink*>& sinks,
+                           const std::function<void(double, const Simulation&)>& progress) {
+  namespace fs = std::filesystem;
+  fs::create_directories(out_dir);
+  write_file_atomically((fs::path(out_dir) / "case.resolved.toml").string(), resolved_toml(c));
+
+  ImpactSetup setup = prepare_impact(c);
+  const TimeStepEstimate est = Simulation::estimate_critical_step(setup.particles, setup.bonds, setup.walls,
+                                                                  c.material, setup.options.impact_speed);
+  std::string warning;
+  setup.options.time_step = resolve_time_step(c.time.step, c.time.safety, est, &warning);
+  log.precision(4);
+  log << "agglo: " << setup.particles.size() << " particles, " << setup.bonds.size() << " bonds\n"
+      << "agglo: critical time step " << est.critical << " s (" << (est.rotational ? "rotational" : "translational")
+      << ", particle " << est.particle << "); time step " << setup.options.time_step << " s";
+  if (c.time.step <= 0.0) log << " (auto, safety " << c.time.safety << ")";
+  log << "\n";
+  if (!warning.empty()) log << "agglo: warning: " << warning << "\n";
+
+  Simulation sim(std::move(setup.particles), std::move(setup.bonds), std::move(setup.walls), c.material,
+                 setup.options);
+  const double dt = sim.time_step();
+  const auto steps = static_cast<std::uint64_t>(std::ceil(c.impact.duration / dt - 1e-9));
+  const auto series_every = c.output.series_interval > 0.0
+                                ? std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(c.output.series_interval / dt)))
+                                : 1;
+  const auto frame_every =
+      std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(c.output.frame_interval / dt)));
+
+  SeriesWriter series((fs::path(out_dir) / "series.h5").string(),
+                      {"time", "wall_force", "bonds_broken", "damage_ratio"});
+  series.set_attribute("time", "units", "s");
+  series.set_attribute("wall_force", "units", "N");
+  series.set_attribute("wall_force", "description", "normal force of the particles on the wall z = 0, compressive positive");
+  series.set_attribute("bonds_broken", "units", "1");
+  series.set_attribute("damage_ratio", "units", "1");
+  const bool has_wall = !sim.walls().empty();
+  auto sample = [&] {
+    const double row[4] = {sim.time(), has_wall ? sim.wall_force(0) : 0.0, static_cast<double>(sim.bonds_broken()),
+                           sim.damage_ratio()};
+    series.append(row);
+  };
+
+  RunSummary r;
+  sample();
+  std::size_t frame = 0;
+  for (auto* sink : sinks) sink->on_frame(sim, frame);
+  ++frame;
+  const auto loop_start = std::chrono::steady_clock::now();
+  const std::uint64_t progress_every = std::max<std::uint64_t>(1, steps / 200);
+  for (std::uint64_t s = 1; s <= steps; ++s) {
+    sim.step();
+    // the peak is taken every step, whatever the sampling interval
+    if (has_wall) r.max_wall_force = std::max(r.max_wall_force, sim.wall_force(0));
+    if (s % series_every == 0 || s == steps) sample();
+    if (!sinks.empty() && (s % frame_every == 0 || s == steps)) {
+      for (auto* sink : sinks) sink->on_frame(sim, frame);
+      ++frame;
+    }
+    if (progress && s % progress_every == 0) progress(static_cast<double>(s) / static_cast<double>(steps), sim);
+  }
+  r.loop_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
+  series.flush();
+  for (auto* sink : sinks) sink->finish(sim);
+
+  const Bonds& b = sim.bonds();
+  r.particles = sim.particles().size();
+  r.bonds_initial = b.initial_count;
+  r.bonds_broken = sim.bonds_broken();
+  r.bonds_broken_tensile = b.broken_count(BondStatus::broken_tensile);
+  r.bonds_broken_shear = b.broken_count(BondStatus::broken_shear);
+  r.damage_ratio = sim.damage_ratio();
+  r.steps = sim.step_count();
+  r.time_step = dt;
+  r.critical_time_step = sim.critical_step().critical;
+  r.simulated_time = sim.time();
+  r.timers = sim.timers();
+  return r;
+}
+
+}  // namespace agglo

@@ -1,0 +1,82 @@
+#include "agglo/material.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "agglo/types.hpp"
+
+namespace agglo {
+
+std::string to_string(ContactModel m) {
+  return m == ContactModel::linear ? "linear" : "hertz_mindlin";
+}
+
+namespace {
+enum class Range { positive, non_negative, unit_interval, unit_open_closed };
+
+void require(const char* name, double value, Range range) {
+  bool ok = std::isfinite(value);
+  const char* expected = "";
+  switch (range) {
+    case Range::positive:
+      ok = ok && value > 0.0;
+      expected = "> 0";
+      break;
+    case Range::non_negative:
+      ok = ok && value >= 0.0;
+      expected = ">= 0";
+      break;
+    case Range::unit_interval:
+      ok = ok && value >= 0.0 && value < 1.0;
+      expected = "in [0, 1)";
+      break;
+    case Range::unit_open_closed:
+      ok = ok && value > 0.0 && value <= 1.0;
+      expected = "in (0, 1]";
+      break;
+  }
+  if (!ok) {
+    std::ostringstream s;
+    s.precision(17);
+    s << "material: " << name << " = " << value << " is not physical (must be " << expected
+      << ")";
+    throw InputError(s.str());
+  }
+}
+}  // namespace
+
+void validate(const Material& m) {
+  require("density", m.density, Range::positive);
+  const auto& c = m.contact;
+  require("contact.effective_modulus", c.effective_modulus, Range::positive);
+  require("contact.stiffness_ratio", c.stiffness_ratio, Range::positive);
+  require("contact.youngs_modulus", c.youngs_modulus, Range::positive);
+  if (!(std::isfinite(c.poisson_ratio) && c.poisson_ratio > -1.0 && c.poisson_ratio < 0.5)) {
+    std::ostringstream s;
+    s << "material: contact.poisson_ratio = " << c.poisson_ratio
+      << " is not physical (must be in (-1, 0.5))";
+    throw InputError(s.str());
+  }
+  require("contact.restitution", c.restitution, Range::unit_open_closed);
+  require("contact.friction", c.friction, Range::non_negative);
+  const auto& b = m.bond;
+  require("bond.effective_modulus", b.effective_modulus, Range::positive);
+  require("bond.stiffness_ratio", b.stiffness_ratio, Range::positive);
+  require("bond.radius_multiplier", b.radius_multiplier, Range::positive);
+  require("bond.tensile_strength", b.tensile_strength, Range::non_negative);
+  require("bond.tensile_strength_std", b.tensile_strength_std, Range::non_negative);
+  require("bond.cohesion", b.cohesion, Range::non_negative);
+  require("bond.cohesion_std", b.cohesion_std, Range::non_negative);
+  if (!(std::isfinite(b.friction_angle) && b.friction_angle >= 0.0 && b.friction_angle < 90.0)) {
+    std::ostringstream s;
+    s << "material: bond.friction_angle = " << b.friction_angle
+      << " is not physical (must be in [0, 90) degrees)";
+    throw InputError(s.str());
+  }
+  require("bond.moment_factor", b.moment_factor, Range::non_negative);
+  require("bond.installation_gap", b.installation_gap, Range::non_negative);
+  require("damping.viscous_ratio", m.damping.viscous_ratio, Range::non_negative);
+  require("damping.local", m.damping.local, Range::unit_interval);
+}
+
+}  // namespace agglo

@@ -1,0 +1,579 @@
+#include "agglo/simulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "agglo/contact_plane.hpp"
+
+namespace agglo {
+
+namespace {
+
+constexpr std::size_t wall_block = 1024;  // particles per fixed block of the wall-force sum
+
+std::variant<LinearContactLaw, HertzMindlinContactLaw> make_contact_law(const Material& m) {
+  if (m.contact.model == ContactModel::hertz_mindlin) return HertzMindlinContactLaw(m);
+  return LinearContactLaw(m);
+}
+
+ContactPoint pair_geometry(double ra, double rb, double ma, double mb) {
+  ContactPoint c{};
+  c.radius_min = std::min(ra, rb);
+  c.radius_sum = ra + rb;
+  c.radius_eff = ra * rb / (ra + rb);
+  c.mass_eff = ma * mb / (ma + mb);
+  return c;
+}
+
+ContactPoint wall_geometry(double r, double m) {
+  ContactPoint c{};
+  c.radius_min = r;
+  c.radius_sum = r;
+  c.radius_eff = r;
+  c.mass_eff = m;
+  return c;
+}
+
+}  // namespace
+
+TimeStepEstimate Simulation::estimate_critical_step(const Particles& p, const Bonds& bonds,
+                                                    const std::vector<Wall>& walls,
+                                                    const Material& material,
+                                                    double impact_speed) {
+  const std::size_t n = p.size();
+  std::vector<double> k_translation(n, 0.0), k_rotation(n, 0.0);
+  const ParallelBondLaw bond_law(material.bond);
+  for (std::size_t k = 0; k < bonds.size(); ++k) {
+    if (bonds.status[k] != BondStatus::intact) continue;
+    const Index a = bonds.a[k], b = bonds.b[k];
+    const BondSection s = bond_law.section(p.radius[a], p.radius[b]);
+    for (Index i : {a, b}) {
+      k_translation[i] += s.kn_area;
+      // bending and twist springs, plus the shear spring acting at the arm R_i
+      k_rotation[i] += s.kn_inertia + s.ks_polar + s.ks_area * p.radius[i] * p.radius[i];
+    }
+  }
+  double speed = impact_speed;
+  for (const auto& v : p.velocity) speed = std::max(speed, v.norm());
+  for (const auto& w : walls) speed = std::max(speed, w.velocity.norm());
+
+  // Contacts: every pair that touches or nearly touches now (gap below 10 % of the smaller
+  // radius) may be loaded during the run; a rigid wall may touch every particle.
+  const auto law = make_contact_law(material);
+  NeighbourList near(0.0);
+  double mean_radius = 0.0;
+  for (double r : p.radius) mean_radius += r;
+  if (n > 0) mean_radius /= static_cast<double>(n);
+  near.set_skin(0.1 * mean_radius);
+  near.build(p);
+  std::visit(
+      [&](const auto& contact) {
+        for (std::size_t i = 0; i < n; ++i) {
+          for (Index q = near.start[i]; q < near.start[i + 1]; ++q) {
+            const Index j = near.partner[q];
+            ContactPoint c = pair_geometry(p.radius[i], p.radius[j], p.mass[i], p.mass[j]);
+            c.overlap = std::max(0.0, c.radius_sum - (p.position[j] - p.position[i]).norm());
+            const double kn = contact.normal_stiffness_bound(c, false, speed);
+            const double ks = contact.shear_stiffness_bound(c, false, speed);
+            for (Index m : {static_cast<Index>(i), j}) {
+              k_translation[m] += kn;
+              k_rotation[m] += ks * p.radius[m] * p.radius[m];
+            }
+          }
+          if (!walls.empty()) {
+            ContactPoint c = wall_geometry(p.radius[i], p.mass[i]);
+            c.overlap = 0.0;
+            k_translation[i] += contact.normal_stiffness_bound(c, true, speed);
+            k_rotation[i] += contact.shear_stiffness_bound(c, true, speed) * p.radius[i] * p.radius[i];
+          }
+        }
+      },
+      law);
+
+  TimeStepEstimate est;
+  est.critical = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (k_translation[i] > 0.0) {
+      const double t = std::sqrt(p.mass[i] / k_translation[i]);
+      if (t < est.critical) est = {t, static_cast<Index>(i), false};
+    }
+    if (k_rotation[i] > 0.0) {
+      const double t = std::sqrt(p.inertia[i] / k_rotation[i]);
+      if (t < est.critical) est = {t, static_cast<Index>(i), true};
+    }
+  }
+  return est;
+}
+
+double resolve_time_step(double requested, double safety, const TimeStepEstimate& est,
+                         std::string* warning) {
+  if (!std::isfinite(est.critical)) {
+    if (requested > 0.0) return requested;
+    throw InputError(
+        "time step: no stiffness to estimate the critical step from (no bonds, contacts or "
+        "walls that can load a particle); give [time] step in seconds");
+  }
+  if (requested <= 0.0) return safety * est.critical;
+  if (requested > 2.0 * est.critical) {
+    std::ostringstream s;
+    s.precision(4);
+    s << "time step: [time] step = " << requested
+      << " s is beyond the stability limit 2 * critical = " << 2.0 * est.critical << " s";
+    throw InputError(s.str());
+  }
+  if (requested > safety * est.critical && warning) {
+    std::ostringstream s;
+    s.precision(4);
+    s << "time step " << requested << " s is above the recommended " << safety << " * "
+      << est.critical << " = " << safety * est.critical << " s";
+    *warning = s.str();
+  }
+  return requested;
+}
+
+Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls,
+                       const Material& material, const SimulationOptions& options)
+    : p_(std::move(particles)),
+      bonds_(std::move(bonds)),
+      walls_(std::move(walls)),
+      material_(material),
+      contact_law_(make_contact_law(material)),
+      bond_law_(material.bond) {
+  validate(material_);
+  const std::size_t n = p_.size();
+  if (bonds_.start.size() != n + 1) finalize_bonds(bonds_, n);
+  for (auto& w : walls_) {
+    const double len = w.normal.norm();
+    if (!(len > 0.0) || !std::isfinite(len))
+      throw InputError("wall: normal must be a non-zero finite vector");
+    w.normal /= len;
+  }
+  p_.force.resize(n, Vec3::Zero());
+  p_.torque.resize(n, Vec3::Zero());
+
+  critical_ = estimate_critical_step(p_, bonds_, walls_, material_, options.impact_speed);
+  dt_ = resolve_time_step(options.time_step, options.safety, critical_, nullptr);
+
+  double mean_radius = 0.0;
+  for (double r : p_.radius) mean_radius += r;
+  if (n > 0) mean_radius /= static_cast<double>(n);
+  neighbours_.set_skin(options.neighbour_skin > 0.0 ? options.neighbour_skin : 0.1 * mean_radius);
+
+  runaway_speed_ = options.runaway_speed;
+  if (runaway_speed_ <= 0.0) {
+    double v = 1.0;
+    for (const auto& x : p_.velocity) v = std::max(v, x.norm());
+    for (const auto& w : walls_) v = std::max(v, w.velocity.norm());
+    runaway_speed_ = 100.0 * v;
+  }
+
+  broken_ = bonds_.broken_count();
+  wall_shear_.assign(n * walls_.size(), Vec3::Zero());
+  wall_force_.assign(walls_.size(), Vec3::Zero());
+  wall_block_force_.assign(((n + wall_block - 1) / wall_block) * walls_.size(), Vec3::Zero());
+
+  neighbours_.build(p_);
+  // forces at t = 0 for the first half kick (no motion has happened, so no increments)
+  const double saved_dt = dt_;
+  dt_ = 0.0;
+  std::visit([&](const auto& law) { compute_contacts(law); }, contact_law_);
+  compute_bonds();
+  std::visit([&](const auto& law) { compute_walls(law); }, contact_law_);
+  dt_ = saved_dt;
+  // gather without kicking
+  const auto ni = static_cast<std::int64_t>(n);
+#pragma omp parallel for schedule(static)
+  for (std::int64_t ii = 0; ii < ni; ++ii) {
+    const auto i = static_cast<std::size_t>(ii);
+    Vec3 f = p_.force[i], t = p_.torque[i];
+    for (Index q = neighbours_.j_start[i]; q < neighbours_.j_start[i + 1]; ++q) {
+      const Index k = neighbours_.j_list[q];
+      if (neighbours_.in_contact[k]) {
+        f += neighbours_.slot_force_j[k];
+        t += neighbours_.slot_torque_j[k];
+      }
+    }
+    for (Index q = bonds_.b_start[i]; q < bonds_.b_start[i + 1]; ++q) {
+      const Index k = bonds_.b_list[q];
+      if (bonds_.status[k] == BondStatus::intact) {
+        f += bonds_.slot_force_b[k];
+        t += bonds_.slot_torque_b[k];
+      }
+    }
+    p_.force[i] = f;
+    p_.torque[i] = t;
+  }
+}
+
+double Simulation::damage_ratio() const {
+  return bonds_.initial_count > 0
+             ? static_cast<double>(broken_) / static_cast<double>(bonds_.initial_count)
+             : 0.0;
+}
+
+void Simulation::run(std::uint64_t steps) {
+  for (std::uint64_t s = 0; s < steps; ++s) step();
+}
+
+void Simulation::step() {
+  const std::size_t n = p_.size();
+  const auto ni = static_cast<std::int64_t>(n);
+  const double dt = dt_;
+  const double half_dt = 0.5 * dt;
+  auto& x = p_.position;
+  auto& v = p_.velocity;
+  auto& w = p_.angular_velocity;
+  const auto& m = p_.mass;
+  const auto& inertia = p_.inertia;
+
+  // Velocity Verlet (kick-drift-kick), the synchronised form of PFC's central difference: the
+  // first half kick completes v(t) -> v(t + dt/2); positions move with it.
+  double max_move2 = 0.0;
+  bool finite = true;
+  {
+    ScopedPhase timer(timers_, Phase::integration);
+    const auto& x0 = neighbours_.positions_at_build();
+#pragma omp parallel for schedule(static) reduction(max : max_move2) reduction(&& : finite)
+    for (std::int64_t ii = 0; ii < ni; ++ii) {
+      const auto i = static_cast<std::size_t>(ii);
+      v[i] += (half_dt / m[i]) * p_.force[i];
+      w[i] += (half_dt / inertia[i]) * p_.torque[i];
+      x[i] += dt * v[i];
+      const double d2 = (x[i] - x0[i]).squaredNorm();
+      max_move2 = std::max(max_move2, d2);
+      finite = finite && std::isfinite(d2) && std::isfinite(w[i].squaredNorm());
+    }
+  }
+  ++step_;
+  // a blow-up is caught within 64 steps (cheap) or at once when a value stops being finite
+  if (!finite || step_ % 64 == 0) check_runaway();
+
+  {
+    ScopedPhase timer(timers_, Phase::neighbours);
+    const double half_skin = 0.5 * neighbours_.skin();
+    if (max_move2 > half_skin * half_skin) neighbours_.build(p_);
+  }
+  {
+    ScopedPhase timer(timers_, Phase::contacts);
+    std::visit([&](const auto& law) { compute_contacts(law); }, contact_law_);
+  }
+  {
+    ScopedPhase timer(timers_, Phase::bonds);
+    compute_bonds();
+  }
+  {
+    ScopedPhase timer(timers_, Phase::walls);
+    std::visit([&](const auto& law) { compute_walls(law); }, contact_law_);
+  }
+  {
+    ScopedPhase timer(timers_, Phase::integration);
+    integrate();
+  }
+}
+
+template <class Law>
+void Simulation::compute_contacts(const Law& law) {
+  const std::size_t n = p_.size();
+  const auto ni = static_cast<std::int64_t>(n);
+  const double dt = dt_;
+  const auto& x = p_.position;
+  const auto& v = p_.velocity;
+  const auto& w = p_.angular_velocity;
+  const auto& r = p_.radius;
+  const auto& m = p_.mass;
+  auto& nl = neighbours_;
+#pragma omp parallel for schedule(static)
+  for (std::int64_t ii = 0; ii < ni; ++ii) {
+    const auto i = static_cast<std::size_t>(ii);
+    Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+    const Vec3 xi = x[i], vi = v[i], wi = w[i];
+    const double ri = r[i];
+    for (Index k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+      const Index j = nl.partner[k];
+      const Vec3 d = x[j] - xi;
+      const double dist2 = d.squaredNorm();
+      const double rsum = ri + r[j];
+      if (dist2 >= rsum * rsum) {
+        if (nl.in_contact[k]) {
+          nl.in_contact[k] = 0;
+          nl.shear[k].setZero();
+        }
+        continue;
+      }
+      const double dist = std::sqrt(dist2);
+      const Vec3 nrm = d / dist;
+      ContactPoint c = pair_geometry(ri, r[j], m[i], m[j]);
+      c.normal = nrm;
+      c.overlap = rsum - dist;
+      // arms to the contact point, taken in the middle of the overlap so that rigid-body
+      // motion produces no relative velocity
+      const double ca = ri - 0.5 * c.overlap, cb = r[j] - 0.5 * c.overlap;
+      const Vec3 vrel = (v[j] - cb * w[j].cross(nrm)) - (vi + ca * wi.cross(nrm));
+      c.normal_velocity = vrel.dot(nrm);
+      c.shear_velocity = vrel - c.normal_velocity * nrm;
+      rotate_with_contact_plane(nl.shear[k], nrm, 0.5 * (wi + w[j]).dot(nrm) * dt);
+      const Vec3 f = law.force(c, false, nl.shear[k], dt);
+      const Vec3 nf = nrm.cross(f);
+      fi += f;
+      ti += ca * nf;
+      nl.slot_force_j[k] = -f;
+      nl.slot_torque_j[k] = cb * nf;
+      nl.in_contact[k] = 1;
+    }
+    p_.force[i] = fi;
+    p_.torque[i] = ti;
+  }
+}
+
+void Simulation::compute_bonds() {
+  const std::size_t n = p_.size();
+  const auto ni = static_cast<std::int64_t>(n);
+  const double dt = dt_;
+  const double now = time();
+  const auto& x = p_.position;
+  const auto& v = p_.velocity;
+  const auto& w = p_.angular_velocity;
+  const auto& r = p_.radius;
+  auto& B = bonds_;
+  const ParallelBondLaw law = bond_law_;
+  std::size_t newly_broken = 0;
+#pragma omp parallel for schedule(static) reduction(+ : newly_broken)
+  for (std::int64_t ii = 0; ii < ni; ++ii) {
+    const auto a = static_cast<std::size_t>(ii);
+    if (B.start[a] == B.start[a + 1]) continue;
+    Vec3 fa = Vec3::Zero(), ta = Vec3::Zero();
+    const Vec3 xa = x[a], va = v[a], wa = w[a];
+    const double ra = r[a];
+    for (Index k = B.start[a]; k < B.start[a + 1]; ++k) {
+      if (B.status[k] != BondStatus::intact) continue;
+      const Index b = B.b[k];
+      const Vec3 d = x[b] - xa;
+      const double dist = d.norm();
+      const Vec3 nrm = d / dist;
+      const double gap = dist - ra - r[b];
+      // contact point in the middle of the gap: rigid-body motion gives no relative velocity
+      const double ca = ra + 0.5 * gap, cb = r[b] + 0.5 * gap;
+      const Vec3 vrel = (v[b] - cb * w[b].cross(nrm)) - (va + ca * wa.cross(nrm));
+      const Vec3 vs = vrel - vrel.dot(nrm) * nrm;
+      const Vec3 dtheta = (w[b] - wa) * dt;
+      const double dtheta_twist = dtheta.dot(nrm);
+      const Vec3 dtheta_bend = dtheta - dtheta_twist * nrm;
+      const BondSection s = law.section(ra, r[b]);
+
+      // P&C 2004 eqs. 8-11 in increments. The normal force uses the total stretch, which equals
+      // the sum of the normal increments (v_rel . n) dt exactly and keeps the spring conservative.
+      const double fn = s.kn_area * (dist - B.rest_length[k]);
+      const double spin = 0.5 * (wa + w[b]).dot(nrm) * dt;
+      Vec3& fs = B.shear_force[k];
+      Vec3& mb = B.bending_moment[k];
+      rotate_with_contact_plane(fs, nrm, spin);
+      rotate_with_contact_plane(mb, nrm, spin);
+      fs += (s.ks_area * dt) * vs;
+      mb += s.kn_inertia * dtheta_bend;
+      const double mt = B.twist_moment[k] + s.ks_polar * dtheta_twist;
+      B.twist_moment[k] = mt;
+      B.normal_force[k] = fn;
+
+      const BondStatus st = law.failure(s, fn, fs.norm(), mt, mb.norm(), B.tensile_strength[k],
+                                        B.cohesion[k]);
+      if (st != BondStatus::intact) {
+        B.status[k] = st;
+        B.break_time[k] = now;
+        B.normal_force[k] = 0.0;
+        fs.setZero();
+        mb.setZero();
+        B.twist_moment[k] = 0.0;
+        ++newly_broken;
+        continue;
+      }
+      const Vec3 f = fn * nrm + fs;
+      const Vec3 moment = mt * nrm + mb;
+      const Vec3 nf = nrm.cross(f);
+      fa += f;
+      ta += ca * nf + moment;
+      B.slot_force_b[k] = -f;
+      B.slot_torque_b[k] = cb * nf - moment;
+    }
+    p_.force[a] += fa;
+    p_.torque[a] += ta;
+  }
+  broken_ += newly_broken;
+}
+
+template <class Law>
+void Simulation::compute_walls(const Law& law) {
+  const std::size_t nw = walls_.size();
+  if (nw == 0) return;
+  const std::size_t n = p_.size();
+  const double dt = dt_;
+  const double now = time();
+  const auto blocks = static_cast<std::int64_t>((n + wall_block - 1) / wall_block);
+#pragma omp parallel for schedule(static)
+  for (std::int64_t bb = 0; bb < blocks; ++bb) {
+    const auto blk = static_cast<std::size_t>(bb);
+    for (std::size_t wi = 0; wi < nw; ++wi) wall_block_force_[blk * nw + wi].setZero();
+    const std::size_t end = std::min(n, (blk + 1) * wall_block);
+    for (std::size_t i = blk * wall_block; i < end; ++i) {
+      for (std::size_t wi = 0; wi < nw; ++wi) {
+        const Wall& wall = walls_[wi];
+        Vec3& shear = wall_shear_[i * nw + wi];
+        const double h = (p_.position[i] - wall.point_at(now)).dot(wall.normal);
+        const double overlap = p_.radius[i] - h;
+        if (overlap <= 0.0) {
+          shear.setZero();
+          continue;
+        }
+        ContactPoint c = wall_geometry(p_.radius[i], p_.mass[i]);
+        c.normal = -wall.normal;  // from the particle towards the wall
+        c.overlap = overlap;
+        const double arm = h;     // the contact point lies on the plane
+        const Vec3 vrel = wall.velocity - (p_.velocity[i] + arm * p_.angular_velocity[i].cross(c.normal));
+        c.normal_velocity = vrel.dot(c.normal);
+        c.shear_velocity = vrel - c.normal_velocity * c.normal;
+        rotate_with_contact_plane(shear, c.normal, p_.angular_velocity[i].dot(c.normal) * dt);
+        const Vec3 f = law.force(c, true, shear, dt);
+        p_.force[i] += f;
+        p_.torque[i] += arm * c.normal.cross(f);
+        wall_block_force_[blk * nw + wi] -= f;  // the particle pushes the wall the other way
+      }
+    }
+  }
+  for (std::size_t wi = 0; wi < nw; ++wi) {
+    Vec3 total = Vec3::Zero();
+    for (std::int64_t bb = 0; bb < blocks; ++bb) total += wall_block_force_[static_cast<std::size_t>(bb) * nw + wi];
+    wall_force_[wi] = total;
+  }
+}
+
+void Simulation::integrate() {
+  const std::size_t n = p_.size();
+  const auto ni = static_cast<std::int64_t>(n);
+  const double half_dt = 0.5 * dt_;
+  const double alpha = material_.damping.local;
+  auto& nl = neighbours_;
+  auto& B = bonds_;
+#pragma omp parallel for schedule(static)
+  for (std::int64_t ii = 0; ii < ni; ++ii) {
+    const auto i = static_cast<std::size_t>(ii);
+    Vec3 f = p_.force[i], t = p_.torque[i];
+    for (Index q = nl.j_start[i]; q < nl.j_start[i + 1]; ++q) {
+      const Index k = nl.j_list[q];
+      if (nl.in_contact[k]) {
+        f += nl.slot_force_j[k];
+        t += nl.slot_torque_j[k];
+      }
+    }
+    for (Index q = B.b_start[i]; q < B.b_start[i + 1]; ++q) {
+      const Index k = B.b_list[q];
+      if (B.status[k] == BondStatus::intact) {
+        f += B.slot_force_b[k];
+        t += B.slot_torque_b[k];
+      }
+    }
+    if (alpha > 0.0) {
+      // PFC local damping: each component reduced by alpha |F_i| sign(v_i), with the
+      // mid-step velocity (Potyondy & Cundall 2004, eq. 3)
+      const Vec3& vi = p_.velocity[i];
+      const Vec3& wi = p_.angular_velocity[i];
+      for (int c = 0; c < 3; ++c) {
+        if (vi[c] != 0.0) f[c] -= alpha * std::abs(f[c]) * (vi[c] > 0.0 ? 1.0 : -1.0);
+        if (wi[c] != 0.0) t[c] -= alpha * std::abs(t[c]) * (wi[c] > 0.0 ? 1.0 : -1.0);
+      }
+    }
+    p_.force[i] = f;
+    p_.torque[i] = t;
+    p_.velocity[i] += (half_dt / p_.mass[i]) * f;
+    p_.angular_velocity[i] += (half_dt / p_.inertia[i]) * t;
+  }
+}
+
+void Simulation::check_runaway() {
+  const std::size_t n = p_.size();
+  const double limit2 = runaway_speed_ * runaway_speed_;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double v2 = p_.velocity[i].squaredNorm();
+    const double w2 = p_.angular_velocity[i].squaredNorm() * p_.radius[i] * p_.radius[i];
+    if (!std::isfinite(v2) || !std::isfinite(w2) || !std::isfinite(p_.position[i].squaredNorm()) ||
+        v2 > limit2 || w2 > limit2) {
+      std::ostringstream s;
+      s.precision(4);
+      s << "simulation blew up at step " << step_ << " (t = " << time() << " s): particle " << i
+        << " has speed " << std::sqrt(v2) << " m/s and surface spin speed " << std::sqrt(w2)
+        << " m/s (runaway limit " << runaway_speed_
+        << " m/s); reduce [time] step or check the stiffnesses";
+      throw SimulationError(s.str());
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(p_.force[i].squaredNorm()) || !std::isfinite(p_.torque[i].squaredNorm())) {
+      std::ostringstream s;
+      s << "simulation blew up at step " << step_ << ": particle " << i
+        << " has a non-finite force or torque";
+      throw SimulationError(s.str());
+    }
+  }
+}
+
+Energy Simulation::energy() const {
+  Energy e;
+  const std::size_t n = p_.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    e.kinetic_translational += 0.5 * p_.mass[i] * p_.velocity[i].squaredNorm();
+    e.kinetic_rotational += 0.5 * p_.inertia[i] * p_.angular_velocity[i].squaredNorm();
+  }
+  for (std::size_t k = 0; k < bonds_.size(); ++k) {
+    if (bonds_.status[k] != BondStatus::intact) continue;
+    const BondSection s = bond_law_.section(p_.radius[bonds_.a[k]], p_.radius[bonds_.b[k]]);
+    const double fn = bonds_.normal_force[k];
+    const double mt = bonds_.twist_moment[k];
+    e.bond_strain += 0.5 * fn * fn / s.kn_area + 0.5 * bonds_.shear_force[k].squaredNorm() / s.ks_area +
+                     0.5 * mt * mt / s.ks_polar + 0.5 * bonds_.bending_moment[k].squaredNorm() / s.kn_inertia;
+  }
+  e.contact_strain = std::visit([&](const auto& law) { return contact_energy(law); }, contact_law_);
+  return e;
+}
+
+template <class Law>
+double Simulation::contact_energy(const Law& law) const {
+  double total = 0.0;
+  const std::size_t n = p_.size();
+  const auto& nl = neighbours_;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (Index k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+      if (!nl.in_contact[k]) continue;
+      const Index j = nl.partner[k];
+      ContactPoint c = pair_geometry(p_.radius[i], p_.radius[j], p_.mass[i], p_.mass[j]);
+      c.overlap = c.radius_sum - (p_.position[j] - p_.position[i]).norm();
+      if (c.overlap <= 0.0) continue;
+      const ContactEnergy ce = law.energy(c, false, nl.shear[k]);
+      total += ce.normal + ce.shear;
+    }
+    for (std::size_t wi = 0; wi < walls_.size(); ++wi) {
+      const Wall& wall = walls_[wi];
+      const double overlap = p_.radius[i] - (p_.position[i] - wall.point_at(time())).dot(wall.normal);
+      if (overlap <= 0.0) continue;
+      ContactPoint c = wall_geometry(p_.radius[i], p_.mass[i]);
+      c.overlap = overlap;
+      const ContactEnergy ce = law.energy(c, true, wall_shear_[i * walls_.size() + wi]);
+      total += ce.normal + ce.shear;
+    }
+  }
+  return total;
+}
+
+Vec3 Simulation::linear_momentum() const {
+  Vec3 total = Vec3::Zero();
+  for (std::size_t i = 0; i < p_.size(); ++i) total += p_.mass[i] * p_.velocity[i];
+  return total;
+}
+
+Vec3 Simulation::angular_momentum() const {
+  Vec3 total = Vec3::Zero();
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    total += p_.mass[i] * p_.position[i].cross(p_.velocity[i]) + p_.inertia[i] * p_.angular_velocity[i];
+  return total;
+}
+
+}  // namespace agglo

@@ -1,0 +1,3 @@
+#include <gtest/gtest.h>
+#include "agglo/simulation.hpp"
+TEST(Build, Links) { SUCCEED(); }
