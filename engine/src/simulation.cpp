@@ -184,7 +184,7 @@ Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls
   dt_ = saved_dt;
   // gather without kicking
   const auto ni = static_cast<std::int64_t>(n);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (ni > parallel_threshold)
   for (std::int64_t ii = 0; ii < ni; ++ii) {
     const auto i = static_cast<std::size_t>(ii);
     Vec3 f = p_.force[i], t = p_.torque[i];
@@ -235,7 +235,7 @@ void Simulation::step() {
   {
     ScopedPhase timer(timers_, Phase::integration);
     const auto& x0 = neighbours_.positions_at_build();
-#pragma omp parallel for schedule(static) reduction(max : max_move2) reduction(&& : finite)
+#pragma omp parallel for schedule(static) if (ni > parallel_threshold) reduction(max : max_move2) reduction(&& : finite)
     for (std::int64_t ii = 0; ii < ni; ++ii) {
       const auto i = static_cast<std::size_t>(ii);
       v[i] += (half_dt / m[i]) * p_.force[i];
@@ -266,11 +266,27 @@ void Simulation::step() {
   {
     ScopedPhase timer(timers_, Phase::walls);
     std::visit([&](const auto& law) { compute_walls(law); }, contact_law_);
+    apply_loads();
   }
   {
     ScopedPhase timer(timers_, Phase::integration);
     integrate();
   }
+}
+
+void Simulation::add_load(Index particle, const Vec3& force) {
+  if (particle >= p_.size()) throw InputError("load on particle " + std::to_string(particle) + ": no such particle");
+  loads_.emplace_back(particle, force);
+  p_.force[particle] += force;  // the current force feeds the next half kick
+}
+
+void Simulation::set_gravity(const Vec3& g) {
+  for (std::size_t i = 0; i < p_.size(); ++i) p_.force[i] += p_.mass[i] * (g - gravity_);
+  gravity_ = g;
+}
+
+void Simulation::apply_loads() {
+  for (const auto& [i, f] : loads_) p_.force[i] += f;
 }
 
 template <class Law>
@@ -284,7 +300,7 @@ void Simulation::compute_contacts(const Law& law) {
   const auto& r = p_.radius;
   const auto& m = p_.mass;
   auto& nl = neighbours_;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (ni > parallel_threshold)
   for (std::int64_t ii = 0; ii < ni; ++ii) {
     const auto i = static_cast<std::size_t>(ii);
     Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
@@ -339,7 +355,7 @@ void Simulation::compute_bonds() {
   auto& B = bonds_;
   const ParallelBondLaw law = bond_law_;
   std::size_t newly_broken = 0;
-#pragma omp parallel for schedule(static) reduction(+ : newly_broken)
+#pragma omp parallel for schedule(static) if (ni > parallel_threshold) reduction(+ : newly_broken)
   for (std::int64_t ii = 0; ii < ni; ++ii) {
     const auto a = static_cast<std::size_t>(ii);
     if (B.start[a] == B.start[a + 1]) continue;
@@ -410,7 +426,7 @@ void Simulation::compute_walls(const Law& law) {
   const double dt = dt_;
   const double now = time();
   const auto blocks = static_cast<std::int64_t>((n + wall_block - 1) / wall_block);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (static_cast<std::int64_t>(n) > parallel_threshold)
   for (std::int64_t bb = 0; bb < blocks; ++bb) {
     const auto blk = static_cast<std::size_t>(bb);
     for (std::size_t wi = 0; wi < nw; ++wi) wall_block_force_[blk * nw + wi].setZero();
@@ -452,9 +468,10 @@ void Simulation::integrate() {
   const auto ni = static_cast<std::int64_t>(n);
   const double half_dt = 0.5 * dt_;
   const double alpha = material_.damping.local;
+  const Vec3 gravity = gravity_;
   auto& nl = neighbours_;
   auto& B = bonds_;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (ni > parallel_threshold)
   for (std::int64_t ii = 0; ii < ni; ++ii) {
     const auto i = static_cast<std::size_t>(ii);
     Vec3 f = p_.force[i], t = p_.torque[i];
@@ -472,6 +489,7 @@ void Simulation::integrate() {
         t += B.slot_torque_b[k];
       }
     }
+    f += p_.mass[i] * gravity;
     if (alpha > 0.0) {
       // PFC local damping: each component reduced by alpha |F_i| sign(v_i), with the
       // mid-step velocity (Potyondy & Cundall 2004, eq. 3)

@@ -78,6 +78,11 @@ class Simulation {
   [[nodiscard]] Vec3 linear_momentum() const;
   [[nodiscard]] Vec3 angular_momentum() const;  // about the origin, spin included
 
+  // A constant external force on one particle (a load in a test, a point force of a user).
+  void add_load(Index particle, const Vec3& force);
+  // A uniform body acceleration (gravity), m/s^2.
+  void set_gravity(const Vec3& g);
+
   [[nodiscard]] const PhaseTimers& timers() const { return timers_; }
   void reset_timers() { timers_.reset(); }
 
@@ -92,6 +97,7 @@ class Simulation {
   template <class Law> double contact_energy(const Law& law) const;
   void compute_bonds();
   void integrate();
+  void apply_loads();
   void check_runaway();
 
   Particles p_;
@@ -111,7 +117,8 @@ class Simulation {
   std::vector<Vec3> wall_shear_;          // N, history per (particle, wall)
   std::vector<Vec3> wall_force_;          // N, per wall, last step
   std::vector<Vec3> wall_block_force_;    // per (block, wall) partial sums, fixed order
-  std::vector<double> v_half_prev_scratch_;
+  std::vector<std::pair<Index, Vec3>> loads_;
+  Vec3 gravity_ = Vec3::Zero();
   PhaseTimers timers_;
 };
 

@@ -24,6 +24,10 @@ class SimulationError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Loops over fewer items than this run on one thread: below it, starting a parallel region
+// costs more than the work (a two-particle test would spend its time in OpenMP).
+inline constexpr std::int64_t parallel_threshold = 2048;
+
 inline constexpr double pi = 3.14159265358979323846;
 
 }  // namespace agglo

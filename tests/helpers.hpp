@@ -1,0 +1,116 @@
+#pragma once
+// Small builders shared by the tests.
+#include <cmath>
+
+#include "agglo/simulation.hpp"
+
+namespace agglo::test {
+
+inline Material elastic_linear(double modulus = 1e9, double density = 2500.0) {
+  Material m;
+  m.density = density;
+  m.contact.model = ContactModel::linear;
+  m.contact.effective_modulus = modulus;
+  m.contact.stiffness_ratio = 2.0;
+  m.contact.friction = 0.5;
+  m.bond.effective_modulus = modulus;
+  m.bond.stiffness_ratio = 2.0;
+  m.bond.tensile_strength = 1e15;  // unbreakable unless a test says otherwise
+  m.bond.cohesion = 1e15;
+  m.bond.installation_gap = 1e-6;
+  m.damping = {};
+  return m;
+}
+
+inline Material hertz(double e, double nu, double density) {
+  Material m = elastic_linear();
+  m.density = density;
+  m.contact.model = ContactModel::hertz_mindlin;
+  m.contact.youngs_modulus = e;
+  m.contact.poisson_ratio = nu;
+  m.contact.restitution = 1.0;
+  return m;
+}
+
+inline std::vector<Wall> floor_wall() { return {Wall{Vec3::Zero(), Vec3::UnitZ(), Vec3::Zero()}}; }
+
+// Contact duration and peak force of a sphere dropped on the floor at `speed`.
+struct ImpactRecord {
+  double peak_force = 0.0;
+  double contact_time = 0.0;
+  double rebound_speed = 0.0;
+};
+
+inline ImpactRecord drop_on_wall(const Material& m, double radius, double speed, double dt) {
+  Particles p;
+  p.add({0, 0, radius + 1e-9}, radius, m.density, {0, 0, -speed});
+  SimulationOptions o;
+  o.time_step = dt;
+  o.impact_speed = speed;
+  Simulation sim(std::move(p), Bonds{}, floor_wall(), m, o);
+  ImpactRecord r;
+  std::uint64_t in_contact_steps = 0;
+  bool touched = false;
+  for (int s = 0; s < 10'000'000; ++s) {
+    sim.step();
+    const double f = sim.wall_force(0);
+    if (f > 0.0) {
+      touched = true;
+      ++in_contact_steps;
+      r.peak_force = std::max(r.peak_force, f);
+    } else if (touched) {
+      break;
+    }
+  }
+  r.contact_time = static_cast<double>(in_contact_steps) * dt;
+  r.rebound_speed = sim.particles().velocity[0].z();
+  return r;
+}
+
+}  // namespace agglo::test
+
+#include "agglo/strength.hpp"
+
+namespace agglo::test {
+
+// Pseudo-random in [-1, 1) from a key (no global state).
+inline double signed_unit(std::uint64_t key) { return 2.0 * uniform_open01(key) - 1.0; }
+
+// Simple cubic block of nx*ny*nz spheres with centre spacing 2R(1 + gap_fraction).
+inline Particles cubic_block(int nx, int ny, int nz, double radius, double gap_fraction, double density) {
+  Particles p;
+  const double a = 2.0 * radius * (1.0 + gap_fraction);
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) p.add({a * i, a * j, a * k}, radius, density);
+  return p;
+}
+
+// FCC lattice (nearest-neighbour distance 2R, one site at the origin) carved to a ball of
+// centre radius `ball` (the shape of the peer benchmark).
+inline Particles fcc_ball(double radius, double ball, double density) {
+  Particles p;
+  const double a = 2.0 * std::sqrt(2.0) * radius;
+  const int n = static_cast<int>(std::ceil(ball / a)) + 1;
+  const Vec3 basis[4] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  for (int k = -n; k <= n; ++k)
+    for (int j = -n; j <= n; ++j)
+      for (int i = -n; i <= n; ++i)
+        for (const Vec3& b : basis) {
+          const Vec3 x = a * (Vec3(i, j, k) + b);
+          if (x.norm() <= ball) p.add(x, radius, density);
+        }
+  return p;
+}
+
+// Random velocities and spins of magnitude about `speed` (and speed / R).
+inline void shake(Particles& p, double speed, std::uint64_t seed) {
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    for (int c = 0; c < 3; ++c) {
+      p.velocity[i][c] = speed * signed_unit(seed + 6 * i + c);
+      p.angular_velocity[i][c] = speed / p.radius[i] * signed_unit(seed + 6 * i + 3 + c);
+    }
+  }
+}
+
+}  // namespace agglo::test

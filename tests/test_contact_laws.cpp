@@ -1,0 +1,138 @@
+// Contact laws against their analytic solutions.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "helpers.hpp"
+
+using namespace agglo;
+using namespace agglo::test;
+
+namespace {
+
+struct HertzAnalytic {
+  double delta_max, force_max, contact_time;
+};
+
+// Hertz impact of an elastic sphere on a rigid wall (Johnson 1985, sec. 11.4), computed here
+// independently of the engine: E* = E/(1 - nu^2), R* = R, m* = m.
+HertzAnalytic hertz_analytic(double e, double nu, double rho, double radius, double v) {
+  const double e_star = e / (1.0 - nu * nu);
+  const double m = 4.0 / 3.0 * M_PI * rho * radius * radius * radius;
+  const double delta = std::pow(15.0 * m * v * v / (16.0 * e_star * std::sqrt(radius)), 0.4);
+  const double f = 4.0 / 3.0 * e_star * std::sqrt(radius) * std::pow(delta, 1.5);
+  // t_c = 2 * integral_0^1 dx / sqrt(1 - x^{5/2}) * delta / v = 2.9432 delta / v
+  return {delta, f, 2.9432 * delta / v};
+}
+
+}  // namespace
+
+TEST(LinearContact, ContactTimeIsHalfPeriodOfTheSpring) {
+  // Undamped normal impact on a wall: half a period of m x'' = -k x, t_c = pi sqrt(m/k),
+  // k = pi R E_c (A = pi R^2, L = R). Step = t_c / 2000, so the step count errs by < 0.1 %;
+  // tolerance 1 %.
+  Material m = elastic_linear(2e9, 1500.0);
+  const double radius = 1e-3;
+  const double mass = 4.0 / 3.0 * M_PI * 1500.0 * radius * radius * radius;
+  const double k = M_PI * radius * 2e9;
+  const double tc = M_PI * std::sqrt(mass / k);
+  const auto r = drop_on_wall(m, radius, 2.0, tc / 2000.0);
+  EXPECT_NEAR(r.contact_time, tc, 0.01 * tc);
+  // peak force of an undamped spring: v sqrt(m k)
+  EXPECT_NEAR(r.peak_force, 2.0 * std::sqrt(mass * k), 0.01 * 2.0 * std::sqrt(mass * k));
+  // elastic: it leaves at the speed it came
+  EXPECT_NEAR(r.rebound_speed, 2.0, 1e-3 * 2.0);
+}
+
+TEST(LinearContact, ViscousDampingGivesTheLinearOscillatorRestitution) {
+  // A linear spring-dashpot with ratio zeta restitutes e = exp(-zeta pi / sqrt(1 - zeta^2)) when
+  // the contact ends at zero force (the dashpot of this model is clipped at zero normal force,
+  // which ends the contact slightly earlier than the free oscillator: allow 3 %).
+  Material m = elastic_linear(2e9, 1500.0);
+  m.damping.viscous_ratio = 0.1;
+  const double radius = 1e-3;
+  const double mass = 4.0 / 3.0 * M_PI * 1500.0 * radius * radius * radius;
+  const double tc = M_PI * std::sqrt(mass / (M_PI * radius * 2e9));
+  const auto r = drop_on_wall(m, radius, 1.0, tc / 2000.0);
+  const double e = std::exp(-0.1 * M_PI / std::sqrt(1.0 - 0.01));
+  EXPECT_NEAR(r.rebound_speed, e, 0.03 * e);
+}
+
+struct HertzCase {
+  const char* name;
+  double e, nu, rho, radius, v;
+};
+
+class HertzImpact : public ::testing::TestWithParam<HertzCase> {};
+
+TEST_P(HertzImpact, PeakForceAndContactTimeWithinOnePercent) {
+  const HertzCase c = GetParam();
+  const HertzAnalytic a = hertz_analytic(c.e, c.nu, c.rho, c.radius, c.v);
+  // resolve the contact with ~2000 steps; the discrete peak and duration then err by << 1 %
+  const auto r = drop_on_wall(hertz(c.e, c.nu, c.rho), c.radius, c.v, a.contact_time / 2000.0);
+  EXPECT_NEAR(r.peak_force, a.force_max, 0.01 * a.force_max) << c.name;
+  EXPECT_NEAR(r.contact_time, a.contact_time, 0.01 * a.contact_time) << c.name;
+}
+
+INSTANTIATE_TEST_SUITE_P(Materials, HertzImpact,
+                         ::testing::Values(HertzCase{"glass_1ms", 63e9, 0.23, 2500.0, 5e-3, 1.0},
+                                           HertzCase{"glass_5ms", 63e9, 0.23, 2500.0, 5e-3, 5.0},
+                                           HertzCase{"steel_3ms", 210e9, 0.30, 7800.0, 2.5e-3, 3.0},
+                                           HertzCase{"coal_10ms", 2.3e9, 0.29, 1400.0, 0.5e-3, 10.0}),
+                         [](const auto& param_info) { return std::string(param_info.param.name); });
+
+TEST(HertzImpactExample, GlassSphereOfPhysicsMd) {
+  // PHYSICS.md: glass, d = 10 mm, E = 63 GPa, nu = 0.23, rho = 2500, v = 1 m/s ->
+  // F_max ~ 177 N, t_c ~ 27.2 us (3 significant figures given: allow 1 %).
+  const auto r = drop_on_wall(hertz(63e9, 0.23, 2500.0), 5e-3, 1.0, 27.2e-6 / 2000.0);
+  EXPECT_NEAR(r.peak_force, 177.0, 1.77);
+  EXPECT_NEAR(r.contact_time, 27.2e-6, 0.272e-6);
+}
+
+TEST(HertzImpactScaling, PeakForceGrowsAsVelocityToSixFifths) {
+  // F_max ∝ v^{6/5}: the exponent fitted from v = 0.5 and 4 m/s within 0.01 of 1.2
+  const Material m = hertz(63e9, 0.23, 2500.0);
+  const auto slow = hertz_analytic(63e9, 0.23, 2500.0, 5e-3, 0.5);
+  const auto fast = hertz_analytic(63e9, 0.23, 2500.0, 5e-3, 4.0);
+  const auto r1 = drop_on_wall(m, 5e-3, 0.5, slow.contact_time / 2000.0);
+  const auto r2 = drop_on_wall(m, 5e-3, 4.0, fast.contact_time / 2000.0);
+  const double exponent = std::log(r2.peak_force / r1.peak_force) / std::log(8.0);
+  EXPECT_NEAR(exponent, 1.2, 0.01);
+}
+
+TEST(HertzContact, TwoEqualSpheresUseHalfTheWallModulusAndReducedMass) {
+  // Two like spheres colliding head on at +-v/2 behave as one sphere of mass m/2 and radius R/2
+  // on a wall with E*/2: t_c = 2.9432 delta/v with delta from those values.
+  const double e = 63e9, nu = 0.23, rho = 2500.0, radius = 5e-3, v = 2.0;
+  const double e_star = e / (2.0 * (1.0 - nu * nu));
+  const double m = 4.0 / 3.0 * M_PI * rho * radius * radius * radius;
+  const double m_eff = 0.5 * m, r_eff = 0.5 * radius;
+  const double delta = std::pow(15.0 * m_eff * v * v / (16.0 * e_star * std::sqrt(r_eff)), 0.4);
+  const double tc = 2.9432 * delta / v;
+  const double fmax = 4.0 / 3.0 * e_star * std::sqrt(r_eff) * std::pow(delta, 1.5);
+
+  Particles p;
+  p.add({0, 0, 0}, radius, rho, {0.5 * v, 0, 0});
+  p.add({2 * radius + 1e-9, 0, 0}, radius, rho, {-0.5 * v, 0, 0});
+  SimulationOptions o;
+  o.time_step = tc / 2000.0;
+  Simulation sim(std::move(p), Bonds{}, {}, hertz(e, nu, rho), o);
+  double peak = 0.0;
+  std::uint64_t steps = 0;
+  bool touched = false;
+  for (int s = 0; s < 100000; ++s) {
+    sim.step();
+    const double f = sim.particles().force[0].norm();
+    if (f > 0.0) {
+      touched = true;
+      ++steps;
+      peak = std::max(peak, f);
+    } else if (touched) {
+      break;
+    }
+  }
+  EXPECT_NEAR(static_cast<double>(steps) * o.time_step, tc, 0.01 * tc);
+  EXPECT_NEAR(peak, fmax, 0.01 * fmax);
+  // momentum to round-off
+  EXPECT_NEAR(sim.linear_momentum().norm(), 0.0, 1e-15 * m * v);
+}

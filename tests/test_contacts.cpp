@@ -1,3 +1,0 @@
-#include <gtest/gtest.h>
-#include "agglo/simulation.hpp"
-TEST(Build, Links) { SUCCEED(); }
