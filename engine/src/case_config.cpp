@@ -9,6 +9,7 @@
 
 #include <toml++/toml.h>
 
+#include "agglo/json.hpp"
 #include "agglo/types.hpp"
 
 namespace agglo {
@@ -85,7 +86,7 @@ class Reader {
     if (!n) return;
     if (n->is_string()) {
       if (n->value<std::string>().value() != "auto")
-        throw InputError(where(file_, *n, key) + " must be \"auto\" or a number of seconds");
+        throw InputError(where(file_, *n, key) + " must be \"auto\" or a positive number");
       out = 0.0;
       return;
     }
@@ -224,9 +225,7 @@ void apply_override(toml::table& root, const std::string& key, const std::string
 }
 
 std::string fmt(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  std::string s(buf);
+  std::string s = format_double(v);
   // keep TOML floats floats
   if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
   return s;
@@ -294,6 +293,7 @@ CaseConfig read_case_config(const std::string& path,
 
   r.auto_or_number("time.step", c.time.step);
   r.number("time.safety", c.time.safety, Range::positive);
+  r.auto_or_number("time.runaway_speed", c.time.runaway_speed);
   if (c.time.safety > 1.0) {
     std::ostringstream m;
     m << path << ": [time] safety = " << c.time.safety << " is above 1 (the critical step itself)";
@@ -365,6 +365,10 @@ std::string resolved_toml(const CaseConfig& c) {
   else
     s << "step = \"auto\"\n";
   s << "safety = " << fmt(c.time.safety) << "\n";
+  if (c.time.runaway_speed > 0.0)
+    s << "runaway_speed = " << fmt(c.time.runaway_speed) << "\n";
+  else
+    s << "runaway_speed = \"auto\"\n";
   const auto& o = c.output;
   s << "\n[output]\n"
     << "dir = " << quoted(fs::absolute(o.dir).lexically_normal().string()) << "\n"

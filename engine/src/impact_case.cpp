@@ -37,6 +37,7 @@ ImpactSetup prepare_impact(const CaseConfig& c) {
   s.options.time_step = c.time.step;
   s.options.safety = c.time.safety;
   s.options.impact_speed = c.impact.velocity;
+  s.options.runaway_speed = c.time.runaway_speed;
   return s;
 }
 

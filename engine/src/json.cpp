@@ -1,5 +1,6 @@
 #include "agglo/json.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -30,13 +31,17 @@ std::string json_escape(const std::string& s) {
   return out + "\"";
 }
 
+std::string format_double(double v) {
+  char buf[40];
+  const auto res = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, res.ptr);
+}
+
 JsonObject& JsonObject::set(const std::string& key, double v) {
   if (!std::isfinite(v)) {
     items_.emplace_back(key, "null");
   } else {
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.17g", v);
-    items_.emplace_back(key, buf);
+    items_.emplace_back(key, format_double(v));
   }
   return *this;
 }

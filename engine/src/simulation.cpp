@@ -44,6 +44,7 @@ TimeStepEstimate Simulation::estimate_critical_step(const Particles& p, const Bo
                                                     double impact_speed) {
   const std::size_t n = p.size();
   std::vector<double> k_translation(n, 0.0), k_rotation(n, 0.0);
+  std::vector<int> contacts(n, 0);
   const ParallelBondLaw bond_law(material.bond);
   for (std::size_t k = 0; k < bonds.size(); ++k) {
     if (bonds.status[k] != BondStatus::intact) continue;
@@ -78,9 +79,20 @@ TimeStepEstimate Simulation::estimate_critical_step(const Particles& p, const Bo
             const double kn = contact.normal_stiffness_bound(c, false, speed);
             const double ks = contact.shear_stiffness_bound(c, false, speed);
             for (Index m : {static_cast<Index>(i), j}) {
+              ++contacts[m];
               k_translation[m] += kn;
               k_rotation[m] += ks * p.radius[m] * p.radius[m];
             }
+          }
+        }
+        for (std::size_t i = 0; i < n; ++i) {
+          if (contacts[i] == 0 && walls.empty()) {
+            // a lone particle with no wall may still meet a like one: count that contact
+            // (with a wall, PHYSICS.md takes the wall bound alone)
+            ContactPoint c = pair_geometry(p.radius[i], p.radius[i], p.mass[i], p.mass[i]);
+            c.overlap = 0.0;
+            k_translation[i] += contact.normal_stiffness_bound(c, false, speed);
+            k_rotation[i] += contact.shear_stiffness_bound(c, false, speed) * p.radius[i] * p.radius[i];
           }
           if (!walls.empty()) {
             ContactPoint c = wall_geometry(p.radius[i], p.mass[i]);

@@ -32,6 +32,7 @@ struct ImpactConfig {
 struct TimeConfig {
   double step = 0.0;           // s; 0 means "auto"
   double safety = 0.2;
+  double runaway_speed = 0.0;  // m/s above which the run stops as blown up; 0 means "auto"
 };
 
 struct OutputConfig {

@@ -25,6 +25,9 @@ class JsonObject {
 
 std::string json_escape(const std::string& s);
 
+// Shortest decimal text that reads back as exactly `v` (std::to_chars).
+std::string format_double(double v);
+
 // Writes `text` to `path` through a temporary file and a rename, so a reader never sees a
 // half-written file.
 void write_file_atomically(const std::string& path, const std::string& text);

@@ -1,0 +1,252 @@
+#!/usr/bin/python3
+"""End-to-end tests of `agglo run`: the output contract and bad input.
+
+Run by ctest with AGGLO set to the built binary. Numbers are checked against values computed
+here independently (bond counts from an O(N^2) search, damage ratio from counts)."""
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import tomllib
+import unittest
+from pathlib import Path
+
+import h5py
+
+ROOT = Path(__file__).resolve().parents[2]
+AGGLO = os.environ.get("AGGLO", str(ROOT / "build" / "app" / "agglo"))
+MAKE_LATTICE = ROOT / "scripts" / "make-lattice"
+COAL = ROOT / "configs" / "materials" / "coal.toml"
+
+
+def run(args, cwd=None):
+    return subprocess.run([AGGLO, *args], capture_output=True, text=True, cwd=cwd)
+
+
+class CaseDir:
+    """A temporary folder with a small lattice ball and a case file."""
+
+    def __init__(self, case_text, csv_rows=None, ball=3.2e-3):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.dir = Path(self.tmp.name)
+        self.csv = self.dir / "ball.csv"
+        if csv_rows is None:
+            subprocess.run([sys.executable, str(MAKE_LATTICE), "0.5e-3", str(ball), str(self.csv)],
+                           check=True, capture_output=True)
+        else:
+            self.csv.write_text(csv_rows)
+        self.case = self.dir / "case.toml"
+        self.case.write_text(case_text.replace("@COAL@", str(COAL)))
+        self.out = self.dir / "out"
+
+    def run(self, *extra):
+        return run(["run", str(self.case), "--out", str(self.out), *extra])
+
+    def close(self):
+        self.tmp.cleanup()
+
+
+BASE_CASE = """
+[material]
+file = "@COAL@"
+
+[specimen]
+shape = "particles"
+file = "ball.csv"
+
+[impact]
+velocity = 20.0
+duration = 1.2e-4
+
+[output]
+series_interval = 0
+"""
+
+
+def read_csv(path):
+    lines = [l for l in Path(path).read_text().splitlines() if l.strip()]
+    header = lines[0].split(",")
+    return [dict(zip(header, map(float, l.split(",")))) for l in lines[1:]]
+
+
+class OutputContract(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.case = CaseDir(BASE_CASE)
+        cls.result = cls.case.run()
+        cls.summary = json.loads((cls.case.out / "summary.json").read_text())
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.case.close()
+
+    def test_exit_code_and_status(self):
+        self.assertEqual(self.result.returncode, 0, self.result.stderr)
+        self.assertEqual(self.summary["status"], "completed")
+
+    def test_summary_has_the_contract_fields(self):
+        for key in ["particles", "bonds_initial", "bonds_broken", "bonds_broken_tensile", "bonds_broken_shear",
+                    "damage_ratio", "max_wall_force", "steps", "time_step", "wall_clock_seconds", "loop_seconds"]:
+            self.assertIn(key, self.summary)
+
+    def test_counts_match_an_independent_search(self):
+        rows = read_csv(self.case.csv)
+        self.assertEqual(self.summary["particles"], len(rows))
+        gap = 1e-4  # installation gap of coal.toml
+        bonds = 0
+        for i in range(len(rows)):
+            for j in range(i + 1, len(rows)):
+                a, b = rows[i], rows[j]
+                d = math.dist((a["x"], a["y"], a["z"]), (b["x"], b["y"], b["z"]))
+                if d - a["radius"] - b["radius"] < gap:
+                    bonds += 1
+        self.assertEqual(self.summary["bonds_initial"], bonds)
+        s = self.summary
+        self.assertEqual(s["bonds_broken"], s["bonds_broken_tensile"] + s["bonds_broken_shear"])
+        self.assertAlmostEqual(s["damage_ratio"], s["bonds_broken"] / s["bonds_initial"], places=15)
+        self.assertGreater(s["bonds_broken"], 0, "a 20 m/s impact should break bonds")
+
+    def test_series_every_step_and_peak_not_missed(self):
+        with h5py.File(self.case.out / "series.h5", "r") as f:
+            t = f["/series/time"][:]
+            force = f["/series/wall_force"][:]
+            broken = f["/series/bonds_broken"][:]
+        self.assertEqual(len(t), self.summary["steps"] + 1)
+        self.assertEqual(len(force), len(t))
+        dt = self.summary["time_step"]
+        self.assertAlmostEqual(t[1] - t[0], dt, delta=1e-12 * dt)
+        self.assertEqual(max(force), self.summary["max_wall_force"])
+        self.assertEqual(broken[-1], self.summary["bonds_broken"])
+        self.assertGreater(self.summary["max_wall_force"], 0.0)
+
+    def test_resolved_config_holds_every_parameter(self):
+        resolved = tomllib.loads((self.case.out / "case.resolved.toml").read_text())
+        m = resolved["material"]
+        for key in ["model", "effective_modulus", "stiffness_ratio", "youngs_modulus", "poisson_ratio",
+                    "restitution", "friction"]:
+            self.assertIn(key, m["contact"])
+        for key in ["effective_modulus", "stiffness_ratio", "radius_multiplier", "tensile_strength",
+                    "tensile_strength_std", "cohesion", "cohesion_std", "friction_angle", "moment_factor",
+                    "installation_gap"]:
+            self.assertIn(key, m["bond"])
+        self.assertIn("viscous_ratio", m["damping"])
+        self.assertEqual(m["bond"]["tensile_strength"], 7.9e6)  # from the material file
+        for key in ["mode", "velocity", "angle", "gap", "wall", "duration"]:
+            self.assertIn(key, resolved["impact"])
+        self.assertEqual(resolved["time"]["step"], "auto")
+        for key in ["dir", "frame_interval", "series_interval", "render"]:
+            self.assertIn(key, resolved["output"])
+
+    def test_resolved_config_reruns_to_the_same_result(self):
+        # the resolved config is a complete case: run it again and get the same numbers
+        out2 = self.case.dir / "rerun"
+        r = run(["run", str(self.case.out / "case.resolved.toml"), "--out", str(out2)])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        s2 = json.loads((out2 / "summary.json").read_text())
+        for key in ["bonds_initial", "bonds_broken", "max_wall_force", "steps", "time_step"]:
+            self.assertEqual(s2[key], self.summary[key], key)
+
+
+class Overrides(unittest.TestCase):
+    def test_set_overrides_keys_and_case_keys_override_material_file(self):
+        case = CaseDir(BASE_CASE + "\n[time]\nstep = 2e-8\n")
+        try:
+            r = case.run("--set", "impact.velocity=0", "--set", "material.bond.tensile_strength=1e7",
+                         "--set", "impact.duration=2e-6")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            resolved = tomllib.loads((case.out / "case.resolved.toml").read_text())
+            self.assertEqual(resolved["impact"]["velocity"], 0.0)
+            self.assertEqual(resolved["material"]["bond"]["tensile_strength"], 1e7)
+            self.assertEqual(resolved["time"]["step"], 2e-8)
+            s = json.loads((case.out / "summary.json").read_text())
+            self.assertEqual(s["steps"], 100)
+            self.assertEqual(s["bonds_broken"], 0)  # at rest, nothing breaks
+            self.assertEqual(s["max_wall_force"], 0.0)  # and nothing reaches the wall
+        finally:
+            case.close()
+
+
+class BadInput(unittest.TestCase):
+    def expect_error(self, case_text, fragments, csv_rows=None, code=2, extra=()):
+        case = CaseDir(case_text, csv_rows=csv_rows)
+        try:
+            r = case.run(*extra)
+            self.assertEqual(r.returncode, code, r.stderr)
+            for frag in fragments:
+                self.assertIn(frag, r.stderr)
+            return case.out
+        finally:
+            case.close()
+
+    def test_unknown_key_names_file_line_and_key(self):
+        text = BASE_CASE.replace("velocity = 20.0", "velocity = 20.0\nvelocty = 3.0")
+        line = text.splitlines().index("velocty = 3.0") + 1
+        self.expect_error(text, [f"case.toml:{line}:", "impact.velocty", "not a known key"])
+
+    def test_wrong_type_names_the_key(self):
+        text = BASE_CASE.replace("velocity = 20.0", 'velocity = "fast"')
+        self.expect_error(text, ["impact.velocity", "must be a number"])
+
+    def test_negative_modulus_is_rejected_with_its_value(self):
+        text = BASE_CASE + "\n[material.bond]\neffective_modulus = -1e9\n"
+        self.expect_error(text, ["material.bond.effective_modulus", "-1000000000", "out of range"])
+
+    def test_zero_density(self):
+        text = BASE_CASE.replace('file = "@COAL@"', 'file = "@COAL@"\ndensity = 0')
+        self.expect_error(text, ["material.density", "out of range"])
+
+    def test_nan_in_config(self):
+        text = BASE_CASE.replace("velocity = 20.0", "velocity = nan")
+        self.expect_error(text, ["impact.velocity", "nan"])
+
+    def test_negative_radius_in_csv(self):
+        self.expect_error(BASE_CASE, ["ball.csv:3", "radius", "-0.001"],
+                          csv_rows="x,y,z,radius\n0,0,0,0.001\n0.01,0,0,-0.001\n")
+
+    def test_nan_in_csv(self):
+        self.expect_error(BASE_CASE, ["ball.csv:2", "column 2 (y)", "nan"], csv_rows="x,y,z,radius\n0,nan,0,0.001\n")
+
+    def test_missing_column_in_csv(self):
+        self.expect_error(BASE_CASE, ["ball.csv:1", "radius"], csv_rows="x,y,z\n0,0,0\n")
+
+    def test_overlapping_particles_in_csv(self):
+        self.expect_error(BASE_CASE, ["particles 1 and 2", "overlap"],
+                          csv_rows="x,y,z,radius\n0,0,0,0.001\n0.0015,0,0,0.001\n")
+
+    def test_step_beyond_stability_is_refused(self):
+        self.expect_error(BASE_CASE + "\n[time]\nstep = 1e-5\n", ["time step", "stability limit"])
+
+    def test_step_above_recommended_is_warned_about(self):
+        case = CaseDir(BASE_CASE + "\n[time]\nstep = 1.5e-7\n")
+        try:
+            r = case.run("--set", "impact.duration=3e-6")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("warning: time step", r.stderr)
+        finally:
+            case.close()
+
+    def test_missing_shape(self):
+        self.expect_error(BASE_CASE.replace('shape = "particles"\n', ""), ["shape is required"])
+
+    def test_blow_up_leaves_valid_outputs(self):
+        # the run stops as blown up once a particle exceeds runaway_speed; what was written stays valid
+        case = CaseDir(BASE_CASE + "\n[time]\nrunaway_speed = 5.0\n")
+        try:
+            r = case.run()
+            self.assertEqual(r.returncode, 3, r.stderr)
+            self.assertIn("blew up", r.stderr)
+            s = json.loads((case.out / "summary.json").read_text())
+            self.assertEqual(s["status"], "failed")
+            self.assertIn("blew up", s["error"])
+            with h5py.File(case.out / "series.h5", "r") as f:
+                self.assertGreaterEqual(len(f["/series/time"]), 1)
+                self.assertEqual(len(f["/series/time"]), len(f["/series/wall_force"]))
+            tomllib.loads((case.out / "case.resolved.toml").read_text())
+        finally:
+            case.close()
+
+
+if __name__ == "__main__":
+    unittest.main()
