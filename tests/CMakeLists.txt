@@ -5,7 +5,7 @@ add_executable(agglo_tests
 )
 target_link_libraries(agglo_tests PRIVATE agglo_engine GTest::gtest GTest::gtest_main)
 include(GoogleTest)
-gtest_discover_tests(agglo_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(agglo_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
 add_test(NAME cli_end_to_end COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_cli.py -v)
 set_tests_properties(cli_end_to_end PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 600)

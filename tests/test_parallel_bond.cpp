@@ -107,14 +107,24 @@ TEST(ParallelBond, CompressionStrengthensTheShearResistance) {
   const double c = 1e6, sigma_n = -2e6;  // 2 MPa compression
   const double tau_c = c - sigma_n * std::tan(M_PI / 6.0);
   const double fn = sigma_n * s.area;
-  EXPECT_EQ(law.failure(s, fn, 0.999 * tau_c * s.area, 0, 0, 1e12, c), BondStatus::intact);
-  EXPECT_EQ(law.failure(s, fn, 1.001 * tau_c * s.area, 0, 0, 1e12, c), BondStatus::broken_shear);
+  auto sq = [](double x) { return x * x; };
+  EXPECT_EQ(law.failure(s, fn, sq(0.999 * tau_c * s.area), 0, 0, 1e12, c), BondStatus::intact);
+  EXPECT_EQ(law.failure(s, fn, sq(1.001 * tau_c * s.area), 0, 0, 1e12, c), BondStatus::broken_shear);
   // in tension of c / tan(phi) or more, no shear strength is left
-  EXPECT_EQ(law.failure(s, 1.001 * c / std::tan(M_PI / 6.0) * s.area, 1e-9, 0, 0, 1e12, c), BondStatus::broken_shear);
-  // bending adds beta-bar |M| R / I to the tensile stress
+  EXPECT_EQ(law.failure(s, 1.001 * c / std::tan(M_PI / 6.0) * s.area, 1e-18, 0, 0, 1e12, c), BondStatus::broken_shear);
+  // twist adds beta-bar |M_t| R / J to the shear stress: 0.4 MPa of twist leaves 0.6 MPa for shear
+  const double m_t = 0.4e6 * s.polar / s.radius;
+  EXPECT_EQ(law.failure(s, 0, sq(0.599e6 * s.area), -m_t, 0, 1e12, 1e6), BondStatus::intact);
+  EXPECT_EQ(law.failure(s, 0, sq(0.601e6 * s.area), -m_t, 0, 1e12, 1e6), BondStatus::broken_shear);
+  // bending adds beta-bar |M_b| R / I to the tensile stress
   const double m_b = 0.5 * 1e6 * s.inertia / s.radius;  // 0.5 MPa from bending
-  EXPECT_EQ(law.failure(s, 0.501e6 * s.area, 0, 0, m_b, 1e6, 1e12), BondStatus::broken_tensile);
-  EXPECT_EQ(law.failure(s, 0.499e6 * s.area, 0, 0, m_b, 1e6, 1e12), BondStatus::intact);
+  EXPECT_EQ(law.failure(s, 0.501e6 * s.area, 0, 0, sq(m_b), 1e6, 1e12), BondStatus::broken_tensile);
+  EXPECT_EQ(law.failure(s, 0.499e6 * s.area, 0, 0, sq(m_b), 1e6, 1e12), BondStatus::intact);
+  // the section itself, by hand: A = pi R^2, I = pi R^4 / 4, J = 2 I, k_n = E / (2R)
+  EXPECT_DOUBLE_EQ(s.area, M_PI * 1e-6);
+  EXPECT_DOUBLE_EQ(s.inertia, M_PI * 1e-12 / 4.0);
+  EXPECT_NEAR(s.kn_area, bp.effective_modulus / 2e-3 * M_PI * 1e-6, 1e-12 * s.kn_area);
+  EXPECT_NEAR(s.ks_polar, bp.effective_modulus / 2e-3 / bp.stiffness_ratio * M_PI * 1e-12 / 2.0, 1e-12 * s.ks_polar);
 }
 
 namespace {

@@ -18,24 +18,6 @@ std::variant<LinearContactLaw, HertzMindlinContactLaw> make_contact_law(const Ma
   return LinearContactLaw(m);
 }
 
-ContactPoint pair_geometry(double ra, double rb, double ma, double mb) {
-  ContactPoint c{};
-  c.radius_min = std::min(ra, rb);
-  c.radius_sum = ra + rb;
-  c.radius_eff = ra * rb / (ra + rb);
-  c.mass_eff = ma * mb / (ma + mb);
-  return c;
-}
-
-ContactPoint wall_geometry(double r, double m) {
-  ContactPoint c{};
-  c.radius_min = r;
-  c.radius_sum = r;
-  c.radius_eff = r;
-  c.mass_eff = m;
-  return c;
-}
-
 }  // namespace
 
 TimeStepEstimate Simulation::estimate_critical_step(const Particles& p, const Bonds& bonds,
@@ -74,8 +56,8 @@ TimeStepEstimate Simulation::estimate_critical_step(const Particles& p, const Bo
         for (std::size_t i = 0; i < n; ++i) {
           for (Index q = near.start[i]; q < near.start[i + 1]; ++q) {
             const Index j = near.partner[q];
-            ContactPoint c = pair_geometry(p.radius[i], p.radius[j], p.mass[i], p.mass[j]);
-            c.overlap = std::max(0.0, c.radius_sum - (p.position[j] - p.position[i]).norm());
+            ContactPoint c = pair_contact(p.radius[i], p.radius[j], p.mass[i], p.mass[j]);
+            c.overlap = std::max(0.0, c.radius_sum() - (p.position[j] - p.position[i]).norm());
             const double kn = contact.normal_stiffness_bound(c, false, speed);
             const double ks = contact.shear_stiffness_bound(c, false, speed);
             for (Index m : {static_cast<Index>(i), j}) {
@@ -89,13 +71,13 @@ TimeStepEstimate Simulation::estimate_critical_step(const Particles& p, const Bo
           if (contacts[i] == 0 && walls.empty()) {
             // a lone particle with no wall may still meet a like one: count that contact
             // (with a wall, PHYSICS.md takes the wall bound alone)
-            ContactPoint c = pair_geometry(p.radius[i], p.radius[i], p.mass[i], p.mass[i]);
+            ContactPoint c = pair_contact(p.radius[i], p.radius[i], p.mass[i], p.mass[i]);
             c.overlap = 0.0;
             k_translation[i] += contact.normal_stiffness_bound(c, false, speed);
             k_rotation[i] += contact.shear_stiffness_bound(c, false, speed) * p.radius[i] * p.radius[i];
           }
           if (!walls.empty()) {
-            ContactPoint c = wall_geometry(p.radius[i], p.mass[i]);
+            ContactPoint c = wall_contact(p.radius[i], p.mass[i]);
             c.overlap = 0.0;
             k_translation[i] += contact.normal_stiffness_bound(c, true, speed);
             k_rotation[i] += contact.shear_stiffness_bound(c, true, speed) * p.radius[i] * p.radius[i];
@@ -331,8 +313,8 @@ void Simulation::compute_contacts(const Law& law) {
         continue;
       }
       const double dist = std::sqrt(dist2);
-      const Vec3 nrm = d / dist;
-      ContactPoint c = pair_geometry(ri, r[j], m[i], m[j]);
+      const Vec3 nrm = d * (1.0 / dist);
+      ContactPoint c = pair_contact(ri, r[j], m[i], m[j]);
       c.normal = nrm;
       c.overlap = rsum - dist;
       // arms to the contact point, taken in the middle of the overlap so that rigid-body
@@ -379,7 +361,7 @@ void Simulation::compute_bonds() {
       const Index b = B.b[k];
       const Vec3 d = x[b] - xa;
       const double dist = d.norm();
-      const Vec3 nrm = d / dist;
+      const Vec3 nrm = d * (1.0 / dist);
       const double gap = dist - ra - r[b];
       // contact point in the middle of the gap: rigid-body motion gives no relative velocity
       const double ca = ra + 0.5 * gap, cb = r[b] + 0.5 * gap;
@@ -404,7 +386,7 @@ void Simulation::compute_bonds() {
       B.twist_moment[k] = mt;
       B.normal_force[k] = fn;
 
-      const BondStatus st = law.failure(s, fn, fs.norm(), mt, mb.norm(), B.tensile_strength[k],
+      const BondStatus st = law.failure(s, fn, fs.squaredNorm(), mt, mb.squaredNorm(), B.tensile_strength[k],
                                         B.cohesion[k]);
       if (st != BondStatus::intact) {
         B.status[k] = st;
@@ -453,7 +435,7 @@ void Simulation::compute_walls(const Law& law) {
           shear.setZero();
           continue;
         }
-        ContactPoint c = wall_geometry(p_.radius[i], p_.mass[i]);
+        ContactPoint c = wall_contact(p_.radius[i], p_.mass[i]);
         c.normal = -wall.normal;  // from the particle towards the wall
         c.overlap = overlap;
         const double arm = h;     // the contact point lies on the plane
@@ -574,8 +556,8 @@ double Simulation::contact_energy(const Law& law) const {
     for (Index k = nl.start[i]; k < nl.start[i + 1]; ++k) {
       if (!nl.in_contact[k]) continue;
       const Index j = nl.partner[k];
-      ContactPoint c = pair_geometry(p_.radius[i], p_.radius[j], p_.mass[i], p_.mass[j]);
-      c.overlap = c.radius_sum - (p_.position[j] - p_.position[i]).norm();
+      ContactPoint c = pair_contact(p_.radius[i], p_.radius[j], p_.mass[i], p_.mass[j]);
+      c.overlap = c.radius_sum() - (p_.position[j] - p_.position[i]).norm();
       if (c.overlap <= 0.0) continue;
       const ContactEnergy ce = law.energy(c, false, nl.shear[k]);
       total += ce.normal + ce.shear;
@@ -584,7 +566,7 @@ double Simulation::contact_energy(const Law& law) const {
       const Wall& wall = walls_[wi];
       const double overlap = p_.radius[i] - (p_.position[i] - wall.point_at(time())).dot(wall.normal);
       if (overlap <= 0.0) continue;
-      ContactPoint c = wall_geometry(p_.radius[i], p_.mass[i]);
+      ContactPoint c = wall_contact(p_.radius[i], p_.mass[i]);
       c.overlap = overlap;
       const ContactEnergy ce = law.energy(c, true, wall_shear_[i * walls_.size() + wi]);
       total += ce.normal + ce.shear;

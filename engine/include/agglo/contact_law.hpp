@@ -16,11 +16,39 @@ struct ContactPoint {
   double overlap;       // m, > 0 in contact
   Vec3 shear_velocity;  // m/s, tangential velocity of b's surface point relative to a's
   double normal_velocity;  // m/s, (v_rel . n), positive when opening
-  double radius_min;    // m, min(R_a, R_b); R for a wall
-  double radius_sum;    // m, R_a + R_b; R for a wall (the linear model's L)
-  double radius_eff;    // m, R_a R_b / (R_a + R_b); R for a wall
-  double mass_eff;      // kg, m_a m_b / (m_a + m_b); m for a wall
+  double radius_a, radius_b;  // m; radius_b unused at a wall
+  double mass_a, mass_b;      // kg; mass_b unused at a wall
+  bool wall;
+
+  // min(R_a, R_b); R at a wall (the linear model's A = pi R_min^2)
+  [[nodiscard]] double radius_min() const { return wall ? radius_a : std::min(radius_a, radius_b); }
+  // R_a + R_b; R at a wall (the linear model's L)
+  [[nodiscard]] double radius_sum() const { return wall ? radius_a : radius_a + radius_b; }
+  // R* = R_a R_b / (R_a + R_b); R at a wall
+  [[nodiscard]] double radius_eff() const { return wall ? radius_a : radius_a * radius_b / (radius_a + radius_b); }
+  // m* = m_a m_b / (m_a + m_b); m at a wall (a rigid wall has infinite mass)
+  [[nodiscard]] double mass_eff() const { return wall ? mass_a : mass_a * mass_b / (mass_a + mass_b); }
 };
+
+inline ContactPoint pair_contact(double ra, double rb, double ma, double mb) {
+  ContactPoint c{};
+  c.radius_a = ra;
+  c.radius_b = rb;
+  c.mass_a = ma;
+  c.mass_b = mb;
+  c.wall = false;
+  return c;
+}
+
+inline ContactPoint wall_contact(double r, double m) {
+  ContactPoint c{};
+  c.radius_a = r;
+  c.radius_b = r;
+  c.mass_a = m;
+  c.mass_b = m;
+  c.wall = true;
+  return c;
+}
 
 struct ContactEnergy {
   double normal = 0.0;  // J, elastic energy of the normal spring
@@ -66,7 +94,8 @@ struct LinearContactLaw {
         viscous_ratio(m.damping.viscous_ratio) {}
 
   [[nodiscard]] double normal_stiffness(const ContactPoint& c) const {
-    return pi * c.radius_min * c.radius_min * modulus / c.radius_sum;
+    const double r = c.radius_min();
+    return pi * r * r * modulus / c.radius_sum();
   }
 
   // Force on a for contact `c`; updates the shear history. `wall` is unused (the geometry
@@ -74,8 +103,12 @@ struct LinearContactLaw {
   Vec3 force(const ContactPoint& c, bool /*wall*/, Vec3& shear, double dt) const {
     const double kn = normal_stiffness(c);
     const double ks = kn * inverse_stiffness_ratio;
-    const double cn = 2.0 * viscous_ratio * std::sqrt(c.mass_eff * kn);
-    const double cs = 2.0 * viscous_ratio * std::sqrt(c.mass_eff * ks);
+    double cn = 0.0, cs = 0.0;
+    if (viscous_ratio > 0.0) {
+      const double m = c.mass_eff();
+      cn = 2.0 * viscous_ratio * std::sqrt(m * kn);
+      cs = 2.0 * viscous_ratio * std::sqrt(m * ks);
+    }
     return detail::shear_and_total_force(c, -kn * c.overlap, cn, ks, cs, friction, shear, dt);
   }
 
@@ -128,19 +161,23 @@ struct HertzMindlinContactLaw {
   Vec3 force(const ContactPoint& c, bool wall, Vec3& shear, double dt) const {
     const double es = wall ? e_star_wall : e_star_pair;
     const double gs = wall ? g_star_wall : g_star_pair;
-    const double root = std::sqrt(c.radius_eff * c.overlap);
+    const double root = std::sqrt(c.radius_eff() * c.overlap);
     const double fn_elastic = -(4.0 / 3.0) * es * root * c.overlap;
     const double sn = 2.0 * es * root;  // dF_n / d delta
     const double st = 8.0 * gs * root;  // Mindlin tangential stiffness
-    const double cn = damping_factor * std::sqrt(sn * c.mass_eff);
-    const double cs = damping_factor * std::sqrt(st * c.mass_eff);
+    double cn = 0.0, cs = 0.0;
+    if (damping_factor > 0.0) {
+      const double m = c.mass_eff();
+      cn = damping_factor * std::sqrt(sn * m);
+      cs = damping_factor * std::sqrt(st * m);
+    }
     return detail::shear_and_total_force(c, fn_elastic, cn, st, cs, friction, shear, dt);
   }
 
   [[nodiscard]] ContactEnergy energy(const ContactPoint& c, bool wall, const Vec3& shear) const {
     const double es = wall ? e_star_wall : e_star_pair;
     const double gs = wall ? g_star_wall : g_star_pair;
-    const double root = std::sqrt(c.radius_eff * c.overlap);
+    const double root = std::sqrt(c.radius_eff() * c.overlap);
     const double st = 8.0 * gs * root;
     // integral of F_n d delta = 8/15 E* sqrt(R*) delta^{5/2}
     return {(8.0 / 15.0) * es * root * c.overlap * c.overlap,
@@ -150,20 +187,20 @@ struct HertzMindlinContactLaw {
   // Largest overlap an impact at `speed` can produce (Hertz): delta = (15 m* v^2 / (16 E* sqrt R*))^{2/5}.
   [[nodiscard]] double max_overlap(const ContactPoint& c, bool wall, double speed) const {
     const double es = wall ? e_star_wall : e_star_pair;
-    return std::pow(15.0 * c.mass_eff * speed * speed / (16.0 * es * std::sqrt(c.radius_eff)),
+    return std::pow(15.0 * c.mass_eff() * speed * speed / (16.0 * es * std::sqrt(c.radius_eff())),
                     0.4);
   }
   [[nodiscard]] double normal_stiffness_bound(const ContactPoint& c, bool wall,
                                               double speed) const {
     const double es = wall ? e_star_wall : e_star_pair;
     const double delta = std::max(max_overlap(c, wall, speed), c.overlap);
-    return 2.0 * es * std::sqrt(c.radius_eff * delta);
+    return 2.0 * es * std::sqrt(c.radius_eff() * delta);
   }
   [[nodiscard]] double shear_stiffness_bound(const ContactPoint& c, bool wall,
                                              double speed) const {
     const double gs = wall ? g_star_wall : g_star_pair;
     const double delta = std::max(max_overlap(c, wall, speed), c.overlap);
-    return 8.0 * gs * std::sqrt(c.radius_eff * delta);
+    return 8.0 * gs * std::sqrt(c.radius_eff() * delta);
   }
 };
 

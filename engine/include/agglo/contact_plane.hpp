@@ -14,14 +14,27 @@ namespace agglo {
 inline void rotate_with_contact_plane(Vec3& v, const Vec3& n, double spin_angle) {
   const double length2 = v.squaredNorm();
   if (length2 == 0.0) return;
-  Vec3 in_plane = v - v.dot(n) * n;
+  const double along = v.dot(n);
+  Vec3 in_plane = v - along * n;
   in_plane += spin_angle * n.cross(in_plane);
-  const double new_length2 = in_plane.squaredNorm();
-  if (new_length2 == 0.0) {
-    v.setZero();
-    return;
+  // |in_plane|^2 = (length2 - along^2) (1 + spin^2) exactly, so the factor that restores the
+  // length is ((1 - x)(1 + y))^{-1/2} with x = along^2/length2, y = spin^2. Per step both are
+  // tiny (the plane turns by micro-radians): a second-order series is exact to round-off and
+  // avoids a square root; large turns take the exact form.
+  const double x = along * along / length2;
+  const double y = spin_angle * spin_angle;
+  double scale;
+  if (x < 1e-5 && y < 1e-5) {
+    scale = (1.0 + x * (0.5 + 0.375 * x)) * (1.0 - y * (0.5 - 0.375 * y));
+  } else {
+    const double new_length2 = (length2 - along * along) * (1.0 + y);
+    if (!(new_length2 > 0.0)) {
+      v.setZero();
+      return;
+    }
+    scale = std::sqrt(length2 / new_length2);
   }
-  v = in_plane * std::sqrt(length2 / new_length2);
+  v = in_plane * scale;
 }
 
 }  // namespace agglo

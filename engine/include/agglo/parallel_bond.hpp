@@ -19,6 +19,9 @@ struct BondSection {
   double ks_area;   // N/m, k-bar_s A
   double kn_inertia;  // N m/rad, k-bar_n I (bending)
   double ks_polar;    // N m/rad, k-bar_s J (twist)
+  double inverse_area;         // 1/m^2
+  double radius_over_inertia;  // 1/m^3, R-bar / I, turns a bending moment into a stress
+  double radius_over_polar;    // 1/m^3, R-bar / J, turns a twist moment into a stress
 };
 
 struct ParallelBondLaw {
@@ -36,14 +39,22 @@ struct ParallelBondLaw {
         tan_friction_angle(std::tan(p.friction_angle * pi / 180.0)) {}
 
   // P&C 2004 eqs. 5-6 with k-bar_n = E-bar / L, L = R_a + R_b (PFC's deformability method).
+  // Evaluated per bond and step (cheaper than storing it): one division for both reciprocals.
   [[nodiscard]] BondSection section(double ra, double rb) const {
     BondSection s{};
     s.radius = radius_multiplier * std::min(ra, rb);
+    const double length = ra + rb;
+    const double inverse_product = 1.0 / (s.radius * length);
+    const double inverse_radius = inverse_product * length;
     const double r2 = s.radius * s.radius;
     s.area = pi * r2;
     s.inertia = 0.25 * pi * r2 * r2;
     s.polar = 2.0 * s.inertia;
-    const double kn = modulus / (ra + rb);
+    const double inverse_r2 = inverse_radius * inverse_radius;
+    s.inverse_area = inverse_r2 * (1.0 / pi);
+    s.radius_over_inertia = 4.0 / pi * inverse_r2 * inverse_radius;
+    s.radius_over_polar = 0.5 * s.radius_over_inertia;
+    const double kn = modulus * inverse_product * s.radius;  // E-bar / L
     const double ks = kn * inverse_stiffness_ratio;
     s.kn_area = kn * s.area;
     s.ks_area = ks * s.area;
@@ -54,17 +65,24 @@ struct ParallelBondLaw {
 
   // Maximum tensile and shear stresses on the bond periphery (P&C 2004 eq. 7, tension
   // positive), then failure in the order tensile, shear (Mohr–Coulomb, tau_c = c - sigma_n
-  // tan phi, never below zero).
-  [[nodiscard]] BondStatus failure(const BondSection& s, double normal_force,
-                                   double shear_force, double twist_moment,
-                                   double bending_moment, double tensile_strength,
+  // tan phi, never below zero):
+  //   tensile if sigma = F_n/A + beta |M_b| R/I >= sigma_c,
+  //   shear   if tau = |F_s|/A + beta |M_t| R/J > tau_c.
+  // The vectors enter as squared norms and the tests are rearranged so the common intact case
+  // needs no square root.
+  [[nodiscard]] BondStatus failure(const BondSection& s, double normal_force, double shear_force_squared,
+                                   double twist_moment, double bending_moment_squared, double tensile_strength,
                                    double cohesion) const {
-    const double sigma_n = normal_force / s.area;
-    const double sigma = sigma_n + moment_factor * bending_moment * s.radius / s.inertia;
-    if (sigma >= tensile_strength) return BondStatus::broken_tensile;
-    const double tau = shear_force / s.area + moment_factor * std::abs(twist_moment) * s.radius / s.polar;
+    const double sigma_n = normal_force * s.inverse_area;
+    const double tensile_slack = tensile_strength - sigma_n;  // what bending may still add
+    const double bending = moment_factor * s.radius_over_inertia;
+    if (tensile_slack <= 0.0 || bending * bending * bending_moment_squared >= tensile_slack * tensile_slack)
+      return BondStatus::broken_tensile;
     const double tau_c = std::max(0.0, cohesion - sigma_n * tan_friction_angle);
-    if (tau > tau_c) return BondStatus::broken_shear;
+    const double shear_slack = tau_c - moment_factor * std::abs(twist_moment) * s.radius_over_polar;
+    if (shear_slack < 0.0 ||
+        shear_force_squared * s.inverse_area * s.inverse_area > shear_slack * shear_slack)
+      return BondStatus::broken_shear;
     return BondStatus::intact;
   }
 };

@@ -1,0 +1,198 @@
+// The engine benchmark: throughput of the time-stepping loop on the standard cases, split by
+// phase, on 1 and 2 threads (or those asked for), and its scaling with particle count.
+//
+//   agglo_bench                 standard cases (simple cubic ~5,000, coordination ~6; the FCC
+//                               peer case of ../shared/bench, coordination ~11)
+//   agglo_bench --scaling       cost per particle-step and memory from 1e3 to 1e6 particles
+//   agglo_bench --peer FILE     the peer case read from its CSV (as LAMMPS reads it)
+//   --threads 1,2  --steps N
+#include <omp.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "agglo/particles_csv.hpp"
+#include "agglo/simulation.hpp"
+
+using namespace agglo;
+
+namespace {
+
+// Resident memory of this process in bytes (Linux).
+double resident_bytes() {
+  std::ifstream f("/proc/self/statm");
+  long pages_total = 0, pages_resident = 0;
+  f >> pages_total >> pages_resident;
+  return static_cast<double>(pages_resident) * 4096.0;
+}
+
+Particles lattice_ball(bool fcc, double radius, double ball, double density) {
+  Particles p;
+  if (fcc) {
+    const double a = 2.0 * std::sqrt(2.0) * radius;
+    const int n = static_cast<int>(std::ceil(ball / a)) + 1;
+    const Vec3 basis[4] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+    for (int k = -n; k <= n; ++k)
+      for (int j = -n; j <= n; ++j)
+        for (int i = -n; i <= n; ++i)
+          for (const Vec3& b : basis) {
+            const Vec3 x = a * (Vec3(i, j, k) + b);
+            if (x.norm() <= ball) p.add(x, radius, density);
+          }
+  } else {
+    const double a = 2.0 * radius;
+    const int n = static_cast<int>(std::ceil(ball / a)) + 1;
+    for (int k = -n; k <= n; ++k)
+      for (int j = -n; j <= n; ++j)
+        for (int i = -n; i <= n; ++i) {
+          const Vec3 x = a * Vec3(i, j, k);
+          if (x.norm() <= ball) p.add(x, radius, density);
+        }
+  }
+  return p;
+}
+
+// The peer case's material (../shared/bench/README.md): k_n = 2e6 N/m for bonds and contacts,
+// E = k_n 2R / (pi R^2), kappa 2, strength 5 MPa, cohesion 5 MPa, phi 0, mu 0.5, undamped.
+Material peer_material(double radius) {
+  Material m;
+  m.density = 1400.0;
+  const double modulus = 2e6 * 2.0 * radius / (pi * radius * radius);
+  m.contact.model = ContactModel::linear;
+  m.contact.effective_modulus = modulus;
+  m.contact.stiffness_ratio = 2.0;
+  m.contact.friction = 0.5;
+  m.bond.effective_modulus = modulus;
+  m.bond.stiffness_ratio = 2.0;
+  m.bond.radius_multiplier = 1.0;
+  m.bond.tensile_strength = 5e6;
+  m.bond.cohesion = 5e6;
+  m.bond.friction_angle = 0.0;
+  m.bond.installation_gap = 0.05 * radius;
+  m.damping = {};
+  return m;
+}
+
+struct Measurement {
+  std::size_t particles = 0, bonds = 0;
+  double seconds = 0, particle_steps = 0, bond_steps = 0, broken_fraction = 0;
+  PhaseTimers timers;
+  double memory_per_particle = 0;
+};
+
+Measurement measure(const Particles& source, const Material& m, int threads, std::uint64_t steps,
+                    double speed = 10.0) {
+  omp_set_num_threads(threads);
+  const double before = resident_bytes();
+  Particles p = source;
+  double lowest = 1e300;
+  for (std::size_t i = 0; i < p.size(); ++i) lowest = std::min(lowest, p.position[i].z() - p.radius[i]);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p.position[i].z() += 1e-5 - lowest;  // 10 micron above the wall
+    p.velocity[i] = Vec3(0, 0, -speed);
+  }
+  Bonds b = install_bonds(p, m.bond, 1);
+  SimulationOptions o;
+  o.time_step = 1e-7;
+  Simulation sim(std::move(p), std::move(b), {Wall{}}, m, o);
+  Measurement r;
+  r.memory_per_particle = (resident_bytes() - before) / static_cast<double>(sim.particles().size());
+  sim.run(std::min<std::uint64_t>(steps / 10, 100));  // warm up
+  sim.reset_timers();
+  const auto t0 = std::chrono::steady_clock::now();
+  sim.run(steps);
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.particles = sim.particles().size();
+  r.bonds = sim.bonds().initial_count;
+  r.particle_steps = static_cast<double>(r.particles) * static_cast<double>(steps) / r.seconds;
+  r.bond_steps = static_cast<double>(r.bonds) * static_cast<double>(steps) / r.seconds;
+  r.broken_fraction = sim.damage_ratio();
+  r.timers = sim.timers();
+  return r;
+}
+
+void print_header() {
+  std::printf("%-26s %8s %8s %6s %7s %12s %12s %10s", "case", "particles", "bonds", "coord", "threads",
+              "p-steps/s", "b-steps/s", "p-s/s/core");
+  for (auto name : phase_names) std::printf(" %11.*s", static_cast<int>(name.size()), name.data());
+  std::printf("\n");
+}
+
+void print_row(const char* name, const Measurement& r, int threads) {
+  std::printf("%-26s %8zu %8zu %6.2f %7d %12.4g %12.4g %10.4g", name, r.particles, r.bonds,
+              2.0 * static_cast<double>(r.bonds) / static_cast<double>(r.particles), threads, r.particle_steps,
+              r.bond_steps, r.particle_steps / threads);
+  const double total = r.timers.total();
+  for (int k = 0; k < static_cast<int>(Phase::count); ++k)
+    std::printf(" %10.1f%%", 100.0 * r.timers.seconds(static_cast<Phase>(k)) / total);
+  std::printf("\n");
+}
+
+std::vector<int> parse_threads(const std::string& s) {
+  std::vector<int> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) out.push_back(std::stoi(item));
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool scaling = false;
+  std::string peer_file;
+  std::vector<int> threads = {1, 2};
+  std::uint64_t steps = 2000;
+  for (int a = 1; a < argc; ++a) {
+    const std::string arg = argv[a];
+    if (arg == "--scaling") scaling = true;
+    else if (arg == "--peer" && a + 1 < argc) peer_file = argv[++a];
+    else if (arg == "--threads" && a + 1 < argc) threads = parse_threads(argv[++a]);
+    else if (arg == "--steps" && a + 1 < argc) steps = std::stoull(argv[++a]);
+    else {
+      std::fprintf(stderr, "usage: agglo_bench [--scaling] [--peer FILE.csv] [--threads 1,2] [--steps N]\n");
+      return 2;
+    }
+  }
+  const double radius = 0.5e-3;
+  const Material m = peer_material(radius);
+  print_header();
+  if (!peer_file.empty()) {
+    const Particles p = read_particles_csv(peer_file, m.density);
+    for (int t : threads) print_row("peer (CSV)", measure(p, m, t, steps), t);
+    return 0;
+  }
+  if (!scaling) {
+    // coordination ~6: a simple cubic ball of ~5,000 spheres, bonds at touching neighbours
+    Material coal = m;
+    coal.bond.installation_gap = 1e-6;
+    const Particles cubic = lattice_ball(false, radius, 10.6e-3, m.density);
+    for (int t : threads) print_row("cubic ball, coordination 6", measure(cubic, coal, t, steps), t);
+    // the FCC peer case: 5,089 spheres, 28,140 bonds
+    const Particles fcc = lattice_ball(true, radius, 9.5e-3, m.density);
+    for (int t : threads) print_row("FCC peer case", measure(fcc, m, t, steps), t);
+    return 0;
+  }
+  Material coal = m;
+  coal.bond.installation_gap = 1e-6;
+  for (double ball : {3.1e-3, 6.7e-3, 14.4e-3, 31.0e-3, 66.8e-3}) {
+    const Particles p = lattice_ball(false, radius, ball, m.density);
+    const auto n = static_cast<double>(p.size());
+    const auto s = static_cast<std::uint64_t>(std::max(20.0, 2e7 / n));
+    for (int t : threads) {
+      const Measurement r = measure(p, coal, t, s);
+      char name[64];
+      std::snprintf(name, sizeof name, "cubic ball n=%.0e", n);
+      print_row(name, r, t);
+      std::printf("%-26s ns per particle-step per core %.1f, memory %.0f B/particle\n", "", 1e9 * t / r.particle_steps,
+                  r.memory_per_particle);
+    }
+  }
+  return 0;
+}
