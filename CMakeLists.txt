@@ -19,10 +19,12 @@ if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
 endif()
 
-# Portable optimisation: x86-64-v2 runs on any x86 machine of the last decade.
+# Portable optimisation: x86-64-v2 runs on any x86 machine of the last decade. AGGLO_MARCH may
+# name another level (x86-64-v3, native) for a machine of one's own.
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+set(AGGLO_MARCH "x86-64-v2" CACHE STRING "-march level on x86-64")
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  add_compile_options(-march=x86-64-v2)
+  add_compile_options(-march=${AGGLO_MARCH})
 endif()
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 

@@ -19,6 +19,7 @@
 
 #include "agglo/particles_csv.hpp"
 #include "agglo/simulation.hpp"
+#include "agglo/strength.hpp"
 
 using namespace agglo;
 
@@ -86,8 +87,11 @@ struct Measurement {
   double memory_per_particle = 0;
 };
 
+// `wall`: the impact of the standard and peer cases. Without it, the ball flies at the same
+// speed while vibrating (random velocities of 1 % of the speed): a workload that is the same at
+// every size (all bonds loaded, neighbour lists rebuilt at the same rate), for the scaling runs.
 Measurement measure(const Particles& source, const Material& m, int threads, std::uint64_t steps,
-                    double speed = 10.0) {
+                    bool wall = true, double speed = 10.0) {
   omp_set_num_threads(threads);
   const double before = resident_bytes();
   Particles p = source;
@@ -96,11 +100,15 @@ Measurement measure(const Particles& source, const Material& m, int threads, std
   for (std::size_t i = 0; i < p.size(); ++i) {
     p.position[i].z() += 1e-5 - lowest;  // 10 micron above the wall
     p.velocity[i] = Vec3(0, 0, -speed);
+    if (!wall)
+      for (int c = 0; c < 3; ++c) p.velocity[i][c] += 0.01 * speed * (2.0 * uniform_open01(3 * i + c) - 1.0);
   }
   Bonds b = install_bonds(p, m.bond, 1);
   SimulationOptions o;
   o.time_step = 1e-7;
-  Simulation sim(std::move(p), std::move(b), {Wall{}}, m, o);
+  std::vector<Wall> walls;
+  if (wall) walls.push_back(Wall{});
+  Simulation sim(std::move(p), std::move(b), walls, m, o);
   Measurement r;
   r.memory_per_particle = (resident_bytes() - before) / static_cast<double>(sim.particles().size());
   sim.run(std::min<std::uint64_t>(steps / 10, 100));  // warm up
@@ -181,12 +189,12 @@ int main(int argc, char** argv) {
   }
   Material coal = m;
   coal.bond.installation_gap = 1e-6;
-  for (double ball : {3.1e-3, 6.7e-3, 14.4e-3, 31.0e-3, 66.8e-3}) {
+  for (double ball : {6.7e-3, 14.4e-3, 31.0e-3, 66.8e-3}) {
     const Particles p = lattice_ball(false, radius, ball, m.density);
     const auto n = static_cast<double>(p.size());
-    const auto s = static_cast<std::uint64_t>(std::max(20.0, 2e7 / n));
+    const auto s = static_cast<std::uint64_t>(std::max(100.0, 4e7 / n));
     for (int t : threads) {
-      const Measurement r = measure(p, coal, t, s);
+      const Measurement r = measure(p, coal, t, s, false);
       char name[64];
       std::snprintf(name, sizeof name, "cubic ball n=%.0e", n);
       print_row(name, r, t);

@@ -153,7 +153,7 @@ Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls
   double mean_radius = 0.0;
   for (double r : p_.radius) mean_radius += r;
   if (n > 0) mean_radius /= static_cast<double>(n);
-  neighbours_.set_skin(options.neighbour_skin > 0.0 ? options.neighbour_skin : 0.1 * mean_radius);
+  neighbours_.set_skin(options.neighbour_skin > 0.0 ? options.neighbour_skin : 0.2 * mean_radius);
 
   runaway_speed_ = options.runaway_speed;
   if (runaway_speed_ <= 0.0) {
@@ -361,7 +361,10 @@ void Simulation::compute_bonds() {
       const Index b = B.b[k];
       const Vec3 d = x[b] - xa;
       const double dist = d.norm();
-      const Vec3 nrm = d * (1.0 / dist);
+      const double rbar = law.bond_radius(ra, r[b]);
+      const double rbar_length = rbar * (ra + r[b]);
+      const double inverse = 1.0 / (dist * rbar_length);  // one division for n and the section
+      const Vec3 nrm = d * (inverse * rbar_length);
       const double gap = dist - ra - r[b];
       // contact point in the middle of the gap: rigid-body motion gives no relative velocity
       const double ca = ra + 0.5 * gap, cb = r[b] + 0.5 * gap;
@@ -370,7 +373,7 @@ void Simulation::compute_bonds() {
       const Vec3 dtheta = (w[b] - wa) * dt;
       const double dtheta_twist = dtheta.dot(nrm);
       const Vec3 dtheta_bend = dtheta - dtheta_twist * nrm;
-      const BondSection s = law.section(ra, r[b]);
+      const BondSection s = law.section(ra, r[b], inverse * dist);
 
       // P&C 2004 eqs. 8-11 in increments. The normal force uses the total stretch, which equals
       // the sum of the normal increments (v_rel . n) dt exactly and keeps the spring conservative.
@@ -378,8 +381,7 @@ void Simulation::compute_bonds() {
       const double spin = 0.5 * (wa + w[b]).dot(nrm) * dt;
       Vec3& fs = B.shear_force[k];
       Vec3& mb = B.bending_moment[k];
-      rotate_with_contact_plane(fs, nrm, spin);
-      rotate_with_contact_plane(mb, nrm, spin);
+      rotate_with_contact_plane(fs, mb, nrm, spin);
       fs += (s.ks_area * dt) * vs;
       mb += s.kn_inertia * dtheta_bend;
       const double mt = B.twist_moment[k] + s.ks_polar * dtheta_twist;

@@ -37,4 +37,31 @@ inline void rotate_with_contact_plane(Vec3& v, const Vec3& n, double spin_angle)
   v = in_plane * scale;
 }
 
+// The same turn applied to two vectors of one contact (a bond's shear force and bending
+// moment), sharing one division between them: this runs for every bond every step.
+inline void rotate_with_contact_plane(Vec3& u, Vec3& v, const Vec3& n, double spin_angle) {
+  const double lu = u.squaredNorm(), lv = v.squaredNorm();
+  if (lu == 0.0 || lv == 0.0) {
+    rotate_with_contact_plane(u, n, spin_angle);
+    rotate_with_contact_plane(v, n, spin_angle);
+    return;
+  }
+  const double au = u.dot(n), av = v.dot(n);
+  Vec3 pu = u - au * n, pv = v - av * n;
+  pu += spin_angle * n.cross(pu);
+  pv += spin_angle * n.cross(pv);
+  const double inverse = 1.0 / (lu * lv);
+  const double xu = au * au * lv * inverse, xv = av * av * lu * inverse;
+  const double y = spin_angle * spin_angle;
+  if (xu < 1e-5 && xv < 1e-5 && y < 1e-5) {
+    const double spin_factor = 1.0 - y * (0.5 - 0.375 * y);
+    u = pu * ((1.0 + xu * (0.5 + 0.375 * xu)) * spin_factor);
+    v = pv * ((1.0 + xv * (0.5 + 0.375 * xv)) * spin_factor);
+    return;
+  }
+  const double nu = (lu - au * au) * (1.0 + y), nv = (lv - av * av) * (1.0 + y);
+  u = nu > 0.0 ? Vec3(pu * std::sqrt(lu / nu)) : Vec3::Zero();
+  v = nv > 0.0 ? Vec3(pv * std::sqrt(lv / nv)) : Vec3::Zero();
+}
+
 }  // namespace agglo

@@ -38,13 +38,19 @@ struct ParallelBondLaw {
         moment_factor(p.moment_factor),
         tan_friction_angle(std::tan(p.friction_angle * pi / 180.0)) {}
 
-  // P&C 2004 eqs. 5-6 with k-bar_n = E-bar / L, L = R_a + R_b (PFC's deformability method).
-  // Evaluated per bond and step (cheaper than storing it): one division for both reciprocals.
+  [[nodiscard]] double bond_radius(double ra, double rb) const { return radius_multiplier * std::min(ra, rb); }
+
   [[nodiscard]] BondSection section(double ra, double rb) const {
+    return section(ra, rb, 1.0 / (bond_radius(ra, rb) * (ra + rb)));
+  }
+
+  // P&C 2004 eqs. 5-6 with k-bar_n = E-bar / L, L = R_a + R_b (PFC's deformability method).
+  // Evaluated per bond and step (cheaper than storing it). `inverse_product` must be
+  // 1 / (R-bar (R_a + R_b)), computed by the caller so it can share that division.
+  [[nodiscard]] BondSection section(double ra, double rb, double inverse_product) const {
     BondSection s{};
-    s.radius = radius_multiplier * std::min(ra, rb);
+    s.radius = bond_radius(ra, rb);
     const double length = ra + rb;
-    const double inverse_product = 1.0 / (s.radius * length);
     const double inverse_radius = inverse_product * length;
     const double r2 = s.radius * s.radius;
     s.area = pi * r2;

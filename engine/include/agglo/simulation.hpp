@@ -40,7 +40,7 @@ struct SimulationOptions {
   double time_step = 0.0;          // s; 0 = automatic (safety * critical)
   double safety = 0.2;             // factor on the critical step
   double impact_speed = 0.0;       // m/s, bounds the Hertz overlap in the time-step estimate
-  double neighbour_skin = 0.0;     // m; 0 = 0.1 * mean radius
+  double neighbour_skin = 0.0;     // m; 0 = 0.2 * mean radius (the skin LAMMPS users give granular runs)
   double runaway_speed = 0.0;      // m/s; 0 = 100 * max(initial speeds, wall speeds, 1 m/s)
 };
 
