@@ -76,6 +76,7 @@ void finalize_bonds(Bonds& bonds, std::size_t particle_count) {
   bonds.b_list.resize(m);
   std::vector<Index> cursor(bonds.b_start.begin(), bonds.b_start.end() - 1);
   for (std::size_t k = 0; k < m; ++k) bonds.b_list[cursor[bonds.b[k]]++] = static_cast<Index>(k);
+  bonds.pair.assign(m, Bonds::no_pair);
   bonds.slot_force_b.assign(m, Vec3::Zero());
   bonds.slot_torque_b.assign(m, Vec3::Zero());
   bonds.initial_count = m;

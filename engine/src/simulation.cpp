@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "agglo/contact_plane.hpp"
+#include "agglo/scalar3.hpp"
 
 namespace agglo {
 
@@ -168,36 +169,53 @@ Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls
   wall_force_.assign(walls_.size(), Vec3::Zero());
   wall_block_force_.assign(((n + wall_block - 1) / wall_block) * walls_.size(), Vec3::Zero());
 
-  neighbours_.build(p_);
-  // forces at t = 0 for the first half kick (no motion has happened, so no increments)
+  rebuild_neighbours();
+  // Forces at t = 0 for the first half kick: the same passes as a step with dt = 0, so no
+  // increment is taken and no velocity changes.
   const double saved_dt = dt_;
   dt_ = 0.0;
-  std::visit([&](const auto& law) { compute_contacts(law); }, contact_law_);
-  compute_bonds();
-  std::visit([&](const auto& law) { compute_walls(law); }, contact_law_);
+  compute_forces();
+  integrate();
   dt_ = saved_dt;
-  // gather without kicking
-  const auto ni = static_cast<std::int64_t>(n);
+}
+
+void Simulation::rebuild_neighbours() {
+  neighbours_.build(p_);
+  // Map each intact bond to its pair (both lists sorted by partner) and mark the pair, so the
+  // bond kernel computes that pair's contact and the contact pass skips it.
+  auto& nl = neighbours_;
+  auto& B = bonds_;
+  const auto ni = static_cast<std::int64_t>(p_.size());
 #pragma omp parallel for schedule(static) if (ni > parallel_threshold)
   for (std::int64_t ii = 0; ii < ni; ++ii) {
-    const auto i = static_cast<std::size_t>(ii);
-    Vec3 f = p_.force[i], t = p_.torque[i];
-    for (Index q = neighbours_.j_start[i]; q < neighbours_.j_start[i + 1]; ++q) {
-      const Index k = neighbours_.j_list[q];
-      if (neighbours_.in_contact[k]) {
-        f += neighbours_.slot_force_j[k];
-        t += neighbours_.slot_torque_j[k];
+    const auto a = static_cast<std::size_t>(ii);
+    Index q = nl.start[a];
+    const Index q_end = nl.start[a + 1];
+    for (Index k = B.start[a]; k < B.start[a + 1]; ++k) {
+      B.pair[k] = Bonds::no_pair;
+      if (B.status[k] != BondStatus::intact) continue;
+      while (q < q_end && nl.partner[q] < B.b[k]) ++q;
+      if (q < q_end && nl.partner[q] == B.b[k]) {
+        B.pair[k] = q;
+        nl.state[q] = pair_bonded;
       }
     }
-    for (Index q = bonds_.b_start[i]; q < bonds_.b_start[i + 1]; ++q) {
-      const Index k = bonds_.b_list[q];
-      if (bonds_.status[k] == BondStatus::intact) {
-        f += bonds_.slot_force_b[k];
-        t += bonds_.slot_torque_b[k];
-      }
-    }
-    p_.force[i] = f;
-    p_.torque[i] = t;
+  }
+}
+
+void Simulation::compute_forces() {
+  {
+    ScopedPhase timer(timers_, Phase::contacts);
+    std::visit([&](const auto& law) { compute_contacts(law); }, contact_law_);
+  }
+  {
+    ScopedPhase timer(timers_, Phase::bonds);
+    std::visit([&](const auto& law) { compute_bonds(law); }, contact_law_);
+  }
+  {
+    ScopedPhase timer(timers_, Phase::walls);
+    std::visit([&](const auto& law) { compute_walls(law); }, contact_law_);
+    apply_loads();
   }
 }
 
@@ -247,21 +265,9 @@ void Simulation::step() {
   {
     ScopedPhase timer(timers_, Phase::neighbours);
     const double half_skin = 0.5 * neighbours_.skin();
-    if (max_move2 > half_skin * half_skin) neighbours_.build(p_);
+    if (max_move2 > half_skin * half_skin) rebuild_neighbours();
   }
-  {
-    ScopedPhase timer(timers_, Phase::contacts);
-    std::visit([&](const auto& law) { compute_contacts(law); }, contact_law_);
-  }
-  {
-    ScopedPhase timer(timers_, Phase::bonds);
-    compute_bonds();
-  }
-  {
-    ScopedPhase timer(timers_, Phase::walls);
-    std::visit([&](const auto& law) { compute_walls(law); }, contact_law_);
-    apply_loads();
-  }
+  compute_forces();
   {
     ScopedPhase timer(timers_, Phase::integration);
     integrate();
@@ -301,13 +307,14 @@ void Simulation::compute_contacts(const Law& law) {
     const Vec3 xi = x[i], vi = v[i], wi = w[i];
     const double ri = r[i];
     for (Index k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+      if (nl.state[k] == pair_bonded) continue;  // the bond kernel computes this contact
       const Index j = nl.partner[k];
       const Vec3 d = x[j] - xi;
       const double dist2 = d.squaredNorm();
       const double rsum = ri + r[j];
       if (dist2 >= rsum * rsum) {
-        if (nl.in_contact[k]) {
-          nl.in_contact[k] = 0;
+        if (nl.state[k]) {
+          nl.state[k] = 0;
           nl.shear[k].setZero();
         }
         continue;
@@ -330,14 +337,15 @@ void Simulation::compute_contacts(const Law& law) {
       ti += ca * nf;
       nl.slot_force_j[k] = -f;
       nl.slot_torque_j[k] = cb * nf;
-      nl.in_contact[k] = 1;
+      nl.state[k] = pair_in_contact;
     }
     p_.force[i] = fi;
     p_.torque[i] = ti;
   }
 }
 
-void Simulation::compute_bonds() {
+template <class Law>
+void Simulation::compute_bonds(const Law& contact) {
   const std::size_t n = p_.size();
   const auto ni = static_cast<std::int64_t>(n);
   const double dt = dt_;
@@ -347,69 +355,103 @@ void Simulation::compute_bonds() {
   const auto& w = p_.angular_velocity;
   const auto& r = p_.radius;
   auto& B = bonds_;
+  auto& nl = neighbours_;
+  const auto& m = p_.mass;
   const ParallelBondLaw law = bond_law_;
   std::size_t newly_broken = 0;
 #pragma omp parallel for schedule(static) if (ni > parallel_threshold) reduction(+ : newly_broken)
   for (std::int64_t ii = 0; ii < ni; ++ii) {
     const auto a = static_cast<std::size_t>(ii);
     if (B.start[a] == B.start[a + 1]) continue;
-    Vec3 fa = Vec3::Zero(), ta = Vec3::Zero();
-    const Vec3 xa = x[a], va = v[a], wa = w[a];
+    S3 fa{0, 0, 0}, ta{0, 0, 0};
+    const S3 xa = load(x[a]), va = load(v[a]), wa = load(w[a]);
     const double ra = r[a];
     for (Index k = B.start[a]; k < B.start[a + 1]; ++k) {
       if (B.status[k] != BondStatus::intact) continue;
       const Index b = B.b[k];
-      const Vec3 d = x[b] - xa;
-      const double dist = d.norm();
-      const double rbar = law.bond_radius(ra, r[b]);
-      const double rbar_length = rbar * (ra + r[b]);
+      const double rb = r[b];
+      const S3 wb = load(w[b]);
+      const S3 d = load(x[b]) - xa;
+      const double dist = std::sqrt(norm2(d));
+      const double rbar_length = law.bond_radius(ra, rb) * (ra + rb);
       const double inverse = 1.0 / (dist * rbar_length);  // one division for n and the section
-      const Vec3 nrm = d * (inverse * rbar_length);
-      const double gap = dist - ra - r[b];
-      // contact point in the middle of the gap: rigid-body motion gives no relative velocity
-      const double ca = ra + 0.5 * gap, cb = r[b] + 0.5 * gap;
-      const Vec3 vrel = (v[b] - cb * w[b].cross(nrm)) - (va + ca * wa.cross(nrm));
-      const Vec3 vs = vrel - vrel.dot(nrm) * nrm;
-      const Vec3 dtheta = (w[b] - wa) * dt;
-      const double dtheta_twist = dtheta.dot(nrm);
-      const Vec3 dtheta_bend = dtheta - dtheta_twist * nrm;
-      const BondSection s = law.section(ra, r[b], inverse * dist);
+      const S3 nrm = (inverse * rbar_length) * d;
+      const double gap = dist - ra - rb;
+      // contact point in the middle of the gap: rigid-body motion gives no relative velocity;
+      // (v_b - c_b w_b x n) - (v_a + c_a w_a x n) = (v_b - v_a) - (c_b w_b + c_a w_a) x n
+      const double ca = ra + 0.5 * gap, cb = rb + 0.5 * gap;
+      const S3 vrel = (load(v[b]) - va) - cross(cb * wb + ca * wa, nrm);
+      const S3 vs = vrel - dot(vrel, nrm) * nrm;
+      const S3 dtheta = dt * (wb - wa);
+      const double dtheta_twist = dot(dtheta, nrm);
+      const S3 dtheta_bend = dtheta - dtheta_twist * nrm;
+      const BondSection s = law.section(ra, rb, inverse * dist);
 
       // P&C 2004 eqs. 8-11 in increments. The normal force uses the total stretch, which equals
       // the sum of the normal increments (v_rel . n) dt exactly and keeps the spring conservative.
       const double fn = s.kn_area * (dist - B.rest_length[k]);
-      const double spin = 0.5 * (wa + w[b]).dot(nrm) * dt;
-      Vec3& fs = B.shear_force[k];
-      Vec3& mb = B.bending_moment[k];
+      const double spin = 0.5 * dt * dot(wa + wb, nrm);
+      S3 fs = load(B.shear_force[k]);
+      S3 mb = load(B.bending_moment[k]);
       rotate_with_contact_plane(fs, mb, nrm, spin);
       fs += (s.ks_area * dt) * vs;
       mb += s.kn_inertia * dtheta_bend;
       const double mt = B.twist_moment[k] + s.ks_polar * dtheta_twist;
-      B.twist_moment[k] = mt;
-      B.normal_force[k] = fn;
 
-      const BondStatus st = law.failure(s, fn, fs.squaredNorm(), mt, mb.squaredNorm(), B.tensile_strength[k],
-                                        B.cohesion[k]);
+      // While the bonded surfaces overlap the contact law acts in parallel with the bond
+      // (PFC's linear parallel-bond model): same geometry, history kept in the pair's slot.
+      S3 fc{0, 0, 0};
+      const Index q = B.pair[k];
+      if (q != Bonds::no_pair) {
+        Vec3& history = nl.shear[q];
+        if (gap < 0.0) {
+          ContactPoint c = pair_contact(ra, rb, m[a], m[b]);
+          c.normal = Vec3(nrm.x, nrm.y, nrm.z);
+          c.overlap = -gap;
+          c.normal_velocity = dot(vrel, nrm);
+          c.shear_velocity = Vec3(vs.x, vs.y, vs.z);
+          rotate_with_contact_plane(history, c.normal, spin);
+          fc = load(contact.force(c, false, history, dt));
+        } else {
+          history.setZero();
+        }
+      }
+
+      const BondStatus st = law.failure(s, fn, norm2(fs), mt, norm2(mb), B.tensile_strength[k], B.cohesion[k]);
       if (st != BondStatus::intact) {
         B.status[k] = st;
         B.break_time[k] = now;
         B.normal_force[k] = 0.0;
-        fs.setZero();
-        mb.setZero();
+        B.shear_force[k].setZero();
+        B.bending_moment[k].setZero();
         B.twist_moment[k] = 0.0;
         ++newly_broken;
+        if (q != Bonds::no_pair) {
+          // the pair becomes an ordinary contact; this step's contact force goes through its slot
+          const S3 nfc = cross(nrm, fc);
+          fa += fc;
+          ta += ca * nfc;
+          store(nl.slot_force_j[q], -fc);
+          store(nl.slot_torque_j[q], cb * nfc);
+          nl.state[q] = gap < 0.0 ? pair_in_contact : 0;
+          B.pair[k] = Bonds::no_pair;
+        }
         continue;
       }
-      const Vec3 f = fn * nrm + fs;
-      const Vec3 moment = mt * nrm + mb;
-      const Vec3 nf = nrm.cross(f);
+      store(B.shear_force[k], fs);
+      store(B.bending_moment[k], mb);
+      B.twist_moment[k] = mt;
+      B.normal_force[k] = fn;
+      const S3 f = fn * nrm + fs + fc;
+      const S3 moment = mt * nrm + mb;
+      const S3 nf = cross(nrm, f);
       fa += f;
       ta += ca * nf + moment;
-      B.slot_force_b[k] = -f;
-      B.slot_torque_b[k] = cb * nf - moment;
+      store(B.slot_force_b[k], -f);
+      store(B.slot_torque_b[k], cb * nf - moment);
     }
-    p_.force[a] += fa;
-    p_.torque[a] += ta;
+    p_.force[a] += Vec3(fa.x, fa.y, fa.z);
+    p_.torque[a] += Vec3(ta.x, ta.y, ta.z);
   }
   broken_ += newly_broken;
 }
@@ -473,7 +515,7 @@ void Simulation::integrate() {
     Vec3 f = p_.force[i], t = p_.torque[i];
     for (Index q = nl.j_start[i]; q < nl.j_start[i + 1]; ++q) {
       const Index k = nl.j_list[q];
-      if (nl.in_contact[k]) {
+      if (nl.state[k] == pair_in_contact) {
         f += nl.slot_force_j[k];
         t += nl.slot_torque_j[k];
       }
@@ -556,7 +598,7 @@ double Simulation::contact_energy(const Law& law) const {
   const auto& nl = neighbours_;
   for (std::size_t i = 0; i < n; ++i) {
     for (Index k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-      if (!nl.in_contact[k]) continue;
+      if (nl.state[k] == 0) continue;
       const Index j = nl.partner[k];
       ContactPoint c = pair_contact(p_.radius[i], p_.radius[j], p_.mass[i], p_.mass[j]);
       c.overlap = c.radius_sum() - (p_.position[j] - p_.position[i]).norm();

@@ -21,6 +21,10 @@ struct Bonds {
   std::vector<double> cohesion;            // Pa, c-bar
   std::vector<BondStatus> status;
   std::vector<double> break_time;          // s, -1 while intact
+  // Index of the bond's pair in the neighbour list (no_pair if absent), refreshed at every
+  // rebuild: the bond kernel computes the pair's contact there, sharing its geometry.
+  std::vector<Index> pair;
+  static constexpr Index no_pair = ~Index{0};
 
   // CSR by a (size N+1): bonds of particle p as 'a' are start[p]..start[p+1].
   std::vector<Index> start;

@@ -2,6 +2,7 @@
 // Keeps a shear vector (shear force or bending moment history) in the current contact plane.
 #include <cmath>
 
+#include "agglo/scalar3.hpp"
 #include "agglo/types.hpp"
 
 namespace agglo {
@@ -38,30 +39,35 @@ inline void rotate_with_contact_plane(Vec3& v, const Vec3& n, double spin_angle)
 }
 
 // The same turn applied to two vectors of one contact (a bond's shear force and bending
-// moment), sharing one division between them: this runs for every bond every step.
-inline void rotate_with_contact_plane(Vec3& u, Vec3& v, const Vec3& n, double spin_angle) {
-  const double lu = u.squaredNorm(), lv = v.squaredNorm();
+// moment), sharing one division between them: this runs for every bond every step, so it is
+// written on plain scalars (S3).
+inline void rotate_with_contact_plane(S3& u, S3& v, const S3& n, double spin_angle) {
+  const double lu = norm2(u), lv = norm2(v);
   if (lu == 0.0 || lv == 0.0) {
-    rotate_with_contact_plane(u, n, spin_angle);
-    rotate_with_contact_plane(v, n, spin_angle);
+    Vec3 eu(u.x, u.y, u.z), ev(v.x, v.y, v.z);
+    const Vec3 en(n.x, n.y, n.z);
+    rotate_with_contact_plane(eu, en, spin_angle);
+    rotate_with_contact_plane(ev, en, spin_angle);
+    u = load(eu);
+    v = load(ev);
     return;
   }
-  const double au = u.dot(n), av = v.dot(n);
-  Vec3 pu = u - au * n, pv = v - av * n;
-  pu += spin_angle * n.cross(pu);
-  pv += spin_angle * n.cross(pv);
+  const double au = dot(u, n), av = dot(v, n);
+  // n x (u - au n) = n x u
+  const S3 pu = (u - au * n) + spin_angle * cross(n, u);
+  const S3 pv = (v - av * n) + spin_angle * cross(n, v);
   const double inverse = 1.0 / (lu * lv);
   const double xu = au * au * lv * inverse, xv = av * av * lu * inverse;
   const double y = spin_angle * spin_angle;
   if (xu < 1e-5 && xv < 1e-5 && y < 1e-5) {
     const double spin_factor = 1.0 - y * (0.5 - 0.375 * y);
-    u = pu * ((1.0 + xu * (0.5 + 0.375 * xu)) * spin_factor);
-    v = pv * ((1.0 + xv * (0.5 + 0.375 * xv)) * spin_factor);
+    u = ((1.0 + xu * (0.5 + 0.375 * xu)) * spin_factor) * pu;
+    v = ((1.0 + xv * (0.5 + 0.375 * xv)) * spin_factor) * pv;
     return;
   }
   const double nu = (lu - au * au) * (1.0 + y), nv = (lv - av * av) * (1.0 + y);
-  u = nu > 0.0 ? Vec3(pu * std::sqrt(lu / nu)) : Vec3::Zero();
-  v = nv > 0.0 ? Vec3(pv * std::sqrt(lv / nv)) : Vec3::Zero();
+  u = nu > 0.0 ? std::sqrt(lu / nu) * pu : S3{0, 0, 0};
+  v = nv > 0.0 ? std::sqrt(lv / nv) * pv : S3{0, 0, 0};
 }
 
 }  // namespace agglo

@@ -12,6 +12,9 @@
 
 namespace agglo {
 
+inline constexpr std::uint8_t pair_in_contact = 1;
+inline constexpr std::uint8_t pair_bonded = 2;
+
 class NeighbourList {
  public:
   explicit NeighbourList(double skin = 0.0) : skin_(skin) {}
@@ -30,7 +33,9 @@ class NeighbourList {
   std::vector<Index> start;
   std::vector<Index> partner;     // j of each pair
   std::vector<Vec3> shear;        // N, elastic shear force on i (contact history)
-  std::vector<std::uint8_t> in_contact;  // 1 while the pair overlaps (slot and shear valid)
+  // Per pair: pair_in_contact while an unbonded pair overlaps (its j slot is valid);
+  // pair_bonded while an intact bond joins it (the bond kernel computes its contact).
+  std::vector<std::uint8_t> state;
   std::vector<Vec3> slot_force_j, slot_torque_j;  // output for the j side
   // CSR by j: j_list[j_start[p]..j_start[p+1]] are the pairs where p is j.
   std::vector<Index> j_start, j_list;
@@ -44,7 +49,7 @@ class NeighbourList {
   std::vector<Index> count_;
   std::vector<Index> old_start_, old_partner_;
   std::vector<Vec3> old_shear_;
-  std::vector<std::uint8_t> old_in_contact_;
+  std::vector<std::uint8_t> old_state_;
 
  public:
   [[nodiscard]] const std::vector<Vec3>& positions_at_build() const { return position_at_build_; }

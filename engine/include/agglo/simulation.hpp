@@ -95,7 +95,9 @@ class Simulation {
   template <class Law> void compute_contacts(const Law& law);
   template <class Law> void compute_walls(const Law& law);
   template <class Law> double contact_energy(const Law& law) const;
-  void compute_bonds();
+  template <class Law> void compute_bonds(const Law& contact);
+  void compute_forces();
+  void rebuild_neighbours();
   void integrate();
   void apply_loads();
   void check_runaway();
