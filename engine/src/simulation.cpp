@@ -366,90 +366,126 @@ void Simulation::compute_bonds(const Law& contact) {
     S3 fa{0, 0, 0}, ta{0, 0, 0};
     const S3 xa = load(x[a]), va = load(v[a]), wa = load(w[a]);
     const double ra = r[a];
-    for (Index k = B.start[a]; k < B.start[a + 1]; ++k) {
-      if (B.status[k] != BondStatus::intact) continue;
-      const Index b = B.b[k];
-      const double rb = r[b];
-      const S3 wb = load(w[b]);
-      const S3 d = load(x[b]) - xa;
-      const double dist = std::sqrt(norm2(d));
-      const double rbar_length = law.bond_radius(ra, rb) * (ra + rb);
-      const double inverse = 1.0 / (dist * rbar_length);  // one division for n and the section
-      const S3 nrm = (inverse * rbar_length) * d;
-      const double gap = dist - ra - rb;
+    const auto splat = [](const S3& u) {
+      return V3<double2>{double2{u.x, u.x}, double2{u.y, u.y}, double2{u.z, u.z}};
+    };
+    const V3<double2> xa2 = splat(xa), va2 = splat(va), wa2 = splat(wa);
+    const double2 ra2 = {ra, ra};
+
+    // The elastic update of two intact bonds of `a` at once (lanes 0 and 1; with one bond
+    // left, lane 1 repeats it and is discarded), then each lane finished on its own: the
+    // parallel contact, the failure test and the forces.
+    const auto two_bonds = [&](Index k0, Index k1, int count) {
+      const Index b0 = B.b[k0], b1 = B.b[k1];
+      const double2 rb = {r[b0], r[b1]};
+      const V3<double2> wb = load2(w[b0], w[b1]);
+      const V3<double2> d = load2(x[b0], x[b1]) - xa2;
+      const double2 dist = vsqrt(norm2(d));
+      const double2 rbar_length = law.bond_radius(ra2, rb) * (ra2 + rb);
+      const double2 inverse = 1.0 / (dist * rbar_length);  // one division for n and the section
+      const V3<double2> nrm = (inverse * rbar_length) * d;
+      const double2 gap = dist - ra2 - rb;
       // contact point in the middle of the gap: rigid-body motion gives no relative velocity;
       // (v_b - c_b w_b x n) - (v_a + c_a w_a x n) = (v_b - v_a) - (c_b w_b + c_a w_a) x n
-      const double ca = ra + 0.5 * gap, cb = rb + 0.5 * gap;
-      const S3 vrel = (load(v[b]) - va) - cross(cb * wb + ca * wa, nrm);
-      const S3 vs = vrel - dot(vrel, nrm) * nrm;
-      const S3 dtheta = dt * (wb - wa);
-      const double dtheta_twist = dot(dtheta, nrm);
-      const S3 dtheta_bend = dtheta - dtheta_twist * nrm;
-      const BondSection s = law.section(ra, rb, inverse * dist);
+      const double2 ca = ra2 + 0.5 * gap, cb = rb + 0.5 * gap;
+      const V3<double2> vrel = (load2(v[b0], v[b1]) - va2) - cross(cb * wb + ca * wa2, nrm);
+      const V3<double2> vs = vrel - dot(vrel, nrm) * nrm;
+      const V3<double2> dtheta = dt * (wb - wa2);
+      const double2 dtheta_twist = dot(dtheta, nrm);
+      const V3<double2> dtheta_bend = dtheta - dtheta_twist * nrm;
+      const BondSectionOf<double2> s = law.section(ra2, rb, inverse * dist);
 
       // P&C 2004 eqs. 8-11 in increments. The normal force uses the total stretch, which equals
       // the sum of the normal increments (v_rel . n) dt exactly and keeps the spring conservative.
-      const double fn = s.kn_area * (dist - B.rest_length[k]);
-      const double spin = 0.5 * dt * dot(wa + wb, nrm);
-      S3 fs = load(B.shear_force[k]);
-      S3 mb = load(B.bending_moment[k]);
-      rotate_with_contact_plane(fs, mb, nrm, spin);
+      const double2 fn = s.kn_area * (dist - double2{B.rest_length[k0], B.rest_length[k1]});
+      const double2 spin = 0.5 * dt * dot(wa2 + wb, nrm);
+      V3<double2> fs = load2(B.shear_force[k0], B.shear_force[k1]);
+      V3<double2> mb = load2(B.bending_moment[k0], B.bending_moment[k1]);
+      rotate_with_contact_plane(fs, nrm, spin);
+      rotate_with_contact_plane(mb, nrm, spin);
       fs += (s.ks_area * dt) * vs;
       mb += s.kn_inertia * dtheta_bend;
-      const double mt = B.twist_moment[k] + s.ks_polar * dtheta_twist;
+      const double2 mt = double2{B.twist_moment[k0], B.twist_moment[k1]} + s.ks_polar * dtheta_twist;
 
-      // While the bonded surfaces overlap the contact law acts in parallel with the bond
-      // (PFC's linear parallel-bond model): same geometry, history kept in the pair's slot.
-      S3 fc{0, 0, 0};
-      const Index q = B.pair[k];
-      if (q != Bonds::no_pair) {
-        Vec3& history = nl.shear[q];
-        if (gap < 0.0) {
-          ContactPoint c = pair_contact(ra, rb, m[a], m[b]);
-          c.normal = Vec3(nrm.x, nrm.y, nrm.z);
-          c.overlap = -gap;
-          c.normal_velocity = dot(vrel, nrm);
-          c.shear_velocity = Vec3(vs.x, vs.y, vs.z);
-          rotate_with_contact_plane(history, c.normal, spin);
-          fc = load(contact.force(c, false, history, dt));
-        } else {
-          history.setZero();
-        }
-      }
+      for (int l = 0; l < count; ++l) {
+        const Index k = l == 0 ? k0 : k1;
+        const Index b = l == 0 ? b0 : b1;
+        const S3 nrm_l = lane(nrm, l), fs_l = lane(fs, l), mb_l = lane(mb, l);
+        const double gap_l = gap[l], ca_l = ca[l], cb_l = cb[l], fn_l = fn[l], mt_l = mt[l];
 
-      const BondStatus st = law.failure(s, fn, norm2(fs), mt, norm2(mb), B.tensile_strength[k], B.cohesion[k]);
-      if (st != BondStatus::intact) {
-        B.status[k] = st;
-        B.break_time[k] = now;
-        B.normal_force[k] = 0.0;
-        B.shear_force[k].setZero();
-        B.bending_moment[k].setZero();
-        B.twist_moment[k] = 0.0;
-        ++newly_broken;
+        // While the bonded surfaces overlap the contact law acts in parallel with the bond
+        // (PFC's linear parallel-bond model): same geometry, history kept in the pair's slot.
+        S3 fc{0, 0, 0};
+        const Index q = B.pair[k];
         if (q != Bonds::no_pair) {
-          // the pair becomes an ordinary contact; this step's contact force goes through its slot
-          const S3 nfc = cross(nrm, fc);
-          fa += fc;
-          ta += ca * nfc;
-          store(nl.slot_force_j[q], -fc);
-          store(nl.slot_torque_j[q], cb * nfc);
-          nl.state[q] = gap < 0.0 ? pair_in_contact : 0;
-          B.pair[k] = Bonds::no_pair;
+          Vec3& history = nl.shear[q];
+          if (gap_l < 0.0) {
+            const S3 vrel_l = lane(vrel, l), vs_l = lane(vs, l);
+            ContactPoint c = pair_contact(ra, r[b], m[a], m[b]);
+            c.normal = Vec3(nrm_l.x, nrm_l.y, nrm_l.z);
+            c.overlap = -gap_l;
+            c.normal_velocity = dot(vrel_l, nrm_l);
+            c.shear_velocity = Vec3(vs_l.x, vs_l.y, vs_l.z);
+            rotate_with_contact_plane(history, c.normal, spin[l]);
+            fc = load(contact.force(c, false, history, dt));
+          } else {
+            history.setZero();
+          }
         }
-        continue;
+
+        BondSection s_l{};
+        s_l.inverse_area = s.inverse_area[l];
+        s_l.radius_over_inertia = s.radius_over_inertia[l];
+        s_l.radius_over_polar = s.radius_over_polar[l];
+        const BondStatus st =
+            law.failure(s_l, fn_l, norm2(fs_l), mt_l, norm2(mb_l), B.tensile_strength[k], B.cohesion[k]);
+        if (st != BondStatus::intact) {
+          B.status[k] = st;
+          B.break_time[k] = now;
+          B.normal_force[k] = 0.0;
+          B.shear_force[k].setZero();
+          B.bending_moment[k].setZero();
+          B.twist_moment[k] = 0.0;
+          ++newly_broken;
+          if (q != Bonds::no_pair) {
+            // the pair becomes an ordinary contact; this step's contact force goes through its slot
+            const S3 nfc = cross(nrm_l, fc);
+            fa += fc;
+            ta += ca_l * nfc;
+            store(nl.slot_force_j[q], -fc);
+            store(nl.slot_torque_j[q], cb_l * nfc);
+            nl.state[q] = gap_l < 0.0 ? pair_in_contact : 0;
+            B.pair[k] = Bonds::no_pair;
+          }
+          continue;
+        }
+        store(B.shear_force[k], fs_l);
+        store(B.bending_moment[k], mb_l);
+        B.twist_moment[k] = mt_l;
+        B.normal_force[k] = fn_l;
+        const S3 f = fn_l * nrm_l + fs_l + fc;
+        const S3 moment = mt_l * nrm_l + mb_l;
+        const S3 nf = cross(nrm_l, f);
+        fa += f;
+        ta += ca_l * nf + moment;
+        store(B.slot_force_b[k], -f);
+        store(B.slot_torque_b[k], cb_l * nf - moment);
       }
-      store(B.shear_force[k], fs);
-      store(B.bending_moment[k], mb);
-      B.twist_moment[k] = mt;
-      B.normal_force[k] = fn;
-      const S3 f = fn * nrm + fs + fc;
-      const S3 moment = mt * nrm + mb;
-      const S3 nf = cross(nrm, f);
-      fa += f;
-      ta += ca * nf + moment;
-      store(B.slot_force_b[k], -f);
-      store(B.slot_torque_b[k], cb * nf - moment);
+    };
+
+    Index pending = 0;
+    bool have_pending = false;
+    for (Index k = B.start[a]; k < B.start[a + 1]; ++k) {
+      if (B.status[k] != BondStatus::intact) continue;
+      if (have_pending) {
+        two_bonds(pending, k, 2);
+        have_pending = false;
+      } else {
+        pending = k;
+        have_pending = true;
+      }
     }
+    if (have_pending) two_bonds(pending, pending, 1);
     p_.force[a] += Vec3(fa.x, fa.y, fa.z);
     p_.torque[a] += Vec3(ta.x, ta.y, ta.z);
   }

@@ -38,36 +38,19 @@ inline void rotate_with_contact_plane(Vec3& v, const Vec3& n, double spin_angle)
   v = in_plane * scale;
 }
 
-// The same turn applied to two vectors of one contact (a bond's shear force and bending
-// moment), sharing one division between them: this runs for every bond every step, so it is
-// written on plain scalars (S3).
-inline void rotate_with_contact_plane(S3& u, S3& v, const S3& n, double spin_angle) {
-  const double lu = norm2(u), lv = norm2(v);
-  if (lu == 0.0 || lv == 0.0) {
-    Vec3 eu(u.x, u.y, u.z), ev(v.x, v.y, v.z);
-    const Vec3 en(n.x, n.y, n.z);
-    rotate_with_contact_plane(eu, en, spin_angle);
-    rotate_with_contact_plane(ev, en, spin_angle);
-    u = load(eu);
-    v = load(ev);
-    return;
-  }
-  const double au = dot(u, n), av = dot(v, n);
-  // n x (u - au n) = n x u
-  const S3 pu = (u - au * n) + spin_angle * cross(n, u);
-  const S3 pv = (v - av * n) + spin_angle * cross(n, v);
-  const double inverse = 1.0 / (lu * lv);
-  const double xu = au * au * lv * inverse, xv = av * av * lu * inverse;
-  const double y = spin_angle * spin_angle;
-  if (xu < 1e-5 && xv < 1e-5 && y < 1e-5) {
-    const double spin_factor = 1.0 - y * (0.5 - 0.375 * y);
-    u = ((1.0 + xu * (0.5 + 0.375 * xu)) * spin_factor) * pu;
-    v = ((1.0 + xv * (0.5 + 0.375 * xv)) * spin_factor) * pv;
-    return;
-  }
-  const double nu = (lu - au * au) * (1.0 + y), nv = (lv - av * av) * (1.0 + y);
-  u = nu > 0.0 ? std::sqrt(lu / nu) * pu : S3{0, 0, 0};
-  v = nv > 0.0 ? std::sqrt(lv / nv) * pv : S3{0, 0, 0};
+// The same turn for the kernels on plain or two-lane numbers (T = double or double2),
+// in the exact form; a zero vector stays zero.
+template <class T>
+inline void rotate_with_contact_plane(V3<T>& v, const V3<T>& n, T spin_angle) {
+  const T length2 = norm2(v);
+  const T along = dot(v, n);
+  // n x (v - along n) = n x v
+  const V3<T> in_plane = (v - along * n) + spin_angle * cross(n, v);
+  // |in_plane|^2 = (length2 - along^2)(1 + spin^2): n x v is normal to v and as long
+  const T new_length2 = (length2 - along * along) * (1.0 + spin_angle * spin_angle);
+  const T safe = new_length2 > 0.0 ? new_length2 : T(length2 * 0.0 + 1.0);
+  const T scale = new_length2 > 0.0 ? vsqrt(length2 / safe) : T(length2 * 0.0);
+  v = scale * in_plane;
 }
 
 }  // namespace agglo

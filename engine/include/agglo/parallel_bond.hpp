@@ -6,23 +6,27 @@
 
 #include "agglo/bonds.hpp"
 #include "agglo/material.hpp"
+#include "agglo/scalar3.hpp"
 #include "agglo/types.hpp"
 
 namespace agglo {
 
-struct BondSection {
-  double radius;    // m, R-bar = lambda-bar min(R_a, R_b)
-  double area;      // m^2, pi R-bar^2
-  double inertia;   // m^4, I = pi R-bar^4 / 4
-  double polar;     // m^4, J = pi R-bar^4 / 2
-  double kn_area;   // N/m, k-bar_n A
-  double ks_area;   // N/m, k-bar_s A
-  double kn_inertia;  // N m/rad, k-bar_n I (bending)
-  double ks_polar;    // N m/rad, k-bar_s J (twist)
-  double inverse_area;         // 1/m^2
-  double radius_over_inertia;  // 1/m^3, R-bar / I, turns a bending moment into a stress
-  double radius_over_polar;    // 1/m^3, R-bar / J, turns a twist moment into a stress
+// T = double, or double2 (two bonds at once in the bond kernel).
+template <class T>
+struct BondSectionOf {
+  T radius;    // m, R-bar = lambda-bar min(R_a, R_b)
+  T area;      // m^2, pi R-bar^2
+  T inertia;   // m^4, I = pi R-bar^4 / 4
+  T polar;     // m^4, J = pi R-bar^4 / 2
+  T kn_area;   // N/m, k-bar_n A
+  T ks_area;   // N/m, k-bar_s A
+  T kn_inertia;  // N m/rad, k-bar_n I (bending)
+  T ks_polar;    // N m/rad, k-bar_s J (twist)
+  T inverse_area;         // 1/m^2
+  T radius_over_inertia;  // 1/m^3, R-bar / I, turns a bending moment into a stress
+  T radius_over_polar;    // 1/m^3, R-bar / J, turns a twist moment into a stress
 };
+using BondSection = BondSectionOf<double>;
 
 struct ParallelBondLaw {
   double modulus;                  // Pa, E-bar
@@ -38,7 +42,10 @@ struct ParallelBondLaw {
         moment_factor(p.moment_factor),
         tan_friction_angle(std::tan(p.friction_angle * pi / 180.0)) {}
 
-  [[nodiscard]] double bond_radius(double ra, double rb) const { return radius_multiplier * std::min(ra, rb); }
+  template <class T>
+  [[nodiscard]] T bond_radius(T ra, T rb) const {
+    return radius_multiplier * vmin(ra, rb);
+  }
 
   [[nodiscard]] BondSection section(double ra, double rb) const {
     return section(ra, rb, 1.0 / (bond_radius(ra, rb) * (ra + rb)));
@@ -47,21 +54,22 @@ struct ParallelBondLaw {
   // P&C 2004 eqs. 5-6 with k-bar_n = E-bar / L, L = R_a + R_b (PFC's deformability method).
   // Evaluated per bond and step (cheaper than storing it). `inverse_product` must be
   // 1 / (R-bar (R_a + R_b)), computed by the caller so it can share that division.
-  [[nodiscard]] BondSection section(double ra, double rb, double inverse_product) const {
-    BondSection s{};
+  template <class T>
+  [[nodiscard]] BondSectionOf<T> section(T ra, T rb, T inverse_product) const {
+    BondSectionOf<T> s{};
     s.radius = bond_radius(ra, rb);
-    const double length = ra + rb;
-    const double inverse_radius = inverse_product * length;
-    const double r2 = s.radius * s.radius;
+    const T length = ra + rb;
+    const T inverse_radius = inverse_product * length;
+    const T r2 = s.radius * s.radius;
     s.area = pi * r2;
     s.inertia = 0.25 * pi * r2 * r2;
     s.polar = 2.0 * s.inertia;
-    const double inverse_r2 = inverse_radius * inverse_radius;
+    const T inverse_r2 = inverse_radius * inverse_radius;
     s.inverse_area = inverse_r2 * (1.0 / pi);
     s.radius_over_inertia = 4.0 / pi * inverse_r2 * inverse_radius;
     s.radius_over_polar = 0.5 * s.radius_over_inertia;
-    const double kn = modulus * inverse_product * s.radius;  // E-bar / L
-    const double ks = kn * inverse_stiffness_ratio;
+    const T kn = modulus * inverse_product * s.radius;  // E-bar / L
+    const T ks = kn * inverse_stiffness_ratio;
     s.kn_area = kn * s.area;
     s.ks_area = ks * s.area;
     s.kn_inertia = kn * s.inertia;
