@@ -1,8 +1,9 @@
 // The engine benchmark: throughput of the time-stepping loop on the standard cases, split by
 // phase, on 1 and 2 threads (or those asked for), and its scaling with particle count.
 //
-//   agglo_bench                 standard cases (simple cubic ~5,000, coordination ~6; the FCC
-//                               peer case of ../shared/bench, coordination ~11)
+//   agglo_bench                 standard cases: a coal ball of ~5,000 spheres on a simple cubic
+//                               lattice (coordination ~6) and the FCC peer case of
+//                               ../shared/bench (coordination ~11), both at 10 m/s on the wall
 //   agglo_bench --scaling       cost per particle-step and memory from 1e3 to 1e6 particles
 //   agglo_bench --peer FILE     the peer case read from its CSV (as LAMMPS reads it)
 //   --threads 1,2  --steps N
@@ -125,17 +126,36 @@ Measurement measure(const Particles& source, const Material& m, int threads, std
   return r;
 }
 
+// The coal of configs/materials/coal.toml (Complexity 2019 PFC3D set), bonds at touching
+// neighbours: the standard case of the engine issue.
+Material coal_material() {
+  Material m;
+  m.density = 1540.0;
+  m.contact.model = ContactModel::linear;
+  m.contact.effective_modulus = 2.3e9;
+  m.contact.stiffness_ratio = 2.17;
+  m.contact.friction = 0.3;
+  m.bond.effective_modulus = 2.3e9;
+  m.bond.stiffness_ratio = 2.17;
+  m.bond.tensile_strength = 7.9e6;
+  m.bond.cohesion = 3.95e6;
+  m.bond.friction_angle = 28.0;
+  m.bond.installation_gap = 1e-6;
+  m.damping.viscous_ratio = 0.75;
+  return m;
+}
+
 void print_header() {
-  std::printf("%-26s %8s %8s %6s %7s %12s %12s %10s", "case", "particles", "bonds", "coord", "threads",
-              "p-steps/s", "b-steps/s", "p-s/s/core");
+  std::printf("%-26s %8s %8s %6s %7s %12s %12s %10s %7s", "case", "particles", "bonds", "coord", "threads",
+              "p-steps/s", "b-steps/s", "p-s/s/core", "damage");
   for (auto name : phase_names) std::printf(" %11.*s", static_cast<int>(name.size()), name.data());
   std::printf("\n");
 }
 
 void print_row(const char* name, const Measurement& r, int threads) {
-  std::printf("%-26s %8zu %8zu %6.2f %7d %12.4g %12.4g %10.4g", name, r.particles, r.bonds,
+  std::printf("%-26s %8zu %8zu %6.2f %7d %12.4g %12.4g %10.4g %7.3f", name, r.particles, r.bonds,
               2.0 * static_cast<double>(r.bonds) / static_cast<double>(r.particles), threads, r.particle_steps,
-              r.bond_steps, r.particle_steps / threads);
+              r.bond_steps, r.particle_steps / threads, r.broken_fraction);
   const double total = r.timers.total();
   for (int k = 0; k < static_cast<int>(Phase::count); ++k)
     std::printf(" %10.1f%%", 100.0 * r.timers.seconds(static_cast<Phase>(k)) / total);
@@ -177,18 +197,16 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (!scaling) {
-    // coordination ~6: a simple cubic ball of ~5,000 spheres, bonds at touching neighbours
-    Material coal = m;
-    coal.bond.installation_gap = 1e-6;
-    const Particles cubic = lattice_ball(false, radius, 10.6e-3, m.density);
-    for (int t : threads) print_row("cubic ball, coordination 6", measure(cubic, coal, t, steps), t);
+    // coordination ~6: a simple cubic ball of ~5,000 coal spheres, bonds at touching neighbours
+    const Material coal = coal_material();
+    const Particles cubic = lattice_ball(false, radius, 10.6e-3, coal.density);
+    for (int t : threads) print_row("coal ball, coordination 6", measure(cubic, coal, t, steps), t);
     // the FCC peer case: 5,089 spheres, 28,140 bonds
     const Particles fcc = lattice_ball(true, radius, 9.5e-3, m.density);
     for (int t : threads) print_row("FCC peer case", measure(fcc, m, t, steps), t);
     return 0;
   }
-  Material coal = m;
-  coal.bond.installation_gap = 1e-6;
+  const Material coal = coal_material();
   for (double ball : {6.7e-3, 14.4e-3, 31.0e-3, 66.8e-3}) {
     const Particles p = lattice_ball(false, radius, ball, m.density);
     const auto n = static_cast<double>(p.size());

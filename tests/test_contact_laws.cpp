@@ -136,3 +136,78 @@ TEST(HertzContact, TwoEqualSpheresUseHalfTheWallModulusAndReducedMass) {
   // momentum to round-off
   EXPECT_NEAR(sim.linear_momentum().norm(), 0.0, 1e-15 * m * v);
 }
+
+TEST(LocalDamping, BounceLosesTheEnergyOfPfcLocalDamping) {
+  // PFC local damping scales the force by (1 + alpha) while the particle moves against it and by
+  // (1 - alpha) while it moves with it: a linear bounce stores (1/2) k (1+alpha) delta^2 and
+  // returns (1/2) k (1-alpha) delta^2, so e = sqrt((1 - alpha) / (1 + alpha)). Step t_c/2000:
+  // 0.5 %.
+  Material m = elastic_linear(2e9, 1500.0);
+  m.damping.local = 0.3;
+  const double radius = 1e-3;
+  const double mass = 4.0 / 3.0 * M_PI * 1500.0 * radius * radius * radius;
+  const double tc = M_PI * std::sqrt(mass / (M_PI * radius * 2e9));
+  const auto r = drop_on_wall(m, radius, 1.0, tc / 2000.0);
+  const double e = std::sqrt(0.7 / 1.3);
+  EXPECT_NEAR(r.rebound_speed, e, 0.005 * e);
+}
+
+TEST(HertzContact, RestitutionDampingIsSpeedIndependentAndNearTheRequestedValue) {
+  // With c = 2 sqrt(5/6) |beta| sqrt(S m*) and S ~ sqrt(delta), the dimensionless equation of
+  // a Hertz collision does not depend on the impact speed: the rebound ratio must be the same at
+  // 0.5 and 4 m/s (0.5 %, the step resolution). For light damping it is close to the requested
+  // e (5 %); for heavy damping it exceeds it, because the dashpot is clipped at zero force at
+  // the end of the contact (no attraction), so only the light-damping values are pinned here.
+  double previous = 0.0;
+  for (double e : {0.5, 0.8, 0.9, 0.95}) {
+    Material m = hertz(63e9, 0.23, 2500.0);
+    m.contact.restitution = e;
+    const auto slow = drop_on_wall(m, 5e-3, 0.5, hertz_analytic(63e9, 0.23, 2500.0, 5e-3, 0.5).contact_time / 2000.0);
+    const auto fast = drop_on_wall(m, 5e-3, 4.0, hertz_analytic(63e9, 0.23, 2500.0, 5e-3, 4.0).contact_time / 2000.0);
+    const double e_slow = slow.rebound_speed / 0.5, e_fast = fast.rebound_speed / 4.0;
+    EXPECT_NEAR(e_slow, e_fast, 0.005 * e_fast) << "e = " << e;
+    if (e >= 0.8) {
+      EXPECT_NEAR(e_fast, e, 0.05 * e) << "e = " << e;
+    }
+    EXPECT_GT(e_fast, previous) << "rebound must grow with e";
+    EXPECT_LT(e_fast, 1.0);
+    previous = e_fast;
+  }
+}
+
+TEST(Walls, AMovingWallHitsAParticleAtRestLikeAnInfiniteMass) {
+  // A wall approaching a resting sphere at V: in the wall's frame the sphere arrives at V and
+  // leaves elastically at V, so in the lab it leaves at 2V. Linear, undamped: 0.1 %.
+  Material m = elastic_linear(2e9, 1500.0);
+  const double radius = 1e-3, speed = 0.5;
+  Particles p;
+  p.add({0, 0, radius + 1e-6}, radius, m.density);
+  SimulationOptions o;
+  const double mass = p.mass[0];
+  o.time_step = M_PI * std::sqrt(mass / (M_PI * radius * 2e9)) / 2000.0;
+  Simulation sim(std::move(p), Bonds{}, {Wall{Vec3::Zero(), Vec3::UnitZ(), Vec3(0, 0, speed)}}, m, o);
+  sim.run(20000);
+  EXPECT_NEAR(sim.particles().velocity[0].z(), 2.0 * speed, 1e-3 * 2.0 * speed);
+  // the wall moved: its plane is where the velocity put it
+  EXPECT_NEAR(sim.walls()[0].point_at(sim.time()).z(), speed * sim.time(), 1e-15);
+}
+
+TEST(Friction, SlidingOnTheWallDeceleratesAtMuG) {
+  // A sphere pressed on the wall by gravity and sliding: friction mu m g decelerates it and
+  // spins it up until it rolls, at v = 5/7 v0 for a solid sphere (no slip: v = w R). 1 %.
+  Material m = elastic_linear(2e9, 1500.0);
+  m.contact.friction = 0.4;
+  m.damping.viscous_ratio = 0.5;  // settle the normal bounce quickly
+  const double radius = 1e-3, v0 = 0.2;
+  Particles p;
+  p.add({0, 0, radius}, radius, m.density, {v0, 0, 0});
+  SimulationOptions o;
+  o.safety = 0.1;
+  Simulation sim(std::move(p), Bonds{}, floor_wall(), m, o);
+  sim.set_gravity({0, 0, -9.81});
+  const double t_roll = 2.0 * v0 / (7.0 * 0.4 * 9.81);  // time to reach rolling
+  sim.run(static_cast<std::uint64_t>(2.0 * t_roll / sim.time_step()));
+  const auto& w = sim.particles().angular_velocity[0];
+  EXPECT_NEAR(sim.particles().velocity[0].x(), 5.0 / 7.0 * v0, 0.01 * v0);
+  EXPECT_NEAR(w.y() * radius, 5.0 / 7.0 * v0, 0.01 * v0);
+}
