@@ -39,6 +39,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(CLI11 CONFIG QUIET)
+set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
+find_package(CGAL REQUIRED)
 
 add_subdirectory(engine)
 add_subdirectory(app)

@@ -10,9 +10,12 @@ add_library(agglo_engine
   src/series_h5.cpp
   src/json.cpp
   src/impact_case.cpp
+  src/shapes.cpp
+  src/packing.cpp
+  src/specimen.cpp
 )
 target_include_directories(agglo_engine PUBLIC include)
 target_link_libraries(agglo_engine
   PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
-  PRIVATE PkgConfig::TOMLPP ${HDF5_C_LIBRARIES})
+  PRIVATE PkgConfig::TOMLPP ${HDF5_C_LIBRARIES} CGAL::CGAL)
 target_include_directories(agglo_engine PRIVATE ${HDF5_C_INCLUDE_DIRS})

@@ -3,6 +3,7 @@ add_executable(agglo_tests
   test_parallel_bond.cpp
   test_conservation.cpp
   test_input.cpp
+  test_specimen.cpp
 )
 target_link_libraries(agglo_tests PRIVATE agglo_engine GTest::gtest GTest::gtest_main)
 include(GoogleTest)

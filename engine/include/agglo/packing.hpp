@@ -1,0 +1,34 @@
+#pragma once
+// Dense random packing of polydisperse spheres by radius expansion inside a box of six walls,
+// relaxed with the engine itself (Potyondy & Cundall 2004, sec. 3.1, "compact initial
+// assembly"): random centres at a fraction of the final radii, radii grown in stages with
+// frictionless contacts and PFC local damping, then relaxed until the overlaps are small.
+#include <cstdint>
+
+#include "agglo/particles.hpp"
+
+namespace agglo {
+
+struct PackingOptions {
+  double radius_min = 0.4e-3;  // m, radii uniform in [radius_min, radius_max]
+  double radius_max = 0.6e-3;  // m
+  double porosity = 0.38;      // target porosity of the box
+  double density = 1540.0;     // kg/m^3
+  double modulus = 2.3e9;      // Pa, contact modulus of the packing run
+  std::uint64_t seed = 1;
+};
+
+struct PackingResult {
+  Particles particles;          // at rest
+  double porosity = 0.0;        // of the whole box, measured at the end (walls included)
+  double interior_porosity = 0.0;  // of the box shrunk by 4 R_max, away from the walls' looser layers
+  double radius_factor = 1.0;   // final radii / drawn radii (< 1 after shrinking out overlaps)
+  double mean_overlap = 0.0;    // mean overlap / smaller radius over touching pairs
+  double max_overlap = 0.0;
+  std::uint64_t steps = 0;      // engine steps spent
+};
+
+// Throws InputError for bad options (radii, porosity outside (0.3, 0.9), a box too small).
+PackingResult pack_box(const Vec3& lo, const Vec3& hi, const PackingOptions& options);
+
+}  // namespace agglo

@@ -1,0 +1,71 @@
+#pragma once
+// Building an agglomerate: pack a box around the shape, carve it to the shape, remove
+// floaters, and orient it for an impact mode. Bonds are installed afterwards by install_bonds
+// with the material's installation gap (the same rule for packed and file specimens).
+#include <cstdint>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "agglo/bonds.hpp"
+#include "agglo/particles.hpp"
+#include "agglo/shapes.hpp"
+
+namespace agglo {
+
+struct SpecimenOptions {
+  double radius_min = 0.4e-3, radius_max = 0.6e-3;  // m
+  double porosity = 0.38;        // target of the packing before carving
+  double density = 1540.0;       // kg/m^3
+  double modulus = 2.3e9;        // Pa, contact modulus of the packing run
+  double installation_gap = 1e-4;  // m, neighbours closer than this count (floaters, bonds)
+  int min_neighbours = 3;        // fewer neighbours within the gap: a floater, removed
+  std::uint64_t seed = 1;
+};
+
+struct SpecimenReport {
+  std::string shape;
+  std::size_t packed = 0;             // particles in the packed box
+  double packing_porosity = 0.0;      // of the packed box away from its walls, before carving
+  double packing_mean_overlap = 0.0;  // mean overlap / smaller radius
+  std::size_t carved = 0;             // centres inside the shape
+  std::size_t floaters_removed = 0;
+  std::size_t particles = 0;          // final
+  double porosity = 0.0;              // 1 - particle volume / shape volume, after floaters
+};
+
+struct Specimen {
+  Particles particles;  // in the shape's frame: centroid at the origin
+  Shape shape;
+  SpecimenReport report;
+};
+
+// Packs, carves and removes floaters. Deterministic: the same options give the same
+// particles bit for bit (on any thread count).
+Specimen build_specimen(const Shape& shape, const SpecimenOptions& options);
+
+// Number of neighbours of each particle with a surface gap below `gap`.
+std::vector<int> neighbour_counts(const Particles& p, double gap);
+
+// Mean bonded coordination: each bond counted at both particles.
+double mean_coordination(const Bonds& b, std::size_t particles);
+
+// The rotation that points the chosen feature at -z (the wall below): "face" (a face's
+// outward normal), "edge" (centroid to an edge midpoint) or "vertex" (centroid to a vertex).
+// A sphere has one mode, "face"; "edge" or "vertex" for it is an InputError.
+Eigen::Matrix3d impact_orientation(const Shape& shape, const std::string& mode);
+
+// A rotation drawn uniformly over SO(3) from a seed (Shoemake's quaternion method).
+Eigen::Matrix3d random_rotation(std::uint64_t seed);
+
+// Turns positions (about the origin), velocities and spins.
+void rotate_particles(Particles& p, const Eigen::Matrix3d& rotation);
+
+// Agglomerate files: CSV (engine particle format) or HDF5 (/particles/position Nx3, radius,
+// velocity, angular_velocity; attributes describe how it was built), chosen by extension.
+void save_agglomerate(const std::string& path, const Particles& p, const std::string& description = "");
+Particles load_agglomerate(const std::string& path, double density);
+// The description attribute of an HDF5 agglomerate ("" for CSV or when absent).
+std::string agglomerate_description(const std::string& path);
+
+}  // namespace agglo

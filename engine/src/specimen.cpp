@@ -1,0 +1,263 @@
+#include "agglo/specimen.hpp"
+
+#include <hdf5.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include "agglo/cell_grid.hpp"
+#include "agglo/packing.hpp"
+#include "agglo/particles_csv.hpp"
+#include "agglo/strength.hpp"
+
+namespace agglo {
+
+std::vector<int> neighbour_counts(const Particles& p, double gap) {
+  double max_radius = 0.0;
+  for (double r : p.radius) max_radius = std::max(max_radius, r);
+  detail::CellGrid grid;
+  grid.build(p.position, 2.0 * max_radius + gap);
+  std::vector<int> count(p.size(), 0);
+  for (std::size_t ii = 0; ii < p.size(); ++ii) {
+    const auto i = static_cast<Index>(ii);
+    grid.for_each_candidate(i, [&](Index j) {
+      if ((p.position[j] - p.position[i]).norm() - p.radius[i] - p.radius[j] < gap) {
+        ++count[i];
+        ++count[j];
+      }
+    });
+  }
+  return count;
+}
+
+double mean_coordination(const Bonds& b, std::size_t particles) {
+  return particles ? 2.0 * static_cast<double>(b.size()) / static_cast<double>(particles) : 0.0;
+}
+
+namespace {
+Particles subset(const Particles& p, const std::vector<char>& keep) {
+  Particles out;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!keep[i]) continue;
+    out.position.push_back(p.position[i]);
+    out.velocity.push_back(p.velocity[i]);
+    out.angular_velocity.push_back(p.angular_velocity[i]);
+    out.force.push_back(Vec3::Zero());
+    out.torque.push_back(Vec3::Zero());
+    out.radius.push_back(p.radius[i]);
+    out.mass.push_back(p.mass[i]);
+    out.inertia.push_back(p.inertia[i]);
+  }
+  return out;
+}
+}  // namespace
+
+Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
+  if (o.min_neighbours < 0)
+    throw InputError("specimen: min_neighbours = " + std::to_string(o.min_neighbours) + " must be >= 0");
+  Specimen s;
+  s.shape = shape;
+  s.report.shape = shape.name;
+  // The box holds the shape with a margin of two largest diameters, so the looser layers the
+  // walls leave are carved away.
+  const Vec3 half = shape.half_extent() + Vec3::Constant(4.0 * o.radius_max);
+  PackingOptions po;
+  po.radius_min = o.radius_min;
+  po.radius_max = o.radius_max;
+  po.porosity = o.porosity;
+  po.density = o.density;
+  po.modulus = o.modulus;
+  po.seed = o.seed;
+  PackingResult packed = pack_box(shape.centroid() - half, shape.centroid() + half, po);
+  s.report.packed = packed.particles.size();
+  s.report.packing_porosity = packed.interior_porosity;
+  s.report.packing_mean_overlap = packed.mean_overlap;
+
+  std::vector<char> keep(packed.particles.size());
+  for (std::size_t i = 0; i < keep.size(); ++i) keep[i] = shape.contains(packed.particles.position[i]) ? 1 : 0;
+  Particles carved = subset(packed.particles, keep);
+  s.report.carved = carved.size();
+
+  // Floaters: removing one can leave a neighbour short, so repeat until none is left.
+  for (;;) {
+    const std::vector<int> count = neighbour_counts(carved, o.installation_gap);
+    std::vector<char> stay(carved.size());
+    std::size_t removed = 0;
+    for (std::size_t i = 0; i < carved.size(); ++i) {
+      stay[i] = count[i] >= o.min_neighbours ? 1 : 0;
+      removed += stay[i] ? 0 : 1;
+    }
+    if (removed == 0) break;
+    s.report.floaters_removed += removed;
+    carved = subset(carved, stay);
+  }
+  if (carved.size() == 0)
+    throw InputError("specimen: no particle is left after carving " + shape.name +
+                     "; the equivalent diameter is too small for the particle radii");
+  double volume = 0.0;
+  for (double r : carved.radius) volume += 4.0 / 3.0 * pi * r * r * r;
+  s.report.particles = carved.size();
+  s.report.porosity = 1.0 - volume / shape.volume;
+  s.particles = std::move(carved);
+  return s;
+}
+
+Eigen::Matrix3d impact_orientation(const Shape& shape, const std::string& mode) {
+  if (shape.sphere) {
+    if (mode != "face")
+      throw InputError("impact: a sphere has one impact mode; mode = \"" + mode + "\" asks for an " + mode +
+                       " it does not have (use \"face\")");
+    return Eigen::Matrix3d::Identity();
+  }
+  Vec3 feature;
+  if (mode == "face") {
+    feature = shape.faces.at(0).normal;
+  } else if (mode == "edge") {
+    const auto& e = shape.edges.at(0);
+    feature = 0.5 * (shape.vertices[e[0]] + shape.vertices[e[1]]) - shape.centroid();
+  } else if (mode == "vertex") {
+    feature = shape.vertices.at(0) - shape.centroid();
+  } else {
+    throw InputError("impact: mode = \"" + mode + "\" is not one of face|edge|vertex");
+  }
+  return Eigen::Quaterniond::FromTwoVectors(feature.normalized(), -Vec3::UnitZ()).toRotationMatrix();
+}
+
+Eigen::Matrix3d random_rotation(std::uint64_t seed) {
+  // Shoemake 1992, "Uniform random rotations": three uniforms give a uniform unit quaternion.
+  const double u1 = uniform_open01(mix64(seed) + 1), u2 = uniform_open01(mix64(seed) + 2),
+               u3 = uniform_open01(mix64(seed) + 3);
+  const double a = std::sqrt(1.0 - u1), b = std::sqrt(u1);
+  const Eigen::Quaterniond q(a * std::sin(2 * pi * u2), a * std::cos(2 * pi * u2), b * std::sin(2 * pi * u3),
+                             b * std::cos(2 * pi * u3));
+  return q.normalized().toRotationMatrix();
+}
+
+void rotate_particles(Particles& p, const Eigen::Matrix3d& rotation) {
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p.position[i] = rotation * p.position[i];
+    p.velocity[i] = rotation * p.velocity[i];
+    p.angular_velocity[i] = rotation * p.angular_velocity[i];
+  }
+}
+
+namespace {
+bool is_h5(const std::string& path) {
+  const auto ext = std::filesystem::path(path).extension().string();
+  return ext == ".h5" || ext == ".hdf5";
+}
+
+void write_dataset(hid_t file, const char* name, const double* data, hsize_t rows, hsize_t cols) {
+  const hsize_t dims[2] = {rows, cols};
+  const hid_t space = H5Screate_simple(cols == 1 ? 1 : 2, dims, nullptr);
+  const hid_t ds = H5Dcreate2(file, name, H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  if (rows > 0) H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
+  H5Dclose(ds);
+  H5Sclose(space);
+}
+
+std::vector<double> read_dataset(hid_t file, const std::string& path, const char* name, hsize_t cols) {
+  const hid_t ds = H5Dopen2(file, name, H5P_DEFAULT);
+  if (ds < 0) throw InputError("agglomerate file " + path + ": no dataset " + name);
+  const hid_t space = H5Dget_space(ds);
+  hsize_t dims[2] = {0, 0};
+  const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
+  H5Sclose(space);
+  if ((cols == 1 && rank != 1) || (cols > 1 && (rank != 2 || dims[1] != cols))) {
+    H5Dclose(ds);
+    throw InputError("agglomerate file " + path + ": dataset " + name + " has the wrong shape");
+  }
+  std::vector<double> out(dims[0] * cols);
+  if (!out.empty()) H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data());
+  H5Dclose(ds);
+  return out;
+}
+}  // namespace
+
+void save_agglomerate(const std::string& path, const Particles& p, const std::string& description) {
+  if (!is_h5(path)) {
+    write_particles_csv(path, p);
+    return;
+  }
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const std::string tmp = path + ".tmp";
+  const hid_t file = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  if (file < 0) throw InputError("cannot create " + tmp);
+  H5Gclose(H5Gcreate2(file, "particles", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  const auto n = static_cast<hsize_t>(p.size());
+  write_dataset(file, "/particles/position", p.position.empty() ? nullptr : p.position[0].data(), n, 3);
+  write_dataset(file, "/particles/velocity", p.velocity.empty() ? nullptr : p.velocity[0].data(), n, 3);
+  write_dataset(file, "/particles/angular_velocity",
+                p.angular_velocity.empty() ? nullptr : p.angular_velocity[0].data(), n, 3);
+  write_dataset(file, "/particles/radius", p.radius.data(), n, 1);
+  const hid_t type = H5Tcopy(H5T_C_S1);
+  H5Tset_size(type, description.size() + 1);
+  const hid_t space = H5Screate(H5S_SCALAR);
+  const hid_t attr = H5Acreate2(file, "description", type, space, H5P_DEFAULT, H5P_DEFAULT);
+  H5Awrite(attr, type, description.c_str());
+  H5Aclose(attr);
+  H5Sclose(space);
+  H5Tclose(type);
+  H5Fclose(file);
+  std::filesystem::rename(tmp, path);
+}
+
+Particles load_agglomerate(const std::string& path, double density) {
+  if (!is_h5(path)) return read_particles_csv(path, density);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file < 0) throw InputError("agglomerate file " + path + ": cannot be opened as HDF5");
+  std::vector<double> x, v, w, r;
+  try {
+    x = read_dataset(file, path, "/particles/position", 3);
+    v = read_dataset(file, path, "/particles/velocity", 3);
+    w = read_dataset(file, path, "/particles/angular_velocity", 3);
+    r = read_dataset(file, path, "/particles/radius", 1);
+  } catch (...) {
+    H5Fclose(file);
+    throw;
+  }
+  H5Fclose(file);
+  const std::size_t n = r.size();
+  if (x.size() != 3 * n || v.size() != 3 * n || w.size() != 3 * n)
+    throw InputError("agglomerate file " + path + ": datasets of different lengths");
+  Particles p;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!(r[i] > 0.0) || !std::isfinite(r[i])) {
+      std::ostringstream s;
+      s << "agglomerate file " << path << ": particle " << i << " has radius " << r[i];
+      throw InputError(s.str());
+    }
+    p.add({x[3 * i], x[3 * i + 1], x[3 * i + 2]}, r[i], density, {v[3 * i], v[3 * i + 1], v[3 * i + 2]},
+          {w[3 * i], w[3 * i + 1], w[3 * i + 2]});
+  }
+  return p;
+}
+
+std::string agglomerate_description(const std::string& path) {
+  if (!is_h5(path) || !std::filesystem::exists(path)) return "";
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file < 0) return "";
+  std::string out;
+  const hid_t attr = H5Aopen(file, "description", H5P_DEFAULT);
+  if (attr >= 0) {
+    const hid_t type = H5Aget_type(attr);
+    const std::size_t size = H5Tget_size(type);
+    std::string buf(size, '\0');
+    const hid_t mem = H5Tcopy(H5T_C_S1);
+    H5Tset_size(mem, size);
+    H5Aread(attr, mem, buf.data());
+    H5Tclose(mem);
+    H5Tclose(type);
+    H5Aclose(attr);
+    out = buf.c_str();
+  }
+  H5Fclose(file);
+  return out;
+}
+
+}  // namespace agglo
