@@ -10,6 +10,8 @@
 #include "agglo/case_config.hpp"
 #include "agglo/impact_case.hpp"
 #include "agglo/json.hpp"
+#include "agglo/shapes.hpp"
+#include "agglo/specimen.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -77,7 +79,18 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
         .set("loop_seconds", r.loop_seconds)
         .set("particle_steps_per_second",
              r.loop_seconds > 0 ? static_cast<double>(r.particles) * static_cast<double>(r.steps) / r.loop_seconds : 0.0)
-        .set("phase_seconds", timers);
+        .set("phase_seconds", timers)
+        .set("shape", c.specimen.shape)
+        .set("mean_coordination", r.coordination);
+    if (r.packed) {
+      agglo::JsonObject sp;
+      sp.set("packed_particles", static_cast<std::uint64_t>(r.specimen.packed))
+          .set("packing_porosity", r.specimen.packing_porosity)
+          .set("carved_particles", static_cast<std::uint64_t>(r.specimen.carved))
+          .set("floaters_removed", static_cast<std::uint64_t>(r.specimen.floaters_removed))
+          .set("porosity", r.specimen.porosity);
+      s.set("specimen", sp);
+    }
     agglo::write_file_atomically(summary_path, s.str() + "\n");
     std::cerr << "agglo: " << r.steps << " steps in " << r.loop_seconds << " s; damage ratio " << r.damage_ratio
               << ", max wall force " << r.max_wall_force << " N; wrote " << out << "\n";
@@ -90,6 +103,43 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
     agglo::write_file_atomically(summary_path, s.str() + "\n");
     throw;
   }
+}
+
+int print_shapes(double diameter) {
+  std::printf("%-13s %5s %5s %8s %10s %12s %12s\n", "shape", "faces", "edges", "vertices", "sphericity", "volume_m3",
+              "area_m2");
+  for (const auto& name : agglo::shape_names()) {
+    const agglo::Shape s = agglo::make_shape(name, diameter);
+    if (s.sphere)
+      std::printf("%-13s %5s %5s %8s %10.3f %12.5g %12.5g\n", name.c_str(), "-", "-", "-", s.sphericity, s.volume,
+                  s.area);
+    else
+      std::printf("%-13s %5zu %5zu %8zu %10.3f %12.5g %12.5g\n", name.c_str(), s.faces.size(), s.edges.size(),
+                  s.vertices.size(), s.sphericity, s.volume, s.area);
+  }
+  std::printf("(equal volume: equivalent diameter %g m)\n", diameter);
+  return 0;
+}
+
+int pack(const std::string& case_path, const std::string& out, const std::vector<std::string>& sets) {
+  const agglo::CaseConfig c = agglo::read_case_config(case_path, parse_sets(sets));
+  if (c.specimen.shape == "particles") throw agglo::InputError(case_path + ": [specimen] shape is a particle file: nothing to pack");
+  const auto start = std::chrono::steady_clock::now();
+  const agglo::Specimen sp = agglo::case_specimen(c);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const agglo::Bonds b = agglo::install_bonds(sp.particles, c.material.bond, static_cast<std::uint64_t>(c.specimen.seed));
+  const auto& r = sp.report;
+  std::printf("shape %s, equivalent diameter %g m\npacked %zu particles, porosity %.4f away from the walls\n"
+              "carved %zu, floaters removed %zu, left %zu\nporosity %.4f, bonds %zu, mean bonded coordination %.3f\n"
+              "built in %.2f s\n",
+              r.shape.c_str(), c.specimen.equivalent_diameter, r.packed, r.packing_porosity, r.carved,
+              r.floaters_removed, r.particles, r.porosity, b.size(), agglo::mean_coordination(b, sp.particles.size()),
+              seconds);
+  if (!out.empty()) {
+    agglo::save_agglomerate(out, sp.particles, "packed by agglo pack from " + case_path);
+    std::printf("wrote %s\n", out.c_str());
+  }
+  return 0;
 }
 
 }  // namespace
@@ -105,9 +155,22 @@ int main(int argc, char** argv) {
   run->add_option("--out", out_dir, "output folder (overrides [output] dir)");
   run->add_option("--set", sets, "override a config key: --set impact.velocity=5 (repeatable)");
 
+  auto* shapes = app.add_subcommand("shapes", "Print the six shapes: faces, edges, vertices, sphericity");
+  double diameter = 0.01;
+  shapes->add_option("--diameter", diameter, "equivalent (equal-volume) diameter in m")->capture_default_str();
+
+  auto* pack_cmd = app.add_subcommand("pack", "Pack, carve and report the specimen of a case; save it with --out");
+  std::string pack_case, pack_out;
+  std::vector<std::string> pack_sets;
+  pack_cmd->add_option("case", pack_case, "case TOML file")->required()->check(CLI::ExistingFile);
+  pack_cmd->add_option("--out", pack_out, "agglomerate file to write (.csv or .h5)");
+  pack_cmd->add_option("--set", pack_sets, "override a config key (repeatable)");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (run->parsed()) return run_case(case_path, out_dir, sets);
+    if (shapes->parsed()) return print_shapes(diameter);
+    if (pack_cmd->parsed()) return pack(pack_case, pack_out, pack_sets);
   } catch (const agglo::InputError& e) {
     std::cerr << "agglo: error: " << e.what() << "\n";
     return 2;

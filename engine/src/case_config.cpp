@@ -93,6 +93,24 @@ class Reader {
     number(key, out, Range::positive);
   }
 
+  void vector3(const std::string& key, std::array<double, 3>& out) {
+    known_.insert(key);
+    const toml::node* n = find(key);
+    if (!n) return;
+    const toml::array* a = n->as_array();
+    if (!a || a->size() != 3)
+      throw InputError(where(file_, *n, key) + " must be an array of three numbers, got " + type_name(*n));
+    std::array<double, 3> v{};
+    for (std::size_t k = 0; k < 3; ++k) {
+      const toml::node& e = *a->get(k);
+      if (!(e.is_integer() || e.is_floating_point()))
+        throw InputError(where(file_, *n, key) + " must be an array of three numbers");
+      v[k] = e.value<double>().value();
+      check_range(*n, key, v[k], Range::any);
+    }
+    out = v;
+  }
+
   void mark_known(const std::string& key) { known_.insert(key); }
   [[nodiscard]] const toml::node* node(const std::string& key) const { return find(key); }
   [[nodiscard]] std::string location(const toml::node& n, const std::string& key) const { return where(file_, n, key); }
@@ -277,6 +295,14 @@ CaseConfig read_case_config(const std::string& path,
   r.number("specimen.radius_max", s.radius_max, Range::positive);
   r.integer("specimen.seed", s.seed);
   r.number("specimen.overlap_tolerance", s.overlap_tolerance, Range::non_negative);
+  r.number("specimen.porosity", s.porosity, Range::unit_interval);
+  if (const toml::node* n = r.node("specimen.porosity"); n && !(s.porosity > 0.3 && s.porosity < 0.9))
+    throw InputError(r.location(*n, "specimen.porosity") + " = " + std::to_string(s.porosity) +
+                     " is out of range (a random packing reaches 0.3 < porosity < 0.9)");
+  r.integer("specimen.min_neighbours", s.min_neighbours);
+  if (s.min_neighbours < 0) throw InputError(path + ": [specimen] min_neighbours must be >= 0");
+  std::string cache;
+  if (r.string("specimen.cache", cache)) s.cache = resolve(cache);
   if (s.radius_max < s.radius_min) {
     std::ostringstream m;
     m << path << ": [specimen] radius_max = " << s.radius_max << " is below radius_min = " << s.radius_min;
@@ -290,6 +316,11 @@ CaseConfig read_case_config(const std::string& path,
   r.number("impact.gap", im.gap, Range::non_negative);
   r.boolean("impact.wall", im.wall);
   r.number("impact.duration", im.duration, Range::positive);
+  r.vector3("impact.rotation_axis", im.rotation_axis);
+  if (std::hypot(im.rotation_axis[0], im.rotation_axis[1], im.rotation_axis[2]) == 0.0)
+    throw InputError(path + ": [impact] rotation_axis must not be zero");
+  r.number("impact.rotation_angle", im.rotation_angle);
+  r.boolean("impact.random_orientation", im.random_orientation);
 
   r.auto_or_number("time.step", c.time.step);
   r.number("time.safety", c.time.safety, Range::positive);
@@ -350,7 +381,10 @@ std::string resolved_toml(const CaseConfig& c) {
     << "radius_min = " << fmt(sp.radius_min) << "\n"
     << "radius_max = " << fmt(sp.radius_max) << "\n"
     << "seed = " << sp.seed << "\n"
-    << "overlap_tolerance = " << fmt(sp.overlap_tolerance) << "\n";
+    << "overlap_tolerance = " << fmt(sp.overlap_tolerance) << "\n"
+    << "porosity = " << fmt(sp.porosity) << "\n"
+    << "min_neighbours = " << sp.min_neighbours << "\n";
+  if (!sp.cache.empty()) s << "cache = " << quoted(fs::absolute(sp.cache).lexically_normal().string()) << "\n";
   const auto& im = c.impact;
   s << "\n[impact]\n"
     << "mode = " << quoted(im.mode) << "\n"
@@ -358,7 +392,11 @@ std::string resolved_toml(const CaseConfig& c) {
     << "angle = " << fmt(im.angle) << "\n"
     << "gap = " << fmt(im.gap) << "\n"
     << "wall = " << (im.wall ? "true" : "false") << "\n"
-    << "duration = " << fmt(im.duration) << "\n";
+    << "duration = " << fmt(im.duration) << "\n"
+    << "rotation_axis = [" << fmt(im.rotation_axis[0]) << ", " << fmt(im.rotation_axis[1]) << ", "
+    << fmt(im.rotation_axis[2]) << "]\n"
+    << "rotation_angle = " << fmt(im.rotation_angle) << "\n"
+    << "random_orientation = " << (im.random_orientation ? "true" : "false") << "\n";
   s << "\n[time]\n";
   if (c.time.step > 0.0)
     s << "step = " << fmt(c.time.step) << "\n";

@@ -5,6 +5,9 @@
 #include <filesystem>
 #include <limits>
 #include <ostream>
+#include <sstream>
+
+#include <Eigen/Geometry>
 
 #include "agglo/json.hpp"
 #include "agglo/particles_csv.hpp"
@@ -12,14 +15,84 @@
 
 namespace agglo {
 
+namespace {
+SpecimenOptions specimen_options(const CaseConfig& c) {
+  SpecimenOptions o;
+  o.radius_min = c.specimen.radius_min;
+  o.radius_max = c.specimen.radius_max;
+  o.porosity = c.specimen.porosity;
+  o.density = c.material.density;
+  o.modulus = c.material.contact.model == ContactModel::linear ? c.material.contact.effective_modulus
+                                                               : c.material.contact.youngs_modulus;
+  o.installation_gap = c.material.bond.installation_gap;
+  o.min_neighbours = static_cast<int>(c.specimen.min_neighbours);
+  o.seed = static_cast<std::uint64_t>(c.specimen.seed);
+  return o;
+}
+
+// Everything the packed agglomerate depends on, exactly, for the cache check.
+std::string describe(const std::string& shape, double diameter, const SpecimenOptions& o) {
+  std::ostringstream s;
+  s << "agglo agglomerate v1; shape " << shape << "; equivalent_diameter " << format_double(diameter)
+    << "; radius_min " << format_double(o.radius_min) << "; radius_max " << format_double(o.radius_max)
+    << "; porosity " << format_double(o.porosity) << "; density " << format_double(o.density) << "; modulus "
+    << format_double(o.modulus) << "; installation_gap " << format_double(o.installation_gap)
+    << "; min_neighbours " << o.min_neighbours << "; seed " << o.seed;
+  return s.str();
+}
+}  // namespace
+
+Specimen case_specimen(const CaseConfig& c, bool* from_cache) {
+  if (from_cache) *from_cache = false;
+  Specimen sp;
+  if (c.specimen.shape == "particles") {
+    sp.particles = load_agglomerate(c.specimen.file, c.material.density);
+    check_overlaps(sp.particles, c.specimen.overlap_tolerance, "particle file " + c.specimen.file);
+    sp.report.shape = "particles";
+    sp.report.particles = sp.particles.size();
+    return sp;
+  }
+  const Shape shape = make_shape(c.specimen.shape, c.specimen.equivalent_diameter);
+  const SpecimenOptions o = specimen_options(c);
+  const std::string description = describe(shape.name, shape.equivalent_diameter, o);
+  const std::string& cache = c.specimen.cache;
+  if (!cache.empty() && std::filesystem::exists(cache) && agglomerate_description(cache) == description) {
+    sp.shape = shape;
+    sp.particles = load_agglomerate(cache, c.material.density);
+    sp.report.shape = shape.name;
+    sp.report.particles = sp.particles.size();
+    double volume = 0.0;
+    for (double r : sp.particles.radius) volume += 4.0 / 3.0 * pi * r * r * r;
+    sp.report.porosity = 1.0 - volume / shape.volume;
+    if (from_cache) *from_cache = true;
+    return sp;
+  }
+  sp = build_specimen(shape, o);
+  if (!cache.empty()) {
+    if (!std::filesystem::path(cache).parent_path().empty())
+      std::filesystem::create_directories(std::filesystem::path(cache).parent_path());
+    save_agglomerate(cache, sp.particles, description);
+  }
+  return sp;
+}
+
 ImpactSetup prepare_impact(const CaseConfig& c) {
   ImpactSetup s;
-  if (c.specimen.shape != "particles")
-    throw InputError(c.source + ": [specimen] shape = \"" + c.specimen.shape +
-                     "\" needs the packed-specimen builder, which this version does not have yet; use shape = "
-                     "\"particles\" with a CSV file");
-  s.particles = read_particles_csv(c.specimen.file, c.material.density);
-  check_overlaps(s.particles, c.specimen.overlap_tolerance, "particle file " + c.specimen.file);
+  Specimen sp = case_specimen(c, &s.from_cache);
+  s.packed = c.specimen.shape != "particles";
+  s.specimen = sp.report;
+  if (s.packed) {
+    const auto& im = c.impact;
+    Eigen::Matrix3d rotation = im.random_orientation ? random_rotation(static_cast<std::uint64_t>(c.specimen.seed))
+                                                     : impact_orientation(sp.shape, im.mode);
+    const Vec3 axis(im.rotation_axis[0], im.rotation_axis[1], im.rotation_axis[2]);
+    rotation = Eigen::AngleAxisd(im.rotation_angle * pi / 180.0, axis.normalized()).toRotationMatrix() * rotation;
+    rotate_particles(sp.particles, rotation);
+  } else if (c.impact.mode != "face" || c.impact.random_orientation || c.impact.rotation_angle != 0.0) {
+    throw InputError(c.source + ": [impact] mode, rotation and random_orientation apply to packed shapes; a "
+                     "particle file is taken as it is");
+  }
+  s.particles = std::move(sp.particles);
   s.bonds = install_bonds(s.particles, c.material.bond, static_cast<std::uint64_t>(c.specimen.seed));
 
   // lowest particle surface at z = gap above the wall
@@ -54,6 +127,16 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   std::string warning;
   setup.options.time_step = resolve_time_step(c.time.step, c.time.safety, est, &warning);
   log.precision(4);
+  if (setup.packed) {
+    const SpecimenReport& sr = setup.specimen;
+    if (setup.from_cache)
+      log << "agglo: " << sr.shape << " reloaded from " << c.specimen.cache << "\n";
+    else
+      log << "agglo: packed " << sr.packed << " particles (porosity " << sr.packing_porosity << "), carved a "
+          << sr.shape << " of " << sr.carved << ", removed " << sr.floaters_removed << " floaters\n";
+    log << "agglo: specimen porosity " << sr.porosity << ", mean bonded coordination "
+        << mean_coordination(setup.bonds, setup.particles.size()) << "\n";
+  }
   log << "agglo: " << setup.particles.size() << " particles, " << setup.bonds.size() << " bonds\n"
       << "agglo: critical time step " << est.critical << " s (" << (est.rotational ? "rotational" : "translational")
       << ", particle " << est.particle << "); time step " << setup.options.time_step << " s";
@@ -119,6 +202,9 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   r.critical_time_step = sim.critical_step().critical;
   r.simulated_time = sim.time();
   r.timers = sim.timers();
+  r.packed = setup.packed;
+  r.specimen = setup.specimen;
+  r.coordination = mean_coordination(sim.bonds(), sim.particles().size());
   return r;
 }
 

@@ -168,6 +168,91 @@ class Overrides(unittest.TestCase):
             case.close()
 
 
+PACKED_CASE = """
+[material]
+file = "@COAL@"
+
+[specimen]
+shape = "@SHAPE@"
+equivalent_diameter = 7e-3
+cache = "packed.h5"
+
+[impact]
+mode = "@MODE@"
+velocity = 15.0
+duration = 1e-4
+"""
+
+
+class Shapes(unittest.TestCase):
+    def test_shapes_table(self):
+        r = run(["shapes"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        rows = {l.split()[0]: l.split() for l in r.stdout.splitlines()[1:7]}
+        expected = {"sphere": ("-", "-", "-", "1.000"), "tetrahedron": ("4", "6", "4", "0.671"),
+                    "cube": ("6", "12", "8", "0.806"), "octahedron": ("8", "12", "6", "0.846"),
+                    "dodecahedron": ("12", "30", "20", "0.910"), "icosahedron": ("20", "30", "12", "0.939")}
+        for name, values in expected.items():
+            self.assertEqual(tuple(rows[name][1:5]), values, name)
+
+
+class PackedSpecimen(unittest.TestCase):
+    def case(self, shape, mode):
+        return CaseDir(PACKED_CASE.replace("@SHAPE@", shape).replace("@MODE@", mode), csv_rows="x,y,z,radius\n")
+
+    def test_packed_case_runs_reports_and_reuses_its_cache(self):
+        case = self.case("octahedron", "vertex")
+        try:
+            r = case.run()
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("packed", r.stderr)
+            s = json.loads((case.out / "summary.json").read_text())
+            sp = s["specimen"]
+            self.assertEqual(s["shape"], "octahedron")
+            self.assertEqual(sp["carved_particles"] - sp["floaters_removed"], s["particles"])
+            self.assertGreater(sp["packing_porosity"], 0.35)
+            self.assertLess(sp["packing_porosity"], 0.41)
+            self.assertAlmostEqual(s["mean_coordination"], 2 * s["bonds_initial"] / s["particles"], places=12)
+            with h5py.File(case.dir / "packed.h5", "r") as f:
+                self.assertEqual(f["/particles/position"].shape, (s["particles"], 3))
+            # the second run reloads the cache and gives the same result bit for bit
+            out2 = case.dir / "again"
+            r2 = run(["run", str(case.case), "--out", str(out2)])
+            self.assertEqual(r2.returncode, 0, r2.stderr)
+            self.assertIn("reloaded", r2.stderr)
+            s2 = json.loads((out2 / "summary.json").read_text())
+            for key in ["particles", "bonds_initial", "bonds_broken", "max_wall_force", "steps"]:
+                self.assertEqual(s2[key], s[key], key)
+            # a changed packing parameter does not reuse it
+            r3 = run(["run", str(case.case), "--out", str(case.dir / "third"), "--set", "specimen.seed=2"])
+            self.assertEqual(r3.returncode, 0, r3.stderr)
+            self.assertIn("packed", r3.stderr)
+        finally:
+            case.close()
+
+    def test_sphere_has_no_edge_mode(self):
+        case = self.case("sphere", "edge")
+        try:
+            r = case.run()
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("a sphere has one impact mode", r.stderr)
+        finally:
+            case.close()
+
+    def test_pack_command_writes_a_reloadable_file(self):
+        case = self.case("cube", "face")
+        try:
+            out = case.dir / "cube.csv"
+            r = run(["pack", str(case.case), "--out", str(out)])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("mean bonded coordination", r.stdout)
+            rows = read_csv(out)
+            left = int(next(l for l in r.stdout.splitlines() if l.startswith("carved")).split()[-1])
+            self.assertEqual(len(rows), left)
+        finally:
+            case.close()
+
+
 class BadInput(unittest.TestCase):
     def expect_error(self, case_text, fragments, csv_rows=None, code=2, extra=()):
         case = CaseDir(case_text, csv_rows=csv_rows)

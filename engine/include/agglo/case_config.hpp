@@ -1,6 +1,7 @@
 #pragma once
 // A case: what `agglo run CASE.toml` simulates. Parsed from TOML (keys and defaults in
 // docs/config.md); every value is kept so the resolved config can be written back.
+#include <array>
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -18,6 +19,9 @@ struct SpecimenConfig {
   double radius_max = 0.6e-3;      // m
   std::int64_t seed = 1;
   double overlap_tolerance = 0.01;  // largest accepted CSV overlap, fraction of the smaller radius
+  double porosity = 0.38;          // packing target before carving
+  std::int64_t min_neighbours = 3; // fewer neighbours within the installation gap: a floater
+  std::string cache;               // agglomerate file reused if built alike, else written
 };
 
 struct ImpactConfig {
@@ -27,6 +31,9 @@ struct ImpactConfig {
   double gap = 1e-5;           // m, nearest particle surface to wall
   bool wall = true;
   double duration = 1e-3;      // s
+  std::array<double, 3> rotation_axis = {0.0, 0.0, 1.0};  // extra rotation after the mode's
+  double rotation_angle = 0.0;                             // degrees
+  bool random_orientation = false;  // a uniform random rotation from the seed instead of the mode
 };
 
 struct TimeConfig {

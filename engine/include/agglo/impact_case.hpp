@@ -9,6 +9,7 @@
 
 #include "agglo/case_config.hpp"
 #include "agglo/simulation.hpp"
+#include "agglo/specimen.hpp"
 
 namespace agglo {
 
@@ -24,9 +25,18 @@ struct ImpactSetup {
   Bonds bonds;
   std::vector<Wall> walls;
   SimulationOptions options;
+  bool packed = false;        // built from a shape (not a particle file)
+  SpecimenReport specimen;    // how it was built (packed shapes)
+  bool from_cache = false;    // reloaded from [specimen] cache
 };
 
-// Builds the specimen, places it at the gap above the wall and gives it the impact velocity.
+// The specimen of a case in its shape's frame: a particle file taken as it is, or a packed
+// shape (reloaded from [specimen] cache when that file was built with the same parameters,
+// otherwise built and, with a cache path, saved there).
+Specimen case_specimen(const CaseConfig& c, bool* from_cache = nullptr);
+
+// Builds the specimen, orients it for the impact mode, places it at the gap above the wall and
+// gives it the impact velocity.
 ImpactSetup prepare_impact(const CaseConfig& c);
 
 struct RunSummary {
@@ -35,6 +45,9 @@ struct RunSummary {
   double simulated_time = 0.0, loop_seconds = 0.0;
   std::uint64_t steps = 0;
   PhaseTimers timers;
+  bool packed = false;
+  SpecimenReport specimen;
+  double coordination = 0.0;  // mean bonded coordination at the start
 };
 
 // Runs the case into `out_dir` (series.h5 and case.resolved.toml; the caller writes
