@@ -6,6 +6,8 @@
 //                               ../shared/bench (coordination ~11), both at 10 m/s on the wall
 //   agglo_bench --scaling       cost per particle-step and memory from 1e3 to 1e6 particles
 //   agglo_bench --peer FILE     the peer case read from its CSV (as LAMMPS reads it)
+//   agglo_bench --pack          time to pack, carve and bond a ~5,000-particle agglomerate of
+//                               each shape (R 0.4-0.6 mm)
 //   --threads 1,2  --steps N
 #include <omp.h>
 
@@ -20,6 +22,7 @@
 
 #include "agglo/particles_csv.hpp"
 #include "agglo/simulation.hpp"
+#include "agglo/specimen.hpp"
 #include "agglo/strength.hpp"
 
 using namespace agglo;
@@ -173,20 +176,42 @@ std::vector<int> parse_threads(const std::string& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool scaling = false;
+  bool scaling = false, packing = false;
   std::string peer_file;
   std::vector<int> threads = {1, 2};
   std::uint64_t steps = 2000;
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     if (arg == "--scaling") scaling = true;
+    else if (arg == "--pack") packing = true;
     else if (arg == "--peer" && a + 1 < argc) peer_file = argv[++a];
     else if (arg == "--threads" && a + 1 < argc) threads = parse_threads(argv[++a]);
     else if (arg == "--steps" && a + 1 < argc) steps = std::stoull(argv[++a]);
     else {
-      std::fprintf(stderr, "usage: agglo_bench [--scaling] [--peer FILE.csv] [--threads 1,2] [--steps N]\n");
+      std::fprintf(stderr, "usage: agglo_bench [--scaling | --pack | --peer FILE.csv] [--threads 1,2] [--steps N]\n");
       return 2;
     }
+  }
+  if (packing) {
+    // 20.5 mm equal-volume diameter holds about 5,000 spheres of R 0.4-0.6 mm at porosity 0.38
+    std::printf("%-13s %9s %9s %8s %9s %8s %8s %9s %8s\n", "shape", "packed", "carved", "floaters", "particles",
+                "porosity", "bonds", "coord", "seconds");
+    for (const auto& name : shape_names()) {
+      omp_set_num_threads(threads.back());
+      SpecimenOptions o;
+      o.installation_gap = 1e-4;
+      const auto t0 = std::chrono::steady_clock::now();
+      const Specimen s = build_specimen(make_shape(name, 20.5e-3), o);
+      BondParameters bp = coal_material().bond;
+      bp.installation_gap = o.installation_gap;
+      const Bonds b = install_bonds(s.particles, bp, 1);
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::printf("%-13s %9zu %9zu %8zu %9zu %8.4f %8zu %9.3f %8.2f\n", name.c_str(), s.report.packed, s.report.carved,
+                  s.report.floaters_removed, s.report.particles, s.report.porosity, b.size(),
+                  mean_coordination(b, s.particles.size()), seconds);
+    }
+    std::printf("(%d threads)\n", threads.back());
+    return 0;
   }
   const double radius = 0.5e-3;
   const Material m = peer_material(radius);

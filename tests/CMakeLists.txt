@@ -3,10 +3,16 @@ add_executable(agglo_tests
   test_parallel_bond.cpp
   test_conservation.cpp
   test_input.cpp
-  test_specimen.cpp
 )
 target_link_libraries(agglo_tests PRIVATE agglo_engine GTest::gtest GTest::gtest_main)
 include(GoogleTest)
+
+# The specimen tests share their packed shapes (each packed once per process), so they run as
+# one process: one ctest entry.
+add_executable(agglo_specimen_tests test_specimen.cpp)
+target_link_libraries(agglo_specimen_tests PRIVATE agglo_engine GTest::gtest GTest::gtest_main)
+add_test(NAME specimen_tests COMMAND agglo_specimen_tests)
+set_tests_properties(specimen_tests PROPERTIES TIMEOUT 900)
 gtest_discover_tests(agglo_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
 add_test(NAME cli_end_to_end COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_cli.py -v)

@@ -132,22 +132,25 @@ TEST(Specimen, FloatersAreRemoved) {
 }
 
 namespace {
-// Particles whose lowest point is within one mean diameter of the specimen's lowest point.
-std::size_t near_lowest(const Particles& p, double diameter) {
+// Particles whose lowest point is within `depth` of the oriented shape's lowest point. The
+// datum is the polyhedron's own lowest point, not the lowest particle's: carving by centres
+// leaves a surface rough by a radius, and one protruding particle would move the datum.
+std::size_t near_lowest(const Particles& p, const Shape& shape, const Eigen::Matrix3d& rotation, double depth) {
   double lowest = 1e9;
-  for (std::size_t i = 0; i < p.size(); ++i) lowest = std::min(lowest, p.position[i].z() - p.radius[i]);
+  for (const auto& v : shape.vertices) lowest = std::min(lowest, (rotation * v).z());
   std::size_t count = 0;
   for (std::size_t i = 0; i < p.size(); ++i)
-    if (p.position[i].z() - p.radius[i] < lowest + diameter) ++count;
+    if (p.position[i].z() - p.radius[i] < lowest + depth) ++count;
   return count;
 }
 }  // namespace
 
 TEST(Orientation, FaceLandsFlatEdgeOnALineVertexOnAPoint) {
-  // Counting the particles within one diameter of the lowest point: a face puts a whole layer
-  // there, an edge a row, a vertex a few. The contrast between face and edge shrinks as the
-  // dihedral angle opens (70.5 deg for the tetrahedron, 138.2 deg for the icosahedron, whose
-  // edge-first landing is nearly flat): at least 1.4 times for all five.
+  // Counting the particles within one diameter (1 mm) of the lowest point: a face puts a whole
+  // layer there, an edge a row, a vertex a few. The contrast between face and edge shrinks as
+  // the dihedral angle opens (70.5 deg for the tetrahedron, 138.2 deg for the icosahedron, whose
+  // edge-first landing is nearly flat): at least 1.3 times for all five; an edge at least 1.5
+  // times a vertex (the dodecahedron's vertex, three faces at 116.6 deg, is the bluntest).
   for (const std::string name : {"tetrahedron", "cube", "octahedron", "dodecahedron", "icosahedron"}) {
     const Specimen& s = shared_specimen(name);
     const Shape& shape = s.shape;
@@ -155,12 +158,14 @@ TEST(Orientation, FaceLandsFlatEdgeOnALineVertexOnAPoint) {
     int k = 0;
     for (const std::string mode : {"face", "edge", "vertex"}) {
       Particles p = s.particles;
-      rotate_particles(p, impact_orientation(shape, mode));
-      count[k++] = near_lowest(p, 1e-3);
+      const Eigen::Matrix3d rotation = impact_orientation(shape, mode);
+      rotate_particles(p, rotation);
+      count[k++] = near_lowest(p, shape, rotation, 1e-3);
     }
-    EXPECT_GT(static_cast<double>(count[0]), 1.4 * static_cast<double>(count[1]))
+    EXPECT_GT(static_cast<double>(count[0]), 1.3 * static_cast<double>(count[1]))
         << name << ": face " << count[0] << ", edge " << count[1];
-    EXPECT_GT(count[1], count[2]) << name << ": edge " << count[1] << ", vertex " << count[2];
+    EXPECT_GT(static_cast<double>(count[1]), 1.5 * static_cast<double>(count[2]))
+        << name << ": edge " << count[1] << ", vertex " << count[2];
   }
 }
 

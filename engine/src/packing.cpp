@@ -43,6 +43,33 @@ void set_radii(Particles& p, const std::vector<double>& radii, double factor, do
 }  // namespace
 
 PackingResult pack_box(const Vec3& lo, const Vec3& hi, const PackingOptions& o) {
+  PackingContainer c;
+  for (int k = 0; k < 3; ++k) {
+    Vec3 n = Vec3::Zero();
+    n[k] = 1.0;
+    c.walls.push_back(Wall{lo, n, Vec3::Zero()});
+    c.walls.push_back(Wall{hi, -n, Vec3::Zero()});
+  }
+  c.lo = lo;
+  c.hi = hi;
+  const Vec3 size = hi - lo;
+  c.volume = size.prod();
+  c.interior_volume = [size](double depth) {
+    const Vec3 inner = size - Vec3::Constant(2.0 * depth);
+    return (inner.array() > 0.0).all() ? inner.prod() : 0.0;
+  };
+  return pack_container(c, o);
+}
+
+namespace {
+bool inside(const PackingContainer& c, const Vec3& x, double depth) {
+  for (const auto& w : c.walls)
+    if ((x - w.point).dot(w.normal) < depth) return false;
+  return true;
+}
+}  // namespace
+
+PackingResult pack_container(const PackingContainer& c, const PackingOptions& o) {
   if (!(o.radius_min > 0.0) || !(o.radius_max >= o.radius_min)) {
     std::ostringstream s;
     s << "packing: radius_min = " << o.radius_min << ", radius_max = " << o.radius_max
@@ -54,15 +81,14 @@ PackingResult pack_box(const Vec3& lo, const Vec3& hi, const PackingOptions& o) 
     s << "packing: porosity = " << o.porosity << " is out of reach (need 0.3 < porosity < 0.9)";
     throw InputError(s.str());
   }
-  const Vec3 size = hi - lo;
-  if ((size.array() < 4.0 * o.radius_max).any())
-    throw InputError("packing: box smaller than four particle radii");
-  const double box_volume = size.prod();
+  const Vec3 size = c.hi - c.lo;
+  if ((size.array() < 4.0 * o.radius_max).any() || c.interior_volume(2.0 * o.radius_max) <= 0.0)
+    throw InputError("packing: container smaller than four particle radii");
 
   // radii uniform in [radius_min, radius_max] until the solid volume is reached
   std::vector<double> radii;
   double solid = 0.0;
-  const double target = (1.0 - o.porosity) * box_volume;
+  const double target = (1.0 - o.porosity) * c.volume;
   for (std::uint64_t i = 0; solid < target; ++i) {
     const double r = o.radius_min + (o.radius_max - o.radius_min) * uniform_open01(mix64(o.seed) + 4 * i);
     radii.push_back(r);
@@ -73,18 +99,16 @@ PackingResult pack_box(const Vec3& lo, const Vec3& hi, const PackingOptions& o) 
   for (std::size_t i = 0; i < radii.size(); ++i) {
     const double inset = f0 * radii[i];
     Vec3 x;
-    for (int c = 0; c < 3; ++c)
-      x[c] = lo[c] + inset + (size[c] - 2 * inset) * uniform_open01(mix64(o.seed) + 4 * i + 1 + c);
+    // uniform in the container: draws in the bounding box, keyed by (seed, particle, attempt)
+    for (std::uint64_t attempt = 0;; ++attempt) {
+      const std::uint64_t key = mix64(mix64(o.seed) + 4 * i + 1) + 3 * attempt;
+      for (int k = 0; k < 3; ++k) x[k] = c.lo[k] + size[k] * uniform_open01(key + static_cast<std::uint64_t>(k));
+      if (inside(c, x, inset)) break;
+    }
     p.add(x, radii[i] * f0, o.density);
   }
 
-  std::vector<Wall> walls;
-  for (int c = 0; c < 3; ++c) {
-    Vec3 n = Vec3::Zero();
-    n[c] = 1.0;
-    walls.push_back(Wall{lo, n, Vec3::Zero()});
-    walls.push_back(Wall{hi, -n, Vec3::Zero()});
-  }
+  const std::vector<Wall>& walls = c.walls;
   Material m;
   m.density = o.density;
   m.contact.model = ContactModel::linear;
@@ -123,17 +147,14 @@ PackingResult pack_box(const Vec3& lo, const Vec3& hi, const PackingOptions& o) 
   result.max_overlap = largest;
   double volume = 0.0;
   for (double r : p.radius) volume += 4.0 / 3.0 * pi * r * r * r;
-  result.porosity = 1.0 - volume / box_volume;
+  result.porosity = 1.0 - volume / c.volume;
   result.radius_factor = factor;
-  const Vec3 inner_lo = lo + Vec3::Constant(4.0 * o.radius_max), inner_hi = hi - Vec3::Constant(4.0 * o.radius_max);
-  double inner_volume = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    const Vec3& x = p.position[i];
-    if ((x.array() > inner_lo.array()).all() && (x.array() < inner_hi.array()).all())
-      inner_volume += 4.0 / 3.0 * pi * p.radius[i] * p.radius[i] * p.radius[i];
-  }
-  const Vec3 inner = inner_hi - inner_lo;
-  if ((inner.array() > 0.0).all()) result.interior_porosity = 1.0 - inner_volume / inner.prod();
+  const double depth = 4.0 * o.radius_max;
+  double inner_solid = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (inside(c, p.position[i], depth)) inner_solid += 4.0 / 3.0 * pi * p.radius[i] * p.radius[i] * p.radius[i];
+  const double inner_volume = c.interior_volume(depth);
+  if (inner_volume > 0.0) result.interior_porosity = 1.0 - inner_solid / inner_volume;
   result.particles = std::move(p);
   return result;
 }

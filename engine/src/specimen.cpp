@@ -61,9 +61,36 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
   Specimen s;
   s.shape = shape;
   s.report.shape = shape.name;
-  // The box holds the shape with a margin of two largest diameters, so the looser layers the
-  // walls leave are carved away.
-  const Vec3 half = shape.half_extent() + Vec3::Constant(4.0 * o.radius_max);
+  // The container holds the shape with a margin of three largest diameters, so the layers
+  // its walls order are carved away: the shape itself pushed out by the margin (its faces all
+  // touch an insphere, so the container is the shape scaled about its centre), or a cube
+  // around a sphere.
+  const double margin = 6.0 * o.radius_max;
+  PackingContainer container;
+  const Vec3 centre = shape.centroid();
+  if (shape.sphere) {
+    const double half = 0.5 * shape.equivalent_diameter + margin;
+    for (int k = 0; k < 3; ++k) {
+      Vec3 n = Vec3::Zero();
+      n[k] = 1.0;
+      container.walls.push_back(Wall{centre - half * n, n, Vec3::Zero()});
+      container.walls.push_back(Wall{centre + half * n, -n, Vec3::Zero()});
+    }
+    container.volume = std::pow(2.0 * half, 3);
+    container.interior_volume = [half](double depth) { return depth < half ? std::pow(2.0 * (half - depth), 3) : 0.0; };
+  } else {
+    const double inradius = shape.faces.front().offset;
+    const double r = inradius + margin;
+    for (const auto& f : shape.faces) container.walls.push_back(Wall{centre + r * f.normal, -f.normal, Vec3::Zero()});
+    const double volume = shape.volume * std::pow(r / inradius, 3);
+    container.volume = volume;
+    container.interior_volume = [volume, r](double depth) { return depth < r ? volume * std::pow((r - depth) / r, 3) : 0.0; };
+  }
+  const double grow = shape.sphere ? 1.0 : (shape.faces.front().offset + margin) / shape.faces.front().offset;
+  const Vec3 half_box = shape.sphere ? Vec3(Vec3::Constant(0.5 * shape.equivalent_diameter + margin))
+                                     : Vec3(grow * shape.half_extent());
+  container.lo = centre - half_box;
+  container.hi = centre + half_box;
   PackingOptions po;
   po.radius_min = o.radius_min;
   po.radius_max = o.radius_max;
@@ -71,7 +98,7 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
   po.density = o.density;
   po.modulus = o.modulus;
   po.seed = o.seed;
-  PackingResult packed = pack_box(shape.centroid() - half, shape.centroid() + half, po);
+  PackingResult packed = pack_container(container, po);
   s.report.packed = packed.particles.size();
   s.report.packing_porosity = packed.interior_porosity;
   s.report.packing_mean_overlap = packed.mean_overlap;

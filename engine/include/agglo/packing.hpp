@@ -4,8 +4,11 @@
 // assembly"): random centres at a fraction of the final radii, radii grown in stages with
 // frictionless contacts and PFC local damping, then relaxed until the overlaps are small.
 #include <cstdint>
+#include <functional>
+#include <vector>
 
 #include "agglo/particles.hpp"
+#include "agglo/wall.hpp"
 
 namespace agglo {
 
@@ -21,14 +24,25 @@ struct PackingOptions {
 struct PackingResult {
   Particles particles;          // at rest
   double porosity = 0.0;        // of the whole box, measured at the end (walls included)
-  double interior_porosity = 0.0;  // of the box shrunk by 4 R_max, away from the walls' looser layers
+  double interior_porosity = 0.0;  // at least 4 R_max inside the walls, away from their looser layers
   double radius_factor = 1.0;   // final radii / drawn radii (< 1 after shrinking out overlaps)
   double mean_overlap = 0.0;    // mean overlap / smaller radius over touching pairs
   double max_overlap = 0.0;
   std::uint64_t steps = 0;      // engine steps spent
 };
 
-// Throws InputError for bad options (radii, porosity outside (0.3, 0.9), a box too small).
+// A convex region bounded by walls whose normals point inside.
+struct PackingContainer {
+  std::vector<Wall> walls;
+  Vec3 lo, hi;            // m, bounding box (where initial centres are drawn)
+  double volume = 0.0;    // m^3
+  // volume of the points at least `depth` inside every wall
+  std::function<double(double)> interior_volume;
+};
+
+// Throws InputError for bad options (radii, porosity outside (0.3, 0.9), a container too small).
+PackingResult pack_container(const PackingContainer& container, const PackingOptions& options);
+// The container is the box [lo, hi].
 PackingResult pack_box(const Vec3& lo, const Vec3& hi, const PackingOptions& options);
 
 }  // namespace agglo
