@@ -12,6 +12,7 @@
 #include "agglo/json.hpp"
 #include "agglo/shapes.hpp"
 #include "agglo/specimen.hpp"
+#include "agglo/vtk_frames.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -55,7 +56,8 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
     std::fflush(stderr);
   };
   try {
-    const agglo::RunSummary r = agglo::run_impact_case(c, out, std::cerr, {}, progress);
+    agglo::VtkFrameWriter frames(out);
+    const agglo::RunSummary r = agglo::run_impact_case(c, out, std::cerr, {&frames}, progress);
     if (tty) std::fputs("\n", stderr);
     const double wall_clock = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     agglo::JsonObject timers;
@@ -81,6 +83,10 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
              r.loop_seconds > 0 ? static_cast<double>(r.particles) * static_cast<double>(r.steps) / r.loop_seconds : 0.0)
         .set("phase_seconds", timers)
         .set("shape", c.specimen.shape)
+        .set("mode", c.specimen.shape == "particles" ? std::string("file") : c.impact.mode)
+        .set("velocity", c.impact.velocity)
+        .set("sphericity", r.sphericity)
+        .set("time_of_max_wall_force", r.time_of_max_wall_force)
         .set("mean_coordination", r.coordination);
     if (r.packed) {
       agglo::JsonObject sp;

@@ -13,6 +13,7 @@ add_library(agglo_engine
   src/shapes.cpp
   src/packing.cpp
   src/specimen.cpp
+  src/vtk_frames.cpp
 )
 target_include_directories(agglo_engine PUBLIC include)
 target_link_libraries(agglo_engine

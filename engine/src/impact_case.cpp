@@ -81,6 +81,7 @@ ImpactSetup prepare_impact(const CaseConfig& c) {
   Specimen sp = case_specimen(c, &s.from_cache);
   s.packed = c.specimen.shape != "particles";
   s.specimen = sp.report;
+  s.sphericity = s.packed ? sp.shape.sphericity : 1.0;
   if (s.packed) {
     const auto& im = c.impact;
     Eigen::Matrix3d rotation = im.random_orientation ? random_rotation(static_cast<std::uint64_t>(c.specimen.seed))
@@ -155,20 +156,27 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
       std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(c.output.frame_interval / dt)));
 
   SeriesWriter series((fs::path(out_dir) / "series.h5").string(),
-                      {"time", "wall_force", "bonds_broken", "damage_ratio"});
+                      {"time", "wall_force", "bonds_broken", "damage_ratio", "kinetic_energy"});
   series.set_attribute("time", "units", "s");
   series.set_attribute("wall_force", "units", "N");
-  series.set_attribute("wall_force", "description", "normal force of the particles on the wall z = 0, compressive positive");
+  series.set_attribute("wall_force", "description",
+                       "normal force of the particles on the wall z = 0, compressive positive; with a sampling "
+                       "interval, the largest over the interval");
+  series.set_attribute("kinetic_energy", "units", "J");
+  series.set_attribute("kinetic_energy", "description", "translational plus rotational kinetic energy");
   series.set_attribute("bonds_broken", "units", "1");
   series.set_attribute("damage_ratio", "units", "1");
   const bool has_wall = !sim.walls().empty();
+  double interval_peak = 0.0;  // wall force peak since the last sample
   auto sample = [&] {
-    const double row[4] = {sim.time(), has_wall ? sim.wall_force(0) : 0.0, static_cast<double>(sim.bonds_broken()),
-                           sim.damage_ratio()};
+    const double row[5] = {sim.time(), interval_peak, static_cast<double>(sim.bonds_broken()), sim.damage_ratio(),
+                           sim.kinetic_energy()};
     series.append(row);
+    interval_peak = 0.0;
   };
 
   RunSummary r;
+  interval_peak = has_wall ? sim.wall_force(0) : 0.0;
   sample();
   std::size_t frame = 0;
   for (auto* sink : sinks) sink->on_frame(sim, frame);
@@ -178,7 +186,14 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   for (std::uint64_t s = 1; s <= steps; ++s) {
     sim.step();
     // the peak is taken every step, whatever the sampling interval
-    if (has_wall) r.max_wall_force = std::max(r.max_wall_force, sim.wall_force(0));
+    if (has_wall) {
+      const double f = sim.wall_force(0);
+      interval_peak = std::max(interval_peak, f);
+      if (f > r.max_wall_force) {
+        r.max_wall_force = f;
+        r.time_of_max_wall_force = sim.time();
+      }
+    }
     if (s % series_every == 0 || s == steps) sample();
     if (!sinks.empty() && (s % frame_every == 0 || s == steps)) {
       for (auto* sink : sinks) sink->on_frame(sim, frame);
@@ -203,6 +218,7 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   r.simulated_time = sim.time();
   r.timers = sim.timers();
   r.packed = setup.packed;
+  r.sphericity = setup.sphericity;
   r.specimen = setup.specimen;
   r.coordination = mean_coordination(sim.bonds(), sim.particles().size());
   return r;

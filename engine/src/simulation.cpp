@@ -440,12 +440,13 @@ void Simulation::compute_bonds(const Law& contact) {
         const BondStatus st =
             law.failure(s_l, fn_l, norm2(fs_l), mt_l, norm2(mb_l), B.tensile_strength[k], B.cohesion[k]);
         if (st != BondStatus::intact) {
+          // the bond keeps the loads it failed under (for output); it no longer acts
           B.status[k] = st;
           B.break_time[k] = now;
-          B.normal_force[k] = 0.0;
-          B.shear_force[k].setZero();
-          B.bending_moment[k].setZero();
-          B.twist_moment[k] = 0.0;
+          B.normal_force[k] = fn_l;
+          store(B.shear_force[k], fs_l);
+          store(B.bending_moment[k], mb_l);
+          B.twist_moment[k] = mt_l;
           ++newly_broken;
           if (q != Bonds::no_pair) {
             // the pair becomes an ordinary contact; this step's contact force goes through its slot
@@ -653,6 +654,13 @@ double Simulation::contact_energy(const Law& law) const {
     }
   }
   return total;
+}
+
+double Simulation::kinetic_energy() const {
+  double e = 0.0;
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    e += 0.5 * (p_.mass[i] * p_.velocity[i].squaredNorm() + p_.inertia[i] * p_.angular_velocity[i].squaredNorm());
+  return e;
 }
 
 Vec3 Simulation::linear_momentum() const {

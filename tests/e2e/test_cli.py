@@ -149,7 +149,83 @@ class OutputContract(unittest.TestCase):
             self.assertEqual(s2[key], self.summary[key], key)
 
 
+    def test_vtk_frames_read_with_vtk(self):
+        import xml.etree.ElementTree as ET
+        import vtk
+        from vtk.util.numpy_support import vtk_to_numpy
+
+        frames = {}
+        for kind in ("particles", "bonds"):
+            root = ET.parse(self.case.out / f"{kind}.pvd").getroot()
+            frames[kind] = [(float(d.get("timestep")), d.get("file")) for d in root.iter("DataSet")]
+        # a frame at the start, every frame_interval (1e-4 s by default) and at the end
+        times = [t for t, _ in frames["particles"]]
+        self.assertEqual(times[0], 0.0)
+        self.assertEqual(len(times), 3)  # 0, 1e-4, end (1.2e-4)
+        self.assertAlmostEqual(times[-1], self.summary["steps"] * self.summary["time_step"], delta=1e-12)
+        reader = vtk.vtkXMLUnstructuredGridReader()
+        reader.SetFileName(str(self.case.out / frames["particles"][-1][1]))
+        reader.Update()
+        grid = reader.GetOutput()
+        self.assertEqual(grid.GetNumberOfPoints(), self.summary["particles"])
+        pd = grid.GetPointData()
+        for name, components in [("id", 1), ("radius", 1), ("mass", 1), ("velocity", 3),
+                                 ("angular_velocity", 3), ("displacement", 3)]:
+            self.assertIsNotNone(pd.GetArray(name), name)
+            self.assertEqual(pd.GetArray(name).GetNumberOfComponents(), components, name)
+        radius = vtk_to_numpy(pd.GetArray("radius"))
+        rows = read_csv(self.case.csv)
+        self.assertEqual(list(radius), [r["radius"] for r in rows])  # same order as the particle file
+        reader.SetFileName(str(self.case.out / frames["bonds"][-1][1]))
+        reader.Update()
+        bonds = reader.GetOutput()
+        self.assertEqual(bonds.GetNumberOfCells(), self.summary["bonds_initial"])
+        self.assertEqual(bonds.GetNumberOfPoints(), self.summary["particles"])
+        cd = bonds.GetCellData()
+        intact = vtk_to_numpy(cd.GetArray("intact"))
+        mode = vtk_to_numpy(cd.GetArray("failure_mode"))
+        break_time = vtk_to_numpy(cd.GetArray("break_time"))
+        self.assertEqual(int(intact.sum()), self.summary["bonds_initial"] - self.summary["bonds_broken"])
+        self.assertEqual(int((mode == 1).sum()), self.summary["bonds_broken_tensile"])
+        self.assertEqual(int((mode == 2).sum()), self.summary["bonds_broken_shear"])
+        self.assertTrue(((break_time < 0) == (intact == 1)).all())
+        # a bond broken in tension failed with its tensile stress at the strength (7.9 MPa)
+        tensile = vtk_to_numpy(cd.GetArray("tensile_stress"))
+        self.assertTrue((tensile[mode == 1] >= 7.9e6 * (1 - 1e-9)).all())
+        for name in ["normal_force", "shear_force", "shear_stress"]:
+            self.assertIsNotNone(cd.GetArray(name), name)
+
+    def test_summary_names_the_case(self):
+        s = self.summary
+        self.assertEqual(s["shape"], "particles")
+        self.assertEqual(s["velocity"], 20.0)
+        self.assertGreater(s["time_of_max_wall_force"], 0.0)
+        with h5py.File(self.case.out / "series.h5", "r") as f:
+            ke = f["/series/kinetic_energy"][:]
+            t = f["/series/time"][:]
+            force = f["/series/wall_force"][:]
+        # the ball starts with (1/2) M v^2 and no spin
+        rows = read_csv(self.case.csv)
+        mass = sum(4 / 3 * math.pi * 1540 * r["radius"] ** 3 for r in rows)
+        self.assertAlmostEqual(ke[0], 0.5 * mass * 20.0 ** 2, delta=1e-9 * ke[0])
+        self.assertAlmostEqual(t[list(force).index(max(force))], s["time_of_max_wall_force"], delta=1e-15)
+
+
 class Overrides(unittest.TestCase):
+    def test_sampled_series_keeps_the_peak(self):
+        # with a sampling interval each wall-force sample is the largest over its interval
+        case = CaseDir(BASE_CASE.replace("series_interval = 0", "series_interval = 1e-5"))
+        try:
+            r = case.run()
+            self.assertEqual(r.returncode, 0, r.stderr)
+            s = json.loads((case.out / "summary.json").read_text())
+            with h5py.File(case.out / "series.h5", "r") as f:
+                force = f["/series/wall_force"][:]
+            self.assertLess(len(force), s["steps"] / 100)
+            self.assertEqual(max(force), s["max_wall_force"])
+        finally:
+            case.close()
+
     def test_set_overrides_keys_and_case_keys_override_material_file(self):
         case = CaseDir(BASE_CASE + "\n[time]\nstep = 2e-8\n")
         try:

@@ -13,6 +13,7 @@ enum class BondStatus : std::uint8_t { intact = 0, broken_tensile = 1, broken_sh
 struct Bonds {
   std::vector<Index> a, b;                 // particle indices, a < b
   std::vector<double> rest_length;         // m, centre distance at installation
+  // Loads: current while intact, the values it failed under once broken.
   std::vector<double> normal_force;        // N, F-bar_n, tension positive
   std::vector<Vec3> shear_force;           // N, F-bar_s acting on a
   std::vector<double> twist_moment;        // N m, M-bar_t acting on a (about n)

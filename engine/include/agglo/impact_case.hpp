@@ -28,6 +28,7 @@ struct ImpactSetup {
   bool packed = false;        // built from a shape (not a particle file)
   SpecimenReport specimen;    // how it was built (packed shapes)
   bool from_cache = false;    // reloaded from [specimen] cache
+  double sphericity = 1.0;
 };
 
 // The specimen of a case in its shape's frame: a particle file taken as it is, or a packed
@@ -41,7 +42,9 @@ ImpactSetup prepare_impact(const CaseConfig& c);
 
 struct RunSummary {
   std::size_t particles = 0, bonds_initial = 0, bonds_broken = 0, bonds_broken_tensile = 0, bonds_broken_shear = 0;
-  double damage_ratio = 0.0, max_wall_force = 0.0, time_step = 0.0, critical_time_step = 0.0;
+  double damage_ratio = 0.0, max_wall_force = 0.0, time_of_max_wall_force = 0.0, time_step = 0.0,
+         critical_time_step = 0.0;
+  double sphericity = 1.0;  // of the packed shape; 1 for a particle file (unknown)
   double simulated_time = 0.0, loop_seconds = 0.0;
   std::uint64_t steps = 0;
   PhaseTimers timers;

@@ -75,6 +75,8 @@ class Simulation {
 
   // Energy at the current synchronised time (velocities at full steps, see step()).
   [[nodiscard]] Energy energy() const;
+  // Translational plus rotational kinetic energy, J (cheaper than energy()).
+  [[nodiscard]] double kinetic_energy() const;
   [[nodiscard]] Vec3 linear_momentum() const;
   [[nodiscard]] Vec3 angular_momentum() const;  // about the origin, spin included
 

@@ -1,0 +1,172 @@
+#include "agglo/vtk_frames.hpp"
+
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "agglo/json.hpp"
+
+namespace agglo {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// One VTK XML file in appended raw format: arrays are declared in the XML with their offset
+// into the appended block; each block is a UInt64 byte count followed by the bytes.
+class VtuFile {
+ public:
+  void add_point_array(const std::string& name, const char* type, int components, const void* data, std::size_t count,
+                       std::size_t element_size) {
+    point_arrays_ += declare(name, type, components);
+    append(data, count * static_cast<std::size_t>(components) * element_size);
+  }
+  void add_cell_array(const std::string& name, const char* type, int components, const void* data, std::size_t count,
+                      std::size_t element_size) {
+    cell_arrays_ += declare(name, type, components);
+    append(data, count * static_cast<std::size_t>(components) * element_size);
+  }
+  // Points, then cells: connectivity, offsets, types.
+  void set_geometry(const std::vector<Vec3>& points, const std::vector<std::int64_t>& connectivity,
+                    const std::vector<std::int64_t>& offsets, const std::vector<std::uint8_t>& types) {
+    points_ = declare("Points", "Float64", 3);
+    append(points.empty() ? nullptr : points[0].data(), points.size() * 3 * sizeof(double));
+    cells_ = declare("connectivity", "Int64", 1);
+    append(connectivity.data(), connectivity.size() * sizeof(std::int64_t));
+    cells_ += declare("offsets", "Int64", 1);
+    append(offsets.data(), offsets.size() * sizeof(std::int64_t));
+    cells_ += declare("types", "UInt8", 1);
+    append(types.data(), types.size());
+    n_points_ = points.size();
+    n_cells_ = types.size();
+  }
+  void write(const std::string& path) const {
+    std::ostringstream head;
+    head << "<?xml version=\"1.0\"?>\n"
+         << "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
+         << "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" << n_points_ << "\" NumberOfCells=\"" << n_cells_ << "\">\n"
+         << "<PointData>\n" << point_arrays_ << "</PointData>\n<CellData>\n" << cell_arrays_ << "</CellData>\n"
+         << "<Points>\n" << points_ << "</Points>\n<Cells>\n" << cells_ << "</Cells>\n"
+         << "</Piece>\n</UnstructuredGrid>\n<AppendedData encoding=\"raw\">\n_";
+    const std::string tmp = path + ".tmp";
+    {
+      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+      if (!out) throw InputError("cannot write " + tmp);
+      const std::string h = head.str();
+      out.write(h.data(), static_cast<std::streamsize>(h.size()));
+      out.write(blob_.data(), static_cast<std::streamsize>(blob_.size()));
+      out << "\n</AppendedData>\n</VTKFile>\n";
+      if (!out) throw InputError("cannot write " + tmp);
+    }
+    fs::rename(tmp, path);
+  }
+
+ private:
+  std::string declare(const std::string& name, const char* type, int components) const {
+    std::ostringstream s;
+    s << "<DataArray type=\"" << type << "\" Name=\"" << name << "\" NumberOfComponents=\"" << components
+      << "\" format=\"appended\" offset=\"" << blob_.size() << "\"/>\n";
+    return s.str();
+  }
+  void append(const void* data, std::size_t bytes) {
+    const std::uint64_t n = bytes;
+    const char* size = reinterpret_cast<const char*>(&n);
+    blob_.insert(blob_.end(), size, size + sizeof n);
+    if (bytes) blob_.insert(blob_.end(), static_cast<const char*>(data), static_cast<const char*>(data) + bytes);
+  }
+
+  std::string point_arrays_, cell_arrays_, points_, cells_;
+  std::vector<char> blob_;
+  std::size_t n_points_ = 0, n_cells_ = 0;
+};
+
+std::string frame_name(const char* kind, std::size_t frame) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "frames/%s_%06zu.vtu", kind, frame);
+  return buf;
+}
+
+}  // namespace
+
+VtkFrameWriter::VtkFrameWriter(std::string out_dir) : dir_(std::move(out_dir)) {
+  fs::create_directories(fs::path(dir_) / "frames");
+}
+
+void VtkFrameWriter::on_frame(const Simulation& sim, std::size_t frame) {
+  const Particles& p = sim.particles();
+  const Bonds& b = sim.bonds();
+  const std::size_t n = p.size(), m = b.size();
+  if (initial_position_.empty()) initial_position_ = p.position;
+
+  {  // particles: one vertex cell each
+    std::vector<std::int64_t> connectivity(n), offsets(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      connectivity[i] = static_cast<std::int64_t>(i);
+      offsets[i] = static_cast<std::int64_t>(i + 1);
+    }
+    std::vector<std::uint8_t> types(n, 1);  // VTK_VERTEX
+    std::vector<std::int64_t> id(n);
+    std::vector<Vec3> displacement(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      id[i] = static_cast<std::int64_t>(i);
+      displacement[i] = p.position[i] - initial_position_[i];
+    }
+    VtuFile f;
+    f.set_geometry(p.position, connectivity, offsets, types);
+    f.add_point_array("id", "Int64", 1, id.data(), n, sizeof(std::int64_t));
+    f.add_point_array("radius", "Float64", 1, p.radius.data(), n, sizeof(double));
+    f.add_point_array("mass", "Float64", 1, p.mass.data(), n, sizeof(double));
+    f.add_point_array("velocity", "Float64", 3, n ? p.velocity[0].data() : nullptr, n, sizeof(double));
+    f.add_point_array("angular_velocity", "Float64", 3, n ? p.angular_velocity[0].data() : nullptr, n, sizeof(double));
+    f.add_point_array("displacement", "Float64", 3, n ? displacement[0].data() : nullptr, n, sizeof(double));
+    f.write((fs::path(dir_) / frame_name("particles", frame)).string());
+  }
+  {  // bonds: a line per bond installed at the start, broken ones included
+    std::vector<std::int64_t> connectivity(2 * m), offsets(m);
+    std::vector<std::uint8_t> types(m, 3);  // VTK_LINE
+    std::vector<std::uint8_t> intact(m), mode(m);
+    std::vector<double> shear(m), tensile_stress(m), shear_stress(m);
+    const ParallelBondLaw law(sim.material().bond);
+    for (std::size_t k = 0; k < m; ++k) {
+      connectivity[2 * k] = b.a[k];
+      connectivity[2 * k + 1] = b.b[k];
+      offsets[k] = static_cast<std::int64_t>(2 * k + 2);
+      intact[k] = b.status[k] == BondStatus::intact ? 1 : 0;
+      mode[k] = static_cast<std::uint8_t>(b.status[k]);
+      shear[k] = b.shear_force[k].norm();
+      // sigma-bar and tau-bar of the failure criterion (P&C 2004 eq. 7)
+      const BondSection s = law.section(p.radius[b.a[k]], p.radius[b.b[k]]);
+      tensile_stress[k] = b.normal_force[k] * s.inverse_area +
+                          law.moment_factor * b.bending_moment[k].norm() * s.radius_over_inertia;
+      shear_stress[k] = shear[k] * s.inverse_area + law.moment_factor * std::abs(b.twist_moment[k]) * s.radius_over_polar;
+    }
+    VtuFile f;
+    f.set_geometry(p.position, connectivity, offsets, types);
+    f.add_cell_array("intact", "UInt8", 1, intact.data(), m, 1);
+    f.add_cell_array("normal_force", "Float64", 1, b.normal_force.data(), m, sizeof(double));
+    f.add_cell_array("shear_force", "Float64", 1, shear.data(), m, sizeof(double));
+    f.add_cell_array("tensile_stress", "Float64", 1, tensile_stress.data(), m, sizeof(double));
+    f.add_cell_array("shear_stress", "Float64", 1, shear_stress.data(), m, sizeof(double));
+    f.add_cell_array("failure_mode", "UInt8", 1, mode.data(), m, 1);
+    f.add_cell_array("break_time", "Float64", 1, b.break_time.data(), m, sizeof(double));
+    f.write((fs::path(dir_) / frame_name("bonds", frame)).string());
+  }
+  frames_.emplace_back(sim.time(), frame);
+  write_pvd("particles");
+  write_pvd("bonds");
+}
+
+void VtkFrameWriter::write_pvd(const std::string& name) const {
+  std::ostringstream s;
+  s << "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n"
+    << "<Collection>\n";
+  for (const auto& [t, frame] : frames_)
+    s << "<DataSet timestep=\"" << format_double(t) << "\" part=\"0\" file=\"" << frame_name(name.c_str(), frame)
+      << "\"/>\n";
+  s << "</Collection>\n</VTKFile>\n";
+  write_file_atomically((fs::path(dir_) / (name + ".pvd")).string(), s.str());
+}
+
+}  // namespace agglo
