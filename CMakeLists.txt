@@ -43,6 +43,7 @@ set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
 find_package(CGAL REQUIRED)
 
 add_subdirectory(engine)
+add_subdirectory(fragments)
 add_subdirectory(app)
 
 if(AGGLO_BUILD_TESTS)

@@ -1,5 +1,5 @@
 add_executable(agglo main.cpp)
-target_link_libraries(agglo PRIVATE agglo_engine)
+target_link_libraries(agglo PRIVATE agglo_engine agglo_fragments)
 if(TARGET CLI11::CLI11)
   target_link_libraries(agglo PRIVATE CLI11::CLI11)
 endif()

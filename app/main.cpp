@@ -12,6 +12,7 @@
 #include "agglo/json.hpp"
 #include "agglo/shapes.hpp"
 #include "agglo/specimen.hpp"
+#include "agglo/fragment_sink.hpp"
 #include "agglo/vtk_frames.hpp"
 
 #ifdef _OPENMP
@@ -57,7 +58,13 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
   };
   try {
     agglo::VtkFrameWriter frames(out);
-    const agglo::RunSummary r = agglo::run_impact_case(c, out, std::cerr, {&frames}, progress);
+    // the original size for t10: the equal-volume diameter of the shape, or of the file's particles
+    const double original = c.specimen.shape == "particles" ? 0.0 : c.specimen.equivalent_diameter;
+    agglo::FragmentSink fragments(original);
+    frames.add_point_field("fragment_id", [&]() -> const std::vector<std::int64_t>& { return fragments.labels(); });
+    const agglo::RunSummary r = agglo::run_impact_case(c, out, std::cerr, {&fragments, &frames}, progress);
+    const agglo::FragmentReport& fr = fragments.report();
+    agglo::write_fragments_csv((std::filesystem::path(out) / "fragments.csv").string(), fr);
     if (tty) std::fputs("\n", stderr);
     const double wall_clock = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     agglo::JsonObject timers;
@@ -87,6 +94,14 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
         .set("velocity", c.impact.velocity)
         .set("sphericity", r.sphericity)
         .set("time_of_max_wall_force", r.time_of_max_wall_force)
+        .set("fragment_count", static_cast<std::uint64_t>(fr.fragment_count))
+        .set("debris_count", static_cast<std::uint64_t>(fr.debris_count))
+        .set("largest_fragment_mass_fraction", fr.largest_fragment_mass_fraction)
+        .set("d10", fr.d10)
+        .set("d50", fr.d50)
+        .set("d90", fr.d90)
+        .set("t10", fr.t10)
+        .set("specific_impact_energy", 0.5 * c.impact.velocity * c.impact.velocity)
         .set("mean_coordination", r.coordination);
     if (r.packed) {
       agglo::JsonObject sp;

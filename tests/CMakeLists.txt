@@ -3,8 +3,9 @@ add_executable(agglo_tests
   test_parallel_bond.cpp
   test_conservation.cpp
   test_input.cpp
+  test_fragments.cpp
 )
-target_link_libraries(agglo_tests PRIVATE agglo_engine GTest::gtest GTest::gtest_main)
+target_link_libraries(agglo_tests PRIVATE agglo_engine agglo_fragments GTest::gtest GTest::gtest_main)
 include(GoogleTest)
 
 # The specimen tests share their packed shapes (each packed once per process), so they run as

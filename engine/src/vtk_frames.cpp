@@ -121,6 +121,11 @@ void VtkFrameWriter::on_frame(const Simulation& sim, std::size_t frame) {
     f.add_point_array("velocity", "Float64", 3, n ? p.velocity[0].data() : nullptr, n, sizeof(double));
     f.add_point_array("angular_velocity", "Float64", 3, n ? p.angular_velocity[0].data() : nullptr, n, sizeof(double));
     f.add_point_array("displacement", "Float64", 3, n ? displacement[0].data() : nullptr, n, sizeof(double));
+    for (const auto& [name, source] : fields_) {
+      const std::vector<std::int64_t>& values = source();
+      if (values.size() != n) throw SimulationError("frame field " + name + " has the wrong length");
+      f.add_point_array(name, "Int64", 1, values.data(), n, sizeof(std::int64_t));
+    }
     f.write((fs::path(dir_) / frame_name("particles", frame)).string());
   }
   {  // bonds: a line per bond installed at the start, broken ones included

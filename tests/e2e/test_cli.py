@@ -195,6 +195,67 @@ class OutputContract(unittest.TestCase):
         for name in ["normal_force", "shear_force", "shear_stress"]:
             self.assertIsNotNone(cd.GetArray(name), name)
 
+    def test_fragment_ids_match_a_breadth_first_search_over_intact_bonds(self):
+        import xml.etree.ElementTree as ET
+        from collections import deque
+        import vtk
+        from vtk.util.numpy_support import vtk_to_numpy
+
+        def frames(kind):
+            root = ET.parse(self.case.out / f"{kind}.pvd").getroot()
+            return [d.get("file") for d in root.iter("DataSet")]
+
+        reader = vtk.vtkXMLUnstructuredGridReader()
+        for pfile, bfile in zip(frames("particles"), frames("bonds")):
+            reader.SetFileName(str(self.case.out / pfile))
+            reader.Update()
+            fid = vtk_to_numpy(reader.GetOutput().GetPointData().GetArray("fragment_id")).copy()
+            reader.SetFileName(str(self.case.out / bfile))
+            reader.Update()
+            grid = reader.GetOutput()
+            intact = vtk_to_numpy(grid.GetCellData().GetArray("intact"))
+            n = len(fid)
+            adjacency = [[] for _ in range(n)]
+            for k in range(grid.GetNumberOfCells()):
+                if intact[k]:
+                    ids = grid.GetCell(k).GetPointIds()
+                    a, b = ids.GetId(0), ids.GetId(1)
+                    adjacency[a].append(b)
+                    adjacency[b].append(a)
+            component = [-1] * n
+            count = 0
+            for start in range(n):
+                if component[start] >= 0:
+                    continue
+                component[start] = count
+                queue = deque([start])
+                while queue:
+                    i = queue.popleft()
+                    for j in adjacency[i]:
+                        if component[j] < 0:
+                            component[j] = count
+                            queue.append(j)
+                count += 1
+            # the same partition: a one-to-one map between BFS components and fragment ids
+            pairs = set(zip(component, fid))
+            self.assertEqual(len(pairs), count, pfile)
+            self.assertEqual(len(set(fid)), count, pfile)
+        # the final frame's partition is the one of fragments.csv
+        lines = (self.case.out / "fragments.csv").read_text().splitlines()
+        header = lines[0].split(",")
+        rows = [dict(zip(header, l.split(","))) for l in lines[1:]]
+        self.assertEqual(len(rows), count)
+        self.assertEqual(sorted(int(r["fragment_id"]) for r in rows), sorted(set(int(x) for x in fid)))
+        self.assertEqual(sum(int(r["particles"]) for r in rows), self.summary["particles"])
+        self.assertEqual(sum(1 for r in rows if int(r["particles"]) > 1), self.summary["fragment_count"])
+        self.assertEqual(sum(1 for r in rows if int(r["particles"]) == 1), self.summary["debris_count"])
+        # mass conserved: the fragments' masses add up to the specimen's (round-off of the sums only)
+        particles = read_csv(self.case.csv)
+        mass = sum(4 / 3 * math.pi * 1540 * p["radius"] ** 3 for p in particles)
+        self.assertAlmostEqual(sum(float(r["mass"]) for r in rows), mass, delta=1e-12 * mass)
+        largest = max(float(r["mass"]) for r in rows)
+        self.assertAlmostEqual(self.summary["largest_fragment_mass_fraction"], largest / mass, delta=1e-12)
+
     def test_summary_names_the_case(self):
         s = self.summary
         self.assertEqual(s["shape"], "particles")

@@ -4,6 +4,7 @@
 // directly (no VTK library in the hot path); each file goes through a temporary name and a
 // rename, and the .pvd files are rewritten after every frame, so a killed run leaves a valid
 // series of the frames written so far.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -15,12 +16,18 @@ class VtkFrameWriter final : public FrameSink {
  public:
   explicit VtkFrameWriter(std::string out_dir);
   void on_frame(const Simulation& sim, std::size_t frame) override;
+  // A per-particle integer field supplied by another sink (e.g. the fragment detector's
+  // `fragment_id`), written as a point array of every frame; the source is read at write time.
+  void add_point_field(std::string name, std::function<const std::vector<std::int64_t>&()> source) {
+    fields_.emplace_back(std::move(name), std::move(source));
+  }
 
  private:
   void write_pvd(const std::string& name) const;
   std::string dir_;
   std::vector<Vec3> initial_position_;
   std::vector<std::pair<double, std::size_t>> frames_;  // time, index
+  std::vector<std::pair<std::string, std::function<const std::vector<std::int64_t>&()>>> fields_;
 };
 
 }  // namespace agglo

@@ -1,0 +1,26 @@
+#pragma once
+// The fragment detector as a frame sink: labels every saved frame (before the VTK writer reads
+// the labels as `fragment_id`) and reports the final frame.
+#include "agglo/fragments.hpp"
+#include "agglo/impact_case.hpp"
+
+namespace agglo {
+
+class FragmentSink final : public FrameSink {
+ public:
+  explicit FragmentSink(double original_diameter) : original_diameter_(original_diameter) {}
+  void on_frame(const Simulation& sim, std::size_t frame) override;
+  void finish(const Simulation& sim) override;
+  [[nodiscard]] const std::vector<std::int64_t>& labels() const { return labeller_.labels(); }
+  [[nodiscard]] const FragmentReport& report() const { return report_; }
+
+ private:
+  double original_diameter_;
+  FragmentLabeller labeller_;
+  FragmentReport report_;
+};
+
+// Equivalent (equal-volume) diameter of a set of particles, m.
+double equivalent_diameter(const Particles& p);
+
+}  // namespace agglo

@@ -1,0 +1,24 @@
+#include "agglo/fragment_sink.hpp"
+
+#include <cmath>
+
+namespace agglo {
+
+void FragmentSink::on_frame(const Simulation& sim, std::size_t /*frame*/) {
+  // without a nominal size (a particle file), the original size is that of the whole specimen
+  if (original_diameter_ <= 0.0) original_diameter_ = equivalent_diameter(sim.particles());
+  labeller_.label(sim.particles(), sim.bonds());
+}
+
+void FragmentSink::finish(const Simulation& sim) {
+  labeller_.label(sim.particles(), sim.bonds());
+  report_ = fragment_report(sim.particles(), labeller_.labels(), original_diameter_);
+}
+
+double equivalent_diameter(const Particles& p) {
+  double volume = 0.0;
+  for (double r : p.radius) volume += 4.0 / 3.0 * pi * r * r * r;
+  return std::cbrt(6.0 * volume / pi);
+}
+
+}  // namespace agglo
