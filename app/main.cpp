@@ -12,6 +12,7 @@
 #include "agglo/json.hpp"
 #include "agglo/shapes.hpp"
 #include "agglo/specimen.hpp"
+#include "agglo/fragment_analysis.hpp"
 #include "agglo/fragment_sink.hpp"
 #include "agglo/vtk_frames.hpp"
 
@@ -163,6 +164,24 @@ int pack(const std::string& case_path, const std::string& out, const std::vector
   return 0;
 }
 
+int fragments_command(const std::string& dir) {
+  const std::string resolved = (std::filesystem::path(dir) / "case.resolved.toml").string();
+  double original = 0.0;
+  if (std::filesystem::exists(resolved)) {
+    const agglo::CaseConfig c = agglo::read_case_config(resolved);
+    if (c.specimen.shape != "particles") original = c.specimen.equivalent_diameter;
+  }
+  const agglo::CaseFragments cf = agglo::analyse_case_frames(dir, original);
+  agglo::write_fragments_csv((std::filesystem::path(dir) / "fragments.csv").string(), cf.final);
+  agglo::write_fragment_series_csv((std::filesystem::path(dir) / "fragments_series.csv").string(), cf.frames);
+  const agglo::FragmentReport& r = cf.final;
+  std::printf("%zu frames; final: %zu fragments, %zu debris, largest fragment %.4f of the mass\n"
+              "d10 %.4g m, d50 %.4g m, d90 %.4g m, t10 %.4f\nwrote %s/fragments.csv and fragments_series.csv\n",
+              cf.frames.size(), r.fragment_count, r.debris_count, r.largest_fragment_mass_fraction, r.d10, r.d50, r.d90,
+              r.t10, dir.c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -187,11 +206,16 @@ int main(int argc, char** argv) {
   pack_cmd->add_option("--out", pack_out, "agglomerate file to write (.csv or .h5)");
   pack_cmd->add_option("--set", pack_sets, "override a config key (repeatable)");
 
+  auto* fragments_cmd = app.add_subcommand("fragments", "Label fragments over a case's saved frames; write fragments.csv");
+  std::string fragments_dir;
+  fragments_cmd->add_option("case_dir", fragments_dir, "output folder of a case")->required()->check(CLI::ExistingDirectory);
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (run->parsed()) return run_case(case_path, out_dir, sets);
     if (shapes->parsed()) return print_shapes(diameter);
     if (pack_cmd->parsed()) return pack(pack_case, pack_out, pack_sets);
+    if (fragments_cmd->parsed()) return fragments_command(fragments_dir);
   } catch (const agglo::InputError& e) {
     std::cerr << "agglo: error: " << e.what() << "\n";
     return 2;

@@ -14,6 +14,7 @@ add_library(agglo_engine
   src/packing.cpp
   src/specimen.cpp
   src/vtk_frames.cpp
+  src/vtu_reader.cpp
 )
 target_include_directories(agglo_engine PUBLIC include)
 target_link_libraries(agglo_engine

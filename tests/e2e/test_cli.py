@@ -256,6 +256,27 @@ class OutputContract(unittest.TestCase):
         largest = max(float(r["mass"]) for r in rows)
         self.assertAlmostEqual(self.summary["largest_fragment_mass_fraction"], largest / mass, delta=1e-12)
 
+    def test_fragments_command_over_saved_frames_agrees_with_the_run(self):
+        def rows(path):
+            lines = Path(path).read_text().splitlines()
+            header = lines[0].split(",")
+            return [dict(zip(header, l.split(","))) for l in lines[1:]]
+
+        during = rows(self.case.out / "fragments.csv")
+        copy = self.case.dir / "copy"
+        import shutil
+        shutil.copytree(self.case.out, copy)
+        r = run(["fragments", str(copy)])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        after = rows(copy / "fragments.csv")
+        self.assertEqual([(x["fragment_id"], x["particles"], x["mass"]) for x in during],
+                         [(x["fragment_id"], x["particles"], x["mass"]) for x in after])
+        for a, b in zip(during, after):
+            self.assertAlmostEqual(float(a["hull_volume"]), float(b["hull_volume"]), delta=1e-12 * float(a["mass"]) + 1e-18)
+        series = (copy / "fragments_series.csv").read_text().splitlines()
+        self.assertEqual(len(series) - 1, 3)  # one row per saved frame
+        self.assertEqual(series[1].split(",")[1:3], ["1", "0"])  # frame 0: one whole agglomerate
+
     def test_summary_names_the_case(self):
         s = self.summary
         self.assertEqual(s["shape"], "particles")
