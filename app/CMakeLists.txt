@@ -1,4 +1,4 @@
-add_executable(agglo main.cpp)
+add_executable(agglo main.cpp campaign.cpp)
 target_link_libraries(agglo PRIVATE agglo_engine agglo_fragments)
 if(TARGET CLI11::CLI11)
   target_link_libraries(agglo PRIVATE CLI11::CLI11)

@@ -15,6 +15,7 @@
 #include "agglo/fragment_analysis.hpp"
 #include "agglo/fragment_sink.hpp"
 #include "agglo/vtk_frames.hpp"
+#include "campaign.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -44,6 +45,8 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
   const auto start = std::chrono::steady_clock::now();
   agglo::CaseConfig c = agglo::read_case_config(case_path, parse_sets(sets));
   if (!out_override.empty()) c.output.dir = out_override;
+  if (c.output.render)
+    throw agglo::InputError(case_path + ": [output] render = true: off-screen rendering is not in this version yet");
   const std::string out = c.output.dir;
   std::filesystem::create_directories(out);
   const std::string summary_path = (std::filesystem::path(out) / "summary.json").string();
@@ -53,8 +56,9 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
   auto progress = [&](double fraction, const agglo::Simulation& sim) {
     if (!tty) return;
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    std::fprintf(stderr, "\r  %5.1f %%  t = %.3e s  %zu bonds broken  ETA %.0f s   ", 100.0 * fraction, sim.time(),
-                 sim.bonds_broken(), fraction > 0 ? elapsed * (1.0 - fraction) / fraction : 0.0);
+    std::fprintf(stderr, "\r  %5.1f %%  t = %.3e s  %.3g steps/s  %zu bonds broken  ETA %.0f s   ", 100.0 * fraction,
+                 sim.time(), elapsed > 0 ? static_cast<double>(sim.step_count()) / elapsed : 0.0, sim.bonds_broken(),
+                 fraction > 0 ? elapsed * (1.0 - fraction) / fraction : 0.0);
     std::fflush(stderr);
   };
   try {
@@ -210,12 +214,17 @@ int main(int argc, char** argv) {
   std::string fragments_dir;
   fragments_cmd->add_option("case_dir", fragments_dir, "output folder of a case")->required()->check(CLI::ExistingDirectory);
 
+  auto* campaign_cmd = app.add_subcommand("campaign", "Run a sweep of cases (shapes x modes x velocities x seeds)");
+  std::string campaign_path;
+  campaign_cmd->add_option("campaign", campaign_path, "campaign TOML file")->required()->check(CLI::ExistingFile);
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (run->parsed()) return run_case(case_path, out_dir, sets);
     if (shapes->parsed()) return print_shapes(diameter);
     if (pack_cmd->parsed()) return pack(pack_case, pack_out, pack_sets);
     if (fragments_cmd->parsed()) return fragments_command(fragments_dir);
+    if (campaign_cmd->parsed()) return agglo::run_campaign(campaign_path, std::filesystem::read_symlink("/proc/self/exe").string());
   } catch (const agglo::InputError& e) {
     std::cerr << "agglo: error: " << e.what() << "\n";
     return 2;

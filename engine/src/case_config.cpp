@@ -343,6 +343,72 @@ CaseConfig read_case_config(const std::string& path,
   return c;
 }
 
+CampaignConfig read_campaign_config(const std::string& path) {
+  CampaignConfig c;
+  c.source = path;
+  const toml::table root = parse_file(path);
+  const fs::path base_dir = fs::path(path).parent_path();
+  auto resolve = [&](const std::string& p) { return fs::path(p).is_absolute() ? p : (base_dir / p).lexically_normal().string(); };
+  Reader r(root, path);
+  std::string base;
+  if (!r.string("campaign.base", base)) throw InputError(path + ": [campaign] base (the case to sweep) is required");
+  c.base = resolve(base);
+  if (!fs::exists(c.base)) throw InputError(r.location(*r.node("campaign.base"), "campaign.base") + ": " + c.base + " does not exist");
+  c.out = "outputs/" + fs::path(path).stem().string();
+  std::string out;
+  if (r.string("campaign.out", out)) c.out = resolve(out);
+  auto strings = [&](const std::string& key, std::vector<std::string>& v, const std::vector<std::string>& allowed) {
+    r.mark_known(key);
+    const toml::node* n = r.node(key);
+    if (!n) throw InputError(path + ": [campaign] " + key.substr(9) + " is required");
+    const toml::array* a = n->as_array();
+    if (!a || a->empty()) throw InputError(r.location(*n, key) + " must be a non-empty array of strings");
+    for (const auto& e : *a) {
+      if (!e.is_string()) throw InputError(r.location(*n, key) + " must be an array of strings");
+      const std::string s = *e.value<std::string>();
+      if (std::find(allowed.begin(), allowed.end(), s) == allowed.end())
+        throw InputError(r.location(*n, key) + ": \"" + s + "\" is not a known value");
+      v.push_back(s);
+    }
+  };
+  strings("campaign.shapes", c.shapes, {"sphere", "tetrahedron", "cube", "octahedron", "dodecahedron", "icosahedron"});
+  strings("campaign.modes", c.modes, {"face", "edge", "vertex"});
+  r.mark_known("campaign.velocities");
+  const toml::node* vn = r.node("campaign.velocities");
+  if (!vn || !vn->as_array() || vn->as_array()->empty())
+    throw InputError(path + ": [campaign] velocities must be a non-empty array of numbers (m/s)");
+  for (const auto& e : *vn->as_array()) {
+    if (!(e.is_integer() || e.is_floating_point()) || !(*e.value<double>() >= 0.0))
+      throw InputError(r.location(*vn, "campaign.velocities") + " must hold numbers >= 0 (m/s)");
+    c.velocities.push_back(*e.value<double>());
+  }
+  r.mark_known("campaign.seeds");
+  if (const toml::node* sn = r.node("campaign.seeds")) {
+    c.seeds.clear();
+    if (!sn->as_array() || sn->as_array()->empty()) throw InputError(r.location(*sn, "campaign.seeds") + " must be a non-empty array of integers");
+    for (const auto& e : *sn->as_array()) {
+      if (!e.is_integer()) throw InputError(r.location(*sn, "campaign.seeds") + " must hold integers");
+      c.seeds.push_back(*e.value<std::int64_t>());
+    }
+  }
+  r.integer("campaign.parallel", c.parallel);
+  if (c.parallel < 0) throw InputError(path + ": [campaign] parallel must be >= 0");
+  r.mark_known("set");
+  if (const toml::table* set = root.get_as<toml::table>("set")) {
+    for (const auto& [k, v] : *set) {
+      std::ostringstream value;
+      if (v.is_string()) value << *v.value<std::string>();
+      else if (v.is_boolean()) value << (*v.value<bool>() ? "true" : "false");
+      else if (v.is_integer()) value << *v.value<std::int64_t>();
+      else if (v.is_floating_point()) value << format_double(*v.value<double>());
+      else throw InputError(where(path, v, "set." + std::string(k.str())) + " must be a number, boolean or string");
+      c.set.emplace_back(std::string(k.str()), value.str());
+    }
+  }
+  r.reject_unknown();
+  return c;
+}
+
 std::string resolved_toml(const CaseConfig& c) {
   std::ostringstream s;
   const Material& m = c.material;

@@ -411,6 +411,63 @@ class PackedSpecimen(unittest.TestCase):
             case.close()
 
 
+CAMPAIGN = """
+[campaign]
+base = "case.toml"
+out = "campaign"
+shapes = ["sphere", "cube"]
+modes = ["face", "vertex"]
+velocities = [12.0]
+seeds = [1]
+
+[set]
+"specimen.equivalent_diameter" = 6e-3
+"impact.duration" = 6e-5
+"""
+
+
+class Campaign(unittest.TestCase):
+    def test_campaign_runs_each_case_once_and_tabulates_them(self):
+        case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
+        try:
+            campaign = case.dir / "campaign.toml"
+            campaign.write_text(CAMPAIGN)
+            r = run(["campaign", str(campaign)])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            lines = (case.dir / "campaign" / "campaign.csv").read_text().splitlines()
+            header = lines[0].split(",")
+            rows = [dict(zip(header, l.split(","))) for l in lines[1:]]
+            # the sphere has one mode: 1 + 2 cases
+            self.assertEqual(sorted(r["case"] for r in rows), ["cube_face_v12_s1", "cube_vertex_v12_s1", "sphere_face_v12_s1"])
+            for row in rows:
+                self.assertEqual(row["status"], "completed")
+                s = json.loads((case.dir / "campaign" / "cases" / row["case"] / "summary.json").read_text())
+                self.assertEqual(float(row["max_wall_force"]), s["max_wall_force"])
+                self.assertEqual(row["mode"], s["mode"])
+            # each shape packed once, into the campaign's cache
+            self.assertEqual(sorted(p.name for p in (case.dir / "campaign" / "cache").iterdir()), ["cube_s1.h5", "sphere_s1.h5"])
+            # resumable: a second run runs nothing again
+            stamp = (case.dir / "campaign" / "cases" / "cube_face_v12_s1" / "summary.json").stat().st_mtime_ns
+            r2 = run(["campaign", str(campaign)])
+            self.assertEqual(r2.returncode, 0, r2.stderr)
+            self.assertIn("3 cases already completed", r2.stderr)
+            self.assertEqual((case.dir / "campaign" / "cases" / "cube_face_v12_s1" / "summary.json").stat().st_mtime_ns, stamp)
+        finally:
+            case.close()
+
+    def test_bad_campaign_names_the_key(self):
+        case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
+        try:
+            campaign = case.dir / "campaign.toml"
+            campaign.write_text(CAMPAIGN.replace('"cube"]', '"cylinder"]'))
+            r = run(["campaign", str(campaign)])
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("campaign.shapes", r.stderr)
+            self.assertIn("cylinder", r.stderr)
+        finally:
+            case.close()
+
+
 class BadInput(unittest.TestCase):
     def expect_error(self, case_text, fragments, csv_rows=None, code=2, extra=()):
         case = CaseDir(case_text, csv_rows=csv_rows)

@@ -65,6 +65,21 @@ struct CaseConfig {
 CaseConfig read_case_config(const std::string& path,
                             const std::vector<std::pair<std::string, std::string>>& overrides = {});
 
+// A campaign: a sweep of a base case over shapes x impact modes x velocities x seeds
+// (format in docs/config.md).
+struct CampaignConfig {
+  std::string source;
+  std::string base;                  // resolved path of the base case
+  std::string out;                   // campaign folder
+  std::vector<std::string> shapes, modes;
+  std::vector<double> velocities;
+  std::vector<std::int64_t> seeds = {1};
+  std::int64_t parallel = 0;         // cases at once; 0 = one per core
+  std::vector<std::pair<std::string, std::string>> set;  // overrides for every case
+};
+
+CampaignConfig read_campaign_config(const std::string& path);
+
 // Every parameter actually used, defaults included, as TOML.
 std::string resolved_toml(const CaseConfig& c);
 

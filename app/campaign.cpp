@@ -1,0 +1,207 @@
+#include "campaign.hpp"
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include "agglo/case_config.hpp"
+#include "agglo/json.hpp"
+
+extern char** environ;
+
+namespace agglo {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Job {
+  std::string name;
+  std::vector<std::string> args;  // after the executable
+  std::string log;                 // file for the child's output
+};
+
+// Runs the jobs, `slots` at a time, each child with OMP_NUM_THREADS=threads; no shell.
+// Returns the exit code of each job.
+std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, int slots, int threads) {
+  std::vector<int> codes(jobs.size(), -1);
+  std::map<pid_t, std::size_t> running;
+  std::vector<std::string> env_strings;
+  for (char** e = environ; *e; ++e)
+    if (std::string(*e).rfind("OMP_NUM_THREADS=", 0) != 0) env_strings.emplace_back(*e);
+  env_strings.push_back("OMP_NUM_THREADS=" + std::to_string(threads));
+  std::vector<char*> env;
+  for (auto& s : env_strings) env.push_back(s.data());
+  env.push_back(nullptr);
+  std::size_t next = 0, done = 0;
+  while (done < jobs.size()) {
+    while (next < jobs.size() && static_cast<int>(running.size()) < slots) {
+      const Job& j = jobs[next];
+      std::vector<std::string> argv_strings = {exe};
+      argv_strings.insert(argv_strings.end(), j.args.begin(), j.args.end());
+      std::vector<char*> argv;
+      for (auto& s : argv_strings) argv.push_back(s.data());
+      argv.push_back(nullptr);
+      posix_spawn_file_actions_t actions;
+      posix_spawn_file_actions_init(&actions);
+      posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, j.log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+      pid_t pid = 0;
+      const int err = posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), env.data());
+      posix_spawn_file_actions_destroy(&actions);
+      if (err != 0) {
+        codes[next] = 127;
+        ++done;
+      } else {
+        running[pid] = next;
+        std::fprintf(stderr, "campaign: started %s\n", j.name.c_str());
+      }
+      ++next;
+    }
+    if (running.empty()) continue;
+    int status = 0;
+    const pid_t pid = waitpid(-1, &status, 0);
+    if (pid <= 0) continue;
+    auto it = running.find(pid);
+    if (it == running.end()) continue;
+    codes[it->second] = WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+    std::fprintf(stderr, "campaign: %s %s (%zu/%zu)\n", jobs[it->second].name.c_str(),
+                 codes[it->second] == 0 ? "done" : "FAILED", done + 1, jobs.size());
+    running.erase(it);
+    ++done;
+  }
+  return codes;
+}
+
+// The value text of "key": in one of our summary files (flat numbers and strings).
+std::string json_value(const std::string& text, const std::string& key) {
+  const std::string k = "\"" + key + "\": ";
+  const auto b = text.find(k);
+  if (b == std::string::npos) return "";
+  auto start = b + k.size();
+  if (text[start] == '"') {
+    const auto e = text.find('"', start + 1);
+    return text.substr(start + 1, e - start - 1);
+  }
+  const auto e = text.find_first_of(",\n}", start);
+  return text.substr(start, e - start);
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+bool completed(const fs::path& case_dir) {
+  const fs::path s = case_dir / "summary.json";
+  return fs::exists(s) && json_value(read_text(s), "status") == "completed";
+}
+
+}  // namespace
+
+int run_campaign(const std::string& campaign_path, const std::string& self_exe) {
+  const CampaignConfig c = read_campaign_config(campaign_path);
+  const fs::path out = c.out;
+  fs::create_directories(out / "cases");
+  fs::create_directories(out / "cache");
+  fs::create_directories(out / "logs");
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int slots = c.parallel > 0 ? static_cast<int>(c.parallel) : cores;
+  const int threads = std::max(1, cores / slots);
+
+  struct Case {
+    std::string name, shape, mode;
+    double velocity;
+    std::int64_t seed;
+  };
+  std::vector<Case> cases;
+  for (const auto& shape : c.shapes)
+    for (const auto& mode : c.modes) {
+      if (shape == "sphere" && mode != "face") continue;  // a sphere has one mode
+      for (double v : c.velocities)
+        for (std::int64_t seed : c.seeds) {
+          std::ostringstream name;
+          name << shape << "_" << mode << "_v" << format_double(v) << "_s" << seed;
+          cases.push_back({name.str(), shape, mode, v, seed});
+        }
+    }
+  auto cache_of = [&](const std::string& shape, std::int64_t seed) {
+    return (out / "cache" / (shape + "_s" + std::to_string(seed) + ".h5")).string();
+  };
+  auto common = [&](const Case& k) {
+    std::vector<std::string> a;
+    for (const auto& [key, value] : c.set) a.insert(a.end(), {"--set", key + "=" + value});
+    a.insert(a.end(), {"--set", "specimen.shape=" + k.shape, "--set", "specimen.seed=" + std::to_string(k.seed), "--set",
+                       "specimen.cache=" + cache_of(k.shape, k.seed)});
+    return a;
+  };
+
+  // 1. pack each (shape, seed) once; a case reuses the cached agglomerate
+  std::vector<Job> packs;
+  std::map<std::string, bool> queued;
+  for (const auto& k : cases) {
+    if (completed(out / "cases" / k.name)) continue;
+    const std::string key = k.shape + "_s" + std::to_string(k.seed);
+    if (queued[key]) continue;
+    queued[key] = true;
+    Job j{"pack " + key, {"pack", c.base}, (out / "logs" / ("pack_" + key + ".log")).string()};
+    const auto extra = common(k);
+    j.args.insert(j.args.end(), extra.begin(), extra.end());
+    packs.push_back(j);
+  }
+  int failures = 0;
+  for (int code : run_jobs(self_exe, packs, slots, threads)) failures += code != 0;
+
+  // 2. the impacts, skipping completed cases
+  std::vector<Job> runs;
+  std::size_t skipped = 0;
+  for (const auto& k : cases) {
+    const fs::path dir = out / "cases" / k.name;
+    if (completed(dir)) {
+      ++skipped;
+      continue;
+    }
+    Job j{k.name, {"run", c.base, "--out", dir.string()}, (out / "logs" / (k.name + ".log")).string()};
+    const auto extra = common(k);
+    j.args.insert(j.args.end(), extra.begin(), extra.end());
+    j.args.insert(j.args.end(), {"--set", "impact.mode=" + k.mode, "--set", "impact.velocity=" + format_double(k.velocity)});
+    runs.push_back(j);
+  }
+  if (skipped) std::fprintf(stderr, "campaign: %zu cases already completed, not run again\n", skipped);
+  for (int code : run_jobs(self_exe, runs, slots, threads)) failures += code != 0;
+
+  // 3. campaign.csv from the summaries
+  const std::vector<std::string> fields = {
+      "shape", "mode", "velocity", "sphericity", "particles", "bonds_initial", "bonds_broken", "bonds_broken_tensile",
+      "bonds_broken_shear", "damage_ratio", "max_wall_force", "time_of_max_wall_force", "fragment_count",
+      "debris_count", "largest_fragment_mass_fraction", "d50", "t10", "mean_coordination", "steps", "time_step",
+      "wall_clock_seconds", "loop_seconds"};
+  std::ostringstream csv;
+  csv << "case,seed,status";
+  for (const auto& f : fields) csv << "," << f;
+  csv << "\n";
+  for (const auto& k : cases) {
+    const fs::path s = out / "cases" / k.name / "summary.json";
+    const std::string text = fs::exists(s) ? read_text(s) : "";
+    const std::string status = text.empty() ? "missing" : json_value(text, "status");
+    csv << k.name << "," << k.seed << "," << status;
+    for (const auto& f : fields) csv << "," << json_value(text, f);
+    csv << "\n";
+  }
+  write_file_atomically((out / "campaign.csv").string(), csv.str());
+  std::fprintf(stderr, "campaign: %zu cases, %d failed; wrote %s\n", cases.size(), failures,
+               (out / "campaign.csv").string().c_str());
+  return failures == 0 ? 0 : 4;
+}
+
+}  // namespace agglo
