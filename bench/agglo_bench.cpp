@@ -6,6 +6,7 @@
 //                               ../shared/bench (coordination ~11), both at 10 m/s on the wall
 //   agglo_bench --scaling       cost per particle-step and memory from 1e3 to 1e6 particles
 //   agglo_bench --peer FILE     the peer case read from its CSV (as LAMMPS reads it)
+//   agglo_bench --fragments     time to label the fragments of a 1,000,000-particle frame
 //   agglo_bench --pack          time to pack, carve and bond a ~5,000-particle agglomerate of
 //                               each shape (R 0.4-0.6 mm)
 //   --threads 1,2  --steps N
@@ -20,6 +21,8 @@
 #include <string>
 #include <vector>
 
+#include "agglo/fragments.hpp"
+#include "agglo/lattice.hpp"
 #include "agglo/particles_csv.hpp"
 #include "agglo/simulation.hpp"
 #include "agglo/specimen.hpp"
@@ -38,29 +41,7 @@ double resident_bytes() {
 }
 
 Particles lattice_ball(bool fcc, double radius, double ball, double density) {
-  Particles p;
-  if (fcc) {
-    const double a = 2.0 * std::sqrt(2.0) * radius;
-    const int n = static_cast<int>(std::ceil(ball / a)) + 1;
-    const Vec3 basis[4] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
-    for (int k = -n; k <= n; ++k)
-      for (int j = -n; j <= n; ++j)
-        for (int i = -n; i <= n; ++i)
-          for (const Vec3& b : basis) {
-            const Vec3 x = a * (Vec3(i, j, k) + b);
-            if (x.norm() <= ball) p.add(x, radius, density);
-          }
-  } else {
-    const double a = 2.0 * radius;
-    const int n = static_cast<int>(std::ceil(ball / a)) + 1;
-    for (int k = -n; k <= n; ++k)
-      for (int j = -n; j <= n; ++j)
-        for (int i = -n; i <= n; ++i) {
-          const Vec3 x = a * Vec3(i, j, k);
-          if (x.norm() <= ball) p.add(x, radius, density);
-        }
-  }
-  return p;
+  return fcc ? fcc_ball(radius, ball, density) : cubic_ball(radius, ball, density);
 }
 
 // The peer case's material (../shared/bench/README.md): k_n = 2e6 N/m for bonds and contacts,
@@ -176,7 +157,7 @@ std::vector<int> parse_threads(const std::string& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool scaling = false, packing = false;
+  bool scaling = false, packing = false, fragments = false;
   std::string peer_file;
   std::vector<int> threads = {1, 2};
   std::uint64_t steps = 2000;
@@ -184,6 +165,7 @@ int main(int argc, char** argv) {
     const std::string arg = argv[a];
     if (arg == "--scaling") scaling = true;
     else if (arg == "--pack") packing = true;
+    else if (arg == "--fragments") fragments = true;
     else if (arg == "--peer" && a + 1 < argc) peer_file = argv[++a];
     else if (arg == "--threads" && a + 1 < argc) threads = parse_threads(argv[++a]);
     else if (arg == "--steps" && a + 1 < argc) steps = std::stoull(argv[++a]);
@@ -191,6 +173,31 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "usage: agglo_bench [--scaling | --pack | --peer FILE.csv] [--threads 1,2] [--steps N]\n");
       return 2;
     }
+  }
+  if (fragments) {
+    // a bonded simple cubic ball of ~1.25 M particles with 30 % of its bonds broken at random
+    Particles p = cubic_ball(0.5e-3, 66.8e-3, 1540.0);
+    BondParameters bp;
+    bp.installation_gap = 1e-6;
+    Bonds b = install_bonds(p, bp, 1);
+    for (std::size_t k = 0; k < b.size(); ++k)
+      if (uniform_open01(k) < 0.3) b.status[k] = BondStatus::broken_tensile;
+    FragmentLabeller labeller;
+    auto t0 = std::chrono::steady_clock::now();
+    labeller.label(p, b);
+    const double first = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    for (std::size_t k = 0; k < b.size(); ++k)
+      if (uniform_open01(k + 7777777) < 0.1) b.status[k] = BondStatus::broken_shear;
+    t0 = std::chrono::steady_clock::now();
+    const auto& labels = labeller.label(p, b);
+    const double second = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    t0 = std::chrono::steady_clock::now();
+    const FragmentReport r = fragment_report(p, labels, 0.13);
+    const double report = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("%zu particles, %zu bonds: labelling %.3f s (first frame), %.3f s (a frame after more breaks, ids "
+                "carried); report of %zu fragments and %zu debris %.3f s\n",
+                p.size(), b.size(), first, second, r.fragment_count, r.debris_count, report);
+    return 0;
   }
   if (packing) {
     // 20.5 mm equal-volume diameter holds about 5,000 spheres of R 0.4-0.6 mm at porosity 0.38

@@ -15,6 +15,7 @@ add_library(agglo_engine
   src/specimen.cpp
   src/vtk_frames.cpp
   src/vtu_reader.cpp
+  src/lattice.cpp
 )
 target_include_directories(agglo_engine PUBLIC include)
 target_link_libraries(agglo_engine

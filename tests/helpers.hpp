@@ -69,39 +69,13 @@ inline ImpactRecord drop_on_wall(const Material& m, double radius, double speed,
 
 }  // namespace agglo::test
 
+#include "agglo/lattice.hpp"
 #include "agglo/strength.hpp"
 
 namespace agglo::test {
 
 // Pseudo-random in [-1, 1) from a key (no global state).
 inline double signed_unit(std::uint64_t key) { return 2.0 * uniform_open01(key) - 1.0; }
-
-// Simple cubic block of nx*ny*nz spheres with centre spacing 2R(1 + gap_fraction).
-inline Particles cubic_block(int nx, int ny, int nz, double radius, double gap_fraction, double density) {
-  Particles p;
-  const double a = 2.0 * radius * (1.0 + gap_fraction);
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i) p.add({a * i, a * j, a * k}, radius, density);
-  return p;
-}
-
-// FCC lattice (nearest-neighbour distance 2R, one site at the origin) carved to a ball of
-// centre radius `ball` (the shape of the peer benchmark).
-inline Particles fcc_ball(double radius, double ball, double density) {
-  Particles p;
-  const double a = 2.0 * std::sqrt(2.0) * radius;
-  const int n = static_cast<int>(std::ceil(ball / a)) + 1;
-  const Vec3 basis[4] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
-  for (int k = -n; k <= n; ++k)
-    for (int j = -n; j <= n; ++j)
-      for (int i = -n; i <= n; ++i)
-        for (const Vec3& b : basis) {
-          const Vec3 x = a * (Vec3(i, j, k) + b);
-          if (x.norm() <= ball) p.add(x, radius, density);
-        }
-  return p;
-}
 
 // Random velocities and spins of magnitude about `speed` (and speed / R).
 inline void shake(Particles& p, double speed, std::uint64_t seed) {
