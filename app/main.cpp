@@ -67,7 +67,18 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
     const double original = c.specimen.shape == "particles" ? 0.0 : c.specimen.equivalent_diameter;
     agglo::FragmentSink fragments(original);
     frames.add_point_field("fragment_id", [&]() -> const std::vector<std::int64_t>& { return fragments.labels(); });
-    const agglo::RunSummary r = agglo::run_impact_case(c, out, std::cerr, {&fragments, &frames}, progress);
+    // the fragment count changes only when bonds break: recount then, reuse otherwise
+    std::size_t counted_at = static_cast<std::size_t>(-1), fragment_count = 0;
+    agglo::SeriesColumn fragment_column{"fragment_count", "1", "fragments of two or more particles over intact bonds",
+                                        [&](const agglo::Simulation& sim) {
+                                          if (sim.bonds_broken() != counted_at) {
+                                            fragment_count = agglo::count_fragments(sim.particles().size(), sim.bonds());
+                                            counted_at = sim.bonds_broken();
+                                          }
+                                          return static_cast<double>(fragment_count);
+                                        }};
+    const agglo::RunSummary r =
+        agglo::run_impact_case(c, out, std::cerr, {&fragments, &frames}, progress, {fragment_column});
     const agglo::FragmentReport& fr = fragments.report();
     agglo::write_fragments_csv((std::filesystem::path(out) / "fragments.csv").string(), fr);
     if (tty) std::fputs("\n", stderr);

@@ -117,7 +117,8 @@ ImpactSetup prepare_impact(const CaseConfig& c) {
 
 RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std::ostream& log,
                            const std::vector<FrameSink*>& sinks,
-                           const std::function<void(double, const Simulation&)>& progress) {
+                           const std::function<void(double, const Simulation&)>& progress,
+                           const std::vector<SeriesColumn>& extra_series) {
   namespace fs = std::filesystem;
   fs::create_directories(out_dir);
   write_file_atomically((fs::path(out_dir) / "case.resolved.toml").string(), resolved_toml(c));
@@ -155,8 +156,13 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   const auto frame_every =
       std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(c.output.frame_interval / dt)));
 
-  SeriesWriter series((fs::path(out_dir) / "series.h5").string(),
-                      {"time", "wall_force", "bonds_broken", "damage_ratio", "kinetic_energy"});
+  std::vector<std::string> columns = {"time", "wall_force", "bonds_broken", "damage_ratio", "kinetic_energy"};
+  for (const auto& e : extra_series) columns.push_back(e.name);
+  SeriesWriter series((fs::path(out_dir) / "series.h5").string(), columns);
+  for (const auto& e : extra_series) {
+    series.set_attribute(e.name, "units", e.units);
+    series.set_attribute(e.name, "description", e.description);
+  }
   series.set_attribute("time", "units", "s");
   series.set_attribute("wall_force", "units", "N");
   series.set_attribute("wall_force", "description",
@@ -168,10 +174,15 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   series.set_attribute("damage_ratio", "units", "1");
   const bool has_wall = !sim.walls().empty();
   double interval_peak = 0.0;  // wall force peak since the last sample
+  std::vector<double> row(columns.size());
   auto sample = [&] {
-    const double row[5] = {sim.time(), interval_peak, static_cast<double>(sim.bonds_broken()), sim.damage_ratio(),
-                           sim.kinetic_energy()};
-    series.append(row);
+    row[0] = sim.time();
+    row[1] = interval_peak;
+    row[2] = static_cast<double>(sim.bonds_broken());
+    row[3] = sim.damage_ratio();
+    row[4] = sim.kinetic_energy();
+    for (std::size_t e = 0; e < extra_series.size(); ++e) row[5 + e] = extra_series[e].value(sim);
+    series.append(row.data());
     interval_peak = 0.0;
   };
 

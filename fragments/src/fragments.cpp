@@ -65,6 +65,13 @@ std::vector<Index> connected_components(std::size_t particles, const Bonds& bond
   return parent;
 }
 
+std::size_t count_fragments(std::size_t particles, const Bonds& bonds) {
+  const std::vector<Index> root = connected_components(particles, bonds);
+  std::vector<std::uint32_t> size(particles, 0);
+  for (Index r : root) ++size[r];
+  return static_cast<std::size_t>(std::count_if(size.begin(), size.end(), [](std::uint32_t s) { return s >= 2; }));
+}
+
 const std::vector<std::int64_t>& FragmentLabeller::label(const Particles& p, const Bonds& bonds) {
   const std::size_t n = p.size();
   const std::vector<Index> root = connected_components(n, bonds);

@@ -284,8 +284,11 @@ class OutputContract(unittest.TestCase):
         self.assertGreater(s["time_of_max_wall_force"], 0.0)
         with h5py.File(self.case.out / "series.h5", "r") as f:
             ke = f["/series/kinetic_energy"][:]
+            fragment_count = f["/series/fragment_count"][:]
             t = f["/series/time"][:]
             force = f["/series/wall_force"][:]
+        self.assertEqual(fragment_count[0], 1)  # the whole ball
+        self.assertEqual(fragment_count[-1], s["fragment_count"])
         # the ball starts with (1/2) M v^2 and no spin
         rows = read_csv(self.case.csv)
         mass = sum(4 / 3 * math.pi * 1540 * r["radius"] ** 3 for r in rows)

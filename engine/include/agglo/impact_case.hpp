@@ -56,8 +56,15 @@ struct RunSummary {
 // Runs the case into `out_dir` (series.h5 and case.resolved.toml; the caller writes
 // summary.json with the whole-run wall clock). Messages go to `log`; `progress` is called now
 // and then with the fraction done.
+// A quantity another room adds to series.h5 (e.g. the fragment count), sampled with the others.
+struct SeriesColumn {
+  std::string name, units, description;
+  std::function<double(const Simulation&)> value;
+};
+
 RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std::ostream& log,
                            const std::vector<FrameSink*>& sinks = {},
-                           const std::function<void(double, const Simulation&)>& progress = {});
+                           const std::function<void(double, const Simulation&)>& progress = {},
+                           const std::vector<SeriesColumn>& extra_series = {});
 
 }  // namespace agglo

@@ -14,6 +14,9 @@ namespace agglo {
 // Union-find over intact bonds, O((N + B) alpha(N)); returns a root per particle.
 std::vector<Index> connected_components(std::size_t particles, const Bonds& bonds);
 
+// Number of fragments (components of two or more particles) over intact bonds.
+std::size_t count_fragments(std::size_t particles, const Bonds& bonds);
+
 class FragmentLabeller {
  public:
   // Labels the particles; ids persist across calls where fragments persist.
