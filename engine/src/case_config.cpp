@@ -348,7 +348,7 @@ CaseConfig read_case_config(const std::string& path,
   r.integer("specimen.min_neighbours", s.min_neighbours);
   if (s.min_neighbours < 0) throw InputError(path + ": [specimen] min_neighbours must be >= 0");
   std::string cache;
-  if (r.string("specimen.cache", cache)) s.cache = resolve(cache);
+  if (r.string("specimen.cache", cache)) s.cache = cache.empty() ? std::string() : resolve(cache);  // "" = no cache
   if (s.radius_max < s.radius_min) {
     std::ostringstream m;
     m << path << ": [specimen] radius_max = " << s.radius_max << " is below radius_min = " << s.radius_min;
