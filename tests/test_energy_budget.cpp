@@ -226,6 +226,71 @@ TEST(EnergyBudget, SlidingFrictionWorkIsMuNTimesTheSlip) {
   EXPECT_NEAR(b.error(sim.energy()), 0.0, 1e-3 * expected);
 }
 
+TEST(EnergyBudget, RollingResistanceDissipatesTheRollingSpheresEnergy) {
+  // A sphere rolling without slip on the wall (v0 = omega R) under gravity, at its equilibrium
+  // overlap, with rolling resistance at the wall (mu_r, R* = R): the moment mu_r R m g brakes
+  // it at a = -(5/7) mu_r g (m a = -F_s, I alpha = F_s R - M, a = alpha R, I = 2/5 m R^2) until
+  // it stops, so rolling slip dissipates its whole kinetic energy, 7/10 m v0^2, in the friction
+  // term. 1 %: the spring keeps (mu_r R m g)^2 / (2 k_r) ~ 1e-6 of it and the sphere rocks a
+  // little on it at the end; the budget closes to 1e-3 of it.
+  const double mu_r = 0.1, radius = 1e-3, v0 = 0.01, g = 9.81;
+  Material m = elastic_linear(2e9, 1500.0);
+  m.contact.friction = 0.5;  // enough to keep it from sliding (it needs 2/7 mu_r)
+  m.contact.rolling_friction = mu_r;
+  m.contact.rolling_at_walls = true;
+  const double mass = 4.0 / 3.0 * M_PI * m.density * radius * radius * radius;
+  const double kn = M_PI * radius * m.contact.effective_modulus;
+  const double overlap = mass * g / kn;
+  Particles p;
+  p.add({0, 0, radius - overlap}, radius, m.density, {v0, 0, 0});
+  p.angular_velocity[0] = Vec3(0, v0 / (radius - overlap), 0);  // rolling: v = omega h
+  SimulationOptions o;
+  o.track_energy = true;
+  o.safety = 0.2;
+  Simulation sim(std::move(p), Bonds{}, floor_wall(), m, o);
+  sim.set_gravity({0, 0, -g});
+  const double t_stop = v0 / (5.0 / 7.0 * mu_r * g);
+  const auto steps = static_cast<int>(1.2 * t_stop / sim.time_step());
+  double max_error = 0.0;
+  for (int s = 0; s < steps; ++s) {
+    sim.step();
+    max_error = std::max(max_error, std::abs(sim.energy_budget().error(sim.energy())));
+  }
+  const EnergyBudget b = sim.energy_budget();
+  const double expected = 0.7 * mass * v0 * v0;
+  std::printf("rolling: friction %.9g J, 7/10 m v0^2 = %.9g J, v %.3g m/s, max |error| %.3g J\n", b.friction,
+              expected, sim.particles().velocity[0].x(), max_error);
+  EXPECT_NEAR(b.friction, expected, 0.01 * expected);
+  EXPECT_LT(std::abs(sim.particles().velocity[0].x()), 0.01 * v0);
+  EXPECT_LT(max_error, 1e-3 * expected);
+}
+
+TEST(EnergyBudget, BreakingImpactWithRollingResistanceBalances) {
+  // The breaking impact below with rolling resistance at every unbonded contact and at the
+  // wall: the rolling springs' energy is in the contacts' strain, their slip in friction.
+  Material m = elastic_linear(2.3e9, 1540.0);
+  m.contact.stiffness_ratio = m.bond.stiffness_ratio = 2.17;
+  m.contact.friction = 0.3;
+  m.contact.rolling_friction = 0.5;
+  m.contact.rolling_at_walls = true;
+  m.bond.installation_gap = 1e-4;
+  m.bond.tensile_strength = 7.9e6;
+  m.bond.cohesion = 3.95e6;
+  m.damping.viscous_ratio = 0.75;
+  Simulation sim = lattice_ball_on_wall(m, 20.0, 3.2e-3);
+  const double input = sim.energy_budget().input();
+  double max_error = 0.0;
+  const auto steps = static_cast<int>(1.2e-4 / sim.time_step());
+  for (int s = 0; s < steps; ++s) {
+    sim.step();
+    max_error = std::max(max_error, std::abs(sim.energy_budget().error(sim.energy())));
+  }
+  std::printf("breaking impact with rolling: %zu bonds broken, friction %.3f of input, max |error| / input %.3g\n",
+              sim.bonds_broken(), sim.energy_budget().friction / input, max_error / input);
+  EXPECT_GT(sim.bonds_broken(), 0u);
+  EXPECT_LT(max_error, 1e-3 * input);
+}
+
 TEST(EnergyBudget, ABrokenBondReleasesTheStrainEnergyAtItsStrength) {
   // Two touching bonded spheres pulled apart at relative speed v (twice the critical one): the
   // bond breaks in tension when F_n reaches sigma_c A, releasing (sigma_c A)^2 / (2 k-bar_n A),

@@ -392,7 +392,11 @@ void Simulation::compute_contacts(const Law& law) {
       if (dist2 >= rsum * rsum) {
         if (nl.state[k]) {
           // separated: the shear spring's energy is lost with its history
-          if (track) lost += law.separation_energy(pair_contact(ri, r[j], m[i], m[j]), false, nl.shear[k]);
+          if (track) {
+            const ContactPoint cs = pair_contact(ri, r[j], m[i], m[j]);
+            lost += law.separation_energy(cs, false, nl.shear[k]) +
+                    rolling.energy(nl.rolling[k], law.separation_normal_stiffness(cs, false), cs.radius_eff());
+          }
           nl.state[k] = 0;
           nl.shear[k].setZero();
           nl.rolling[k].setZero();
@@ -417,8 +421,10 @@ void Simulation::compute_contacts(const Law& law) {
       Vec3 mr = Vec3::Zero();  // rolling resistance (rolling_resistance.hpp), on i
       if (rolling.active()) {
         rotate_with_contact_plane(nl.rolling[k], nrm, 0.5 * (wi + w[j]).dot(nrm) * dt);
-        const double fn = -f.dot(nrm);  // compressive; k_n taken as the secant F_n / overlap
-        mr = rolling.update(nl.rolling[k], nrm, dt * (wi - w[j]), fn / c.overlap, c.radius_eff(), fn);
+        // k_n the secant of the elastic normal force (constant for the linear law)
+        const double kn = law.secant_normal_stiffness(c, false), fn = kn * c.overlap;
+        mr = rolling.update(nl.rolling[k], nrm, dt * (wi - w[j]), kn, c.radius_eff(), fn, track ? &lost : nullptr);
+        if (track) strain += rolling.energy(mr, kn, c.radius_eff());
       }
       fi += f;
       ti += ca * nf + mr;
@@ -559,13 +565,18 @@ void Simulation::compute_bonds(const Law& contact) {
             if (rolling.active()) {  // the contact's rolling resistance, in parallel with the bond too
               Vec3& rolling_history = nl.rolling[q];
               rotate_with_contact_plane(rolling_history, c.normal, spin[l]);
-              const double fn_c = -dot(fc, nrm_l);
-              mr = load(rolling.update(rolling_history, c.normal, dt * (Vec3(wa.x, wa.y, wa.z) - w[b]), fn_c / c.overlap,
-                                       c.radius_eff(), fn_c));
+              const double kn_c = contact.secant_normal_stiffness(c, false), fn_c = kn_c * c.overlap;  // as above
+              const Vec3 mr_v = rolling.update(rolling_history, c.normal, dt * (Vec3(wa.x, wa.y, wa.z) - w[b]), kn_c,
+                                               c.radius_eff(), fn_c, track ? &lost : nullptr);
+              mr = load(mr_v);
+              if (track) strain_contacts += rolling.energy(mr_v, kn_c, c.radius_eff());
             }
           } else {
-            if (track && history.squaredNorm() > 0.0)
-              lost += contact.separation_energy(pair_contact(ra, r[b], m[a], m[b]), false, history);
+            if (track && (history.squaredNorm() > 0.0 || nl.rolling[q].squaredNorm() > 0.0)) {
+              const ContactPoint cs = pair_contact(ra, r[b], m[a], m[b]);
+              lost += contact.separation_energy(cs, false, history) +
+                      rolling.energy(nl.rolling[q], contact.separation_normal_stiffness(cs, false), cs.radius_eff());
+            }
             history.setZero();
             nl.rolling[q].setZero();
           }
@@ -715,10 +726,14 @@ void Simulation::compute_walls(const Law& law) {
         const double h = (p_.position[i] - wall.point_at(now)).dot(wall.normal);
         const double overlap = p_.radius[i] - h;
         if (overlap <= 0.0) {
-          if (track && shear.squaredNorm() > 0.0)
-            friction_[i] += law.separation_energy(wall_contact(p_.radius[i], p_.mass[i]), true, shear);
+          Vec3& rolling_history = wall_rolling_[i * nw + wi];
+          if (track && (shear.squaredNorm() > 0.0 || rolling_history.squaredNorm() > 0.0)) {
+            const ContactPoint cs = wall_contact(p_.radius[i], p_.mass[i]);
+            friction_[i] += law.separation_energy(cs, true, shear) +
+                            rolling.energy(rolling_history, law.separation_normal_stiffness(cs, true), p_.radius[i]);
+          }
           shear.setZero();
-          wall_rolling_[i * nw + wi].setZero();
+          rolling_history.setZero();
           continue;
         }
         ContactPoint c = wall_contact(p_.radius[i], p_.mass[i]);
@@ -736,8 +751,10 @@ void Simulation::compute_walls(const Law& law) {
         if (rolling_at_walls) {  // the wall does not rotate: the relative rotation is the particle's
           Vec3& mr = wall_rolling_[i * nw + wi];
           rotate_with_contact_plane(mr, c.normal, p_.angular_velocity[i].dot(c.normal) * dt);
-          const double fn = -f.dot(c.normal);
-          p_.torque[i] += rolling.update(mr, c.normal, dt * p_.angular_velocity[i], fn / overlap, p_.radius[i], fn);
+          const double kn = law.secant_normal_stiffness(c, true), fn = kn * overlap;  // as at particle contacts
+          p_.torque[i] += rolling.update(mr, c.normal, dt * p_.angular_velocity[i], kn, p_.radius[i], fn,
+                                         track ? &friction_[i] : nullptr);
+          if (track) contact_strain_[i] += rolling.energy(mr, kn, p_.radius[i]);
         }
         wall_block_force_[blk * nw + wi] -= f;  // the particle pushes the wall the other way
         if (damped) {
@@ -889,6 +906,7 @@ Energy Simulation::energy() const {
 template <class Law>
 double Simulation::contact_energy(const Law& law) const {
   double total = 0.0;
+  const RollingResistanceLaw rolling{material_.contact.rolling_friction};  // its springs' energy too
   const std::size_t n = p_.size();
   const auto& nl = neighbours_;
   for (std::size_t i = 0; i < n; ++i) {
@@ -899,7 +917,7 @@ double Simulation::contact_energy(const Law& law) const {
       c.overlap = c.radius_sum() - (p_.position[j] - p_.position[i]).norm();
       if (c.overlap <= 0.0) continue;
       const ContactEnergy ce = law.energy(c, false, nl.shear[k]);
-      total += ce.normal + ce.shear;
+      total += ce.normal + ce.shear + rolling.energy(nl.rolling[k], law.secant_normal_stiffness(c, false), c.radius_eff());
     }
     for (std::size_t wi = 0; wi < walls_.size(); ++wi) {
       const Wall& wall = walls_[wi];
@@ -908,7 +926,8 @@ double Simulation::contact_energy(const Law& law) const {
       ContactPoint c = wall_contact(p_.radius[i], p_.mass[i]);
       c.overlap = overlap;
       const ContactEnergy ce = law.energy(c, true, wall_shear_[i * walls_.size() + wi]);
-      total += ce.normal + ce.shear;
+      total += ce.normal + ce.shear +
+               rolling.energy(wall_rolling_[i * walls_.size() + wi], law.secant_normal_stiffness(c, true), p_.radius[i]);
     }
   }
   return total;

@@ -158,6 +158,12 @@ struct LinearContactLaw {
   [[nodiscard]] double separation_energy(const ContactPoint& c, bool /*wall*/, const Vec3& shear) const {
     return 0.5 * shear.squaredNorm() / (normal_stiffness(c) * inverse_stiffness_ratio);
   }
+  // F_n,elastic / overlap, the k_n of the rolling spring (rolling_resistance.hpp), and that k_n
+  // at the moment of separation, for the energy the rolling spring loses with its history.
+  [[nodiscard]] double secant_normal_stiffness(const ContactPoint& c, bool /*wall*/) const { return normal_stiffness(c); }
+  [[nodiscard]] double separation_normal_stiffness(const ContactPoint& c, bool /*wall*/) const {
+    return normal_stiffness(c);
+  }
 
   // Stiffness for the critical time step: the linear spring does not depend on overlap.
   [[nodiscard]] double normal_stiffness_bound(const ContactPoint& c, bool /*wall*/,
@@ -236,6 +242,13 @@ struct HertzMindlinContactLaw {
   [[nodiscard]] double separation_energy(const ContactPoint& /*c*/, bool /*wall*/, const Vec3& /*shear*/) const {
     return 0.0;
   }
+  // F_n,elastic / overlap = 4/3 E* sqrt(R* delta), the k_n of the rolling spring.
+  [[nodiscard]] double secant_normal_stiffness(const ContactPoint& c, bool wall) const {
+    return (4.0 / 3.0) * (wall ? e_star_wall : e_star_pair) * std::sqrt(c.radius_eff() * c.overlap);
+  }
+  // The rolling spring likewise: k_r ~ k_n and |M_r| <= mu_r R* F_n make its energy vanish
+  // with the overlap (0 = nothing to lose).
+  [[nodiscard]] double separation_normal_stiffness(const ContactPoint& /*c*/, bool /*wall*/) const { return 0.0; }
 
   // Largest overlap an impact at `speed` can produce (Hertz): delta = (15 m* v^2 / (16 E* sqrt R*))^{2/5}.
   [[nodiscard]] double max_overlap(const ContactPoint& c, bool wall, double speed) const {

@@ -26,18 +26,35 @@ struct RollingResistanceLaw {
     return 2.25 * normal_stiffness * coefficient * coefficient * radius_eff * radius_eff;
   }
 
+  // Elastic energy of the spring holding `moment`: |M_r|^2 / (2 k_r); 0 for k_r = 0.
+  [[nodiscard]] double energy(const Vec3& moment, double normal_stiffness, double radius_eff) const {
+    const double kr = stiffness(normal_stiffness, radius_eff);
+    return kr > 0.0 ? 0.5 * moment.squaredNorm() / kr : 0.0;
+  }
+
   // Updates `moment` (the rolling moment acting on a, history of the contact) with the
   // increment of the relative rotation `dtheta` = (omega_a - omega_b) dt, for the unit normal n
-  // (a to b), the normal stiffness k_n and the compressive normal force f_n >= 0; the history
-  // must already be rotated with the contact plane. Returns the moment on a (b gets minus it).
+  // (a to b), the normal stiffness k_n and the elastic compressive normal force f_n >= 0; the
+  // history must already be rotated with the contact plane. Returns the moment on a (b gets
+  // minus it). With `dissipated`, adds the energy lost in rolling slip this step, found as the
+  // shear spring's (contact_law.hpp): the spring takes -1/2 (M_prev + M_new) . dtheta_roll and
+  // stores |M|^2 / (2 k_r); with M_new = lambda M_trial the difference is
+  //   D = (1 - lambda) M_trial . (M_prev + M_new) / (2 k_r),   zero while it sticks.
   Vec3 update(Vec3& moment, const Vec3& n, const Vec3& dtheta, double normal_stiffness, double radius_eff,
-              double normal_force) const {
+              double normal_force, double* dissipated = nullptr) const {
+    const Vec3 previous = moment;
     const Vec3 rolling = dtheta - dtheta.dot(n) * n;
-    moment -= stiffness(normal_stiffness, radius_eff) * rolling;
+    const double kr = stiffness(normal_stiffness, radius_eff);
+    moment -= kr * rolling;
     moment -= moment.dot(n) * n;
     const double limit = coefficient * radius_eff * std::max(0.0, normal_force);
     const double m2 = moment.squaredNorm();
-    if (m2 > limit * limit) moment *= m2 > 0.0 ? limit / std::sqrt(m2) : 0.0;
+    if (m2 > limit * limit) {
+      const double lambda = m2 > 0.0 ? limit / std::sqrt(m2) : 0.0;
+      const Vec3 trial = moment;
+      moment *= lambda;
+      if (dissipated && kr > 0.0) *dissipated += (1.0 - lambda) * trial.dot(previous + moment) / (2.0 * kr);
+    }
     return moment;
   }
 };
