@@ -165,9 +165,10 @@ TEST(LabTest, SingleSphereBrazilianStressIsTwoFOverPiDt) {
 TEST(LabTest, ElasticSpecimenModulusAndPoissonRatioIndependentOfRateAndSeed) {
   // Unbreakable bonds: E and nu are properties of the packing alone. Halving the strain rate
   // must not change them by more than 1 % and 0.005 (quasi-static; measured 0.1 % and 0.0002),
-  // another packing (seed) E by more than 5 % (measured 3 %) and nu by more than 0.025: with
-  // about 300 particles nu scatters by ~0.015 between seeds (measured 0.172 vs 0.157; even the
-  // 1,800-particle reference cylinder scatters by 0.015, see README).
+  // another packing (seed) E by more than 5 % (measured 3 %) and nu by more than 0.025: nu is
+  // set by each packing's fabric (measured 0.172 vs 0.157 here; the 1,800-particle reference
+  // cylinder over five seeds: E std 2.1 %, nu std 4.9 %, rate effect 0.01 % and 0.03 %, by
+  // scripts/elastic-check, see README).
   CaseConfig c = small_uniaxial(true);
   const LabResult fast = run_lab_test(c, small_specimen(1));
   c.test.strain_rate *= 0.5;
