@@ -76,24 +76,41 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-}  // namespace
-
-// One frame's state as the worker needs it.
-struct FrameSnapshot {
+// A frame's state, owned: FrameView only points into it. The render worker's copy of a live
+// frame and a frame read back from VTU are both one of these.
+struct FrameData {
   std::vector<Vec3> position, velocity;
   std::vector<double> radius;
   std::vector<std::int64_t> fragment_id;
   std::vector<int> broken;
   bool wall = true;
-  std::string caption, path;
+  std::string caption;
 };
+
+FrameView view_of(const FrameData& f) {
+  FrameView v;
+  v.position = f.position;
+  v.radius = f.radius;
+  v.velocity = f.velocity;
+  v.fragment_id = f.fragment_id;
+  v.broken_bonds = f.broken;
+  v.wall = f.wall;
+  v.caption = f.caption;
+  return v;
+}
+
+}  // namespace
 
 struct RenderSink::Worker {
   ImageOptions options;
   double speed_scale;
   std::mutex mutex;
   std::condition_variable cv;
-  FrameSnapshot job;            // filled by the simulation thread while the worker is idle
+  struct Job {
+    FrameData frame;
+    std::string path;
+  };
+  Job job;  // filled by the simulation thread while the worker is idle
   bool has_job = false, stop = false;
   std::exception_ptr error;
   std::size_t images = 0;
@@ -112,7 +129,7 @@ struct RenderSink::Worker {
 
   void loop() {
     std::unique_ptr<FrameRenderer> renderer;  // created here: an OSMesa context belongs to its thread
-    FrameSnapshot current;
+    Job current;
     for (;;) {
       {
         std::unique_lock<std::mutex> lock(mutex);
@@ -122,16 +139,9 @@ struct RenderSink::Worker {
       }
       const auto t0 = std::chrono::steady_clock::now();
       try {
-        if (!renderer) renderer = std::make_unique<FrameRenderer>(options, frame_scene(current.position, current.radius, speed_scale));
-        FrameView v;
-        v.position = current.position;
-        v.radius = current.radius;
-        v.velocity = current.velocity;
-        v.broken_bonds = current.broken;
-        v.fragment_id = current.fragment_id;
-        v.wall = current.wall;
-        v.caption = current.caption;
-        renderer->render_png(v, current.path);
+        const FrameData& f = current.frame;
+        if (!renderer) renderer = std::make_unique<FrameRenderer>(options, frame_scene(f.position, f.radius, speed_scale));
+        renderer->render_png(view_of(f), current.path);
       } catch (...) {
         std::lock_guard<std::mutex> lock(mutex);
         if (!error) error = std::current_exception();
@@ -172,7 +182,7 @@ RenderSink::~RenderSink() = default;
 
 void RenderSink::submit(const Simulation& sim, std::size_t frame) {
   auto lock = worker_->idle();
-  FrameSnapshot& s = worker_->job;
+  FrameData& s = worker_->job.frame;
   const Particles& p = sim.particles();
   s.position.assign(p.position.begin(), p.position.end());
   s.velocity.assign(p.velocity.begin(), p.velocity.end());
@@ -186,7 +196,7 @@ void RenderSink::submit(const Simulation& sim, std::size_t frame) {
   s.broken = broken_bonds_per_particle(p.size(), sim.bonds());
   s.wall = !sim.walls().empty();
   s.caption = frame_caption(options_.title, sim.time(), sim.damage_ratio(), count_fragments_of(labels));
-  s.path = (fs::path(dir_) / image_name(frame)).string();
+  worker_->job.path = (fs::path(dir_) / image_name(frame)).string();
   worker_->has_job = true;
   lock.unlock();
   worker_->cv.notify_all();
@@ -219,17 +229,11 @@ double RenderSink::wait_seconds() const {
 
 namespace {
 
-struct SavedFrame {
-  std::vector<Vec3> position, velocity;
-  std::vector<double> radius;
-  std::vector<std::int64_t> fragment_id;
-  std::vector<int> broken;
-  std::size_t bonds = 0, bonds_broken = 0;
-};
-
-SavedFrame read_saved_frame(const std::string& particles_file, const std::string& bonds_file) {
+// The caption is made here: the damage ratio is known only from the bonds file.
+FrameData read_saved_frame(const std::string& particles_file, const std::string& bonds_file, const std::string& title,
+                           double time) {
   const VtuFrame pf = read_vtu(particles_file);
-  SavedFrame f;
+  FrameData f;
   const std::vector<double> x = pf.points_array.as_double();
   f.radius = pf.point_data.at("radius").as_double();
   const auto v = pf.point_data.find("velocity");
@@ -240,31 +244,22 @@ SavedFrame read_saved_frame(const std::string& particles_file, const std::string
   }
   if (const auto id = pf.point_data.find("fragment_id"); id != pf.point_data.end()) f.fragment_id = id->second.as_int();
   f.broken.assign(pf.points, 0);
+  std::size_t bonds = 0, bonds_broken = 0;
   if (!bonds_file.empty()) {
     const VtuFrame bf = read_vtu(bonds_file);
     const std::vector<std::int64_t> conn = bf.connectivity.as_int();
     const std::vector<std::int64_t> intact = bf.cell_data.at("intact").as_int();
-    f.bonds = bf.cells;
+    bonds = bf.cells;
     for (std::size_t k = 0; k < bf.cells; ++k)
       if (!intact[k]) {
-        ++f.bonds_broken;
+        ++bonds_broken;
         ++f.broken[static_cast<std::size_t>(conn[2 * k])];
         ++f.broken[static_cast<std::size_t>(conn[2 * k + 1])];
       }
   }
-  return f;
-}
-
-FrameView view_of(const SavedFrame& f, const std::string& title, double time) {
-  FrameView v;
-  v.position = f.position;
-  v.radius = f.radius;
-  v.velocity = f.velocity;
-  v.fragment_id = f.fragment_id;
-  v.broken_bonds = f.broken;
-  v.caption = frame_caption(title, time, f.bonds ? static_cast<double>(f.bonds_broken) / static_cast<double>(f.bonds) : 0.0,
+  f.caption = frame_caption(title, time, bonds ? static_cast<double>(bonds_broken) / static_cast<double>(bonds) : 0.0,
                             count_fragments_of(f.fragment_id));
-  return v;
+  return f;
 }
 
 struct CaseFrames {
@@ -321,15 +316,16 @@ RenderedCase render_case_frames(const std::string& case_dir, const CaseImageOpti
   for (std::size_t k = 0; k < frames.particles.size(); ++k) {
     const bool last = k + 1 == frames.particles.size();
     if (!schedule.take(frames.particles[k].first, last)) continue;
-    const SavedFrame f = read_saved_frame((fs::path(case_dir) / frames.particles[k].second).string(),
-                                          frames.bonds.empty() ? std::string() : (fs::path(case_dir) / frames.bonds[k].second).string());
+    const FrameData f = read_saved_frame((fs::path(case_dir) / frames.particles[k].second).string(),
+                                         frames.bonds.empty() ? std::string() : (fs::path(case_dir) / frames.bonds[k].second).string(),
+                                         o.title, frames.particles[k].first);
     const auto t0 = std::chrono::steady_clock::now();
     if (!renderer) {
       double speed = label.velocity;
       for (const auto& v : f.velocity) speed = std::max(speed, v.norm());
       renderer = std::make_unique<FrameRenderer>(o.image, frame_scene(f.position, f.radius, speed));
     }
-    renderer->render_png(view_of(f, o.title, frames.particles[k].first), (fs::path(dir) / image_name(k)).string());
+    renderer->render_png(view_of(f), (fs::path(dir) / image_name(k)).string());
     out.seconds += seconds_since(t0);
     ++out.images;
   }
@@ -339,15 +335,17 @@ RenderedCase render_case_frames(const std::string& case_dir, const CaseImageOpti
 
 Image render_last_frame(const std::string& case_dir, const CaseImageOptions& options) {
   const CaseFrames frames = case_frames(case_dir);
-  const SavedFrame first = read_saved_frame((fs::path(case_dir) / frames.particles.front().second).string(), std::string());
+  const FrameData first = read_saved_frame((fs::path(case_dir) / frames.particles.front().second).string(), std::string(),
+                                           std::string(), frames.particles.front().first);
   const std::size_t k = frames.particles.size() - 1;
-  const SavedFrame last = read_saved_frame((fs::path(case_dir) / frames.particles[k].second).string(),
-                                           frames.bonds.empty() ? std::string() : (fs::path(case_dir) / frames.bonds[k].second).string());
+  const FrameData last = read_saved_frame((fs::path(case_dir) / frames.particles[k].second).string(),
+                                          frames.bonds.empty() ? std::string() : (fs::path(case_dir) / frames.bonds[k].second).string(),
+                                          options.title, frames.particles[k].first);
   double speed = case_label(case_dir).velocity;
   for (const auto& v : first.velocity) speed = std::max(speed, v.norm());
   // framed on the first frame, as the case's own sequence is
   FrameRenderer renderer(options.image, frame_scene(first.position, first.radius, speed));
-  return renderer.render(view_of(last, options.title, frames.particles[k].first));
+  return renderer.render(view_of(last));
 }
 
 bool make_movie(const std::string& images_dir, const std::string& movie_path, double frames_per_second,
