@@ -1,6 +1,7 @@
 #include "figures.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -47,35 +48,54 @@ SizeCurve size_curve(const FragmentReport& r) {
   return size_curve(d, m);
 }
 
-SizeCurve read_size_curve(const std::string& fragments_csv) {
-  std::ifstream in(fragments_csv);
-  if (!in) throw InputError(fragments_csv + ": cannot open");
-  std::string header;
-  std::getline(in, header);
-  std::vector<std::string> names;
-  {
-    std::stringstream h(header);
-    for (std::string n; std::getline(h, n, ',');) names.push_back(n);
-  }
-  const auto col = [&](const std::string& n) {
+namespace {
+
+std::vector<std::string> csv_cells(std::string line) {
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  std::vector<std::string> cells;
+  std::stringstream s(line);
+  for (std::string cell; std::getline(s, cell, ',');) cells.push_back(cell);
+  return cells;
+}
+
+template <typename T>
+T csv_number(const std::string& path, std::size_t line, const std::vector<std::string>& names,
+             const std::vector<std::string>& cells, std::size_t column) {
+  // 1-based column, as an editor or spreadsheet counts it
+  const std::string where = path + ":" + std::to_string(line) + ", column " + std::to_string(column + 1) + " (" +
+                            names[column] + ")";
+  if (column >= cells.size())
+    throw InputError(where + ": missing, the row has only " + std::to_string(cells.size()) + " columns");
+  const std::string& cell = cells[column];
+  T v{};
+  const auto [ptr, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+  if (ec != std::errc() || ptr != cell.data() + cell.size()) throw InputError(where + ": '" + cell + "' is not a number");
+  return v;
+}
+
+}  // namespace
+
+FragmentRows read_fragments_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open");
+  std::string line;
+  std::getline(in, line);
+  const std::vector<std::string> names = csv_cells(line);
+  const auto column = [&](const std::string& n) {
     const auto it = std::find(names.begin(), names.end(), n);
-    if (it == names.end()) throw InputError(fragments_csv + ": no column " + n);
+    if (it == names.end()) throw InputError(path + ":1: no column " + n);
     return static_cast<std::size_t>(it - names.begin());
   };
-  const std::size_t dc = col("equivalent_diameter"), mc = col("mass");
-  std::vector<double> d, m;
-  std::size_t line = 1;
-  for (std::string row; std::getline(in, row);) {
-    ++line;
-    if (row.empty()) continue;
-    std::vector<std::string> cells;
-    std::stringstream r(row);
-    for (std::string cell; std::getline(r, cell, ',');) cells.push_back(cell);
-    if (cells.size() <= std::max(dc, mc)) throw InputError(fragments_csv + ":" + std::to_string(line) + ": too few columns");
-    d.push_back(std::stod(cells[dc]));
-    m.push_back(std::stod(cells[mc]));
+  const std::size_t dc = column("equivalent_diameter"), mc = column("mass"), pc = column("particles");
+  FragmentRows rows;
+  for (std::size_t line_no = 2; std::getline(in, line); ++line_no) {
+    const std::vector<std::string> cells = csv_cells(line);
+    if (cells.empty()) continue;
+    rows.diameter.push_back(csv_number<double>(path, line_no, names, cells, dc));
+    rows.mass.push_back(csv_number<double>(path, line_no, names, cells, mc));
+    rows.particles.push_back(csv_number<std::int64_t>(path, line_no, names, cells, pc));
   }
-  return size_curve(d, m);
+  return rows;
 }
 
 namespace {
@@ -249,6 +269,15 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
     }
   }
 
+  // parsed once per case, on first use: the size plots and the table share the first seed's file
+  std::map<std::string, FragmentRows> fragment_rows;
+  const auto fragments_of = [&](const CampaignCase& k) -> const FragmentRows& {
+    auto it = fragment_rows.find(k.dir);
+    if (it == fragment_rows.end())
+      it = fragment_rows.emplace(k.dir, read_fragments_csv((fs::path(k.dir) / "fragments.csv").string())).first;
+    return it->second;
+  };
+
   // 3. fragment size distributions per velocity, a line per shape and mode (first seed), and
   // the comparison table: mass passing at fixed fractions of the original size
   const std::vector<double> relative_sizes = {0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0};
@@ -267,8 +296,8 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
         if (shape == "sphere" && mode != modes.front()) continue;
         const auto ks = matching(shape, mode, v);
         if (ks.empty()) continue;
-        c.lines.push_back(in_mm(shape == "sphere" ? shape : shape + " " + mode,
-                                read_size_curve((fs::path(ks.front()->dir) / "fragments.csv").string())));
+        const FragmentRows& rows = fragments_of(*ks.front());
+        c.lines.push_back(in_mm(shape == "sphere" ? shape : shape + " " + mode, size_curve(rows.diameter, rows.mass)));
       }
     if (c.lines.empty()) continue;
     write_chart(c, figures / ("fragment_sizes_" + velocity_tag(v) + ".png"));
@@ -276,7 +305,8 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
   }
   for (const auto& k : cases) {
     if (!k.completed) continue;
-    const SizeCurve curve = read_size_curve((fs::path(k.dir) / "fragments.csv").string());
+    const FragmentRows& rows = fragments_of(k);
+    const SizeCurve curve = size_curve(rows.diameter, rows.mass);
     auto passing_at = [&](double size) {
       double p = 0.0;
       for (std::size_t i = 0; i < curve.size.size(); ++i)
@@ -288,18 +318,10 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
         if (curve.passing[i] >= q) return curve.size[i];
       return curve.size.empty() ? 0.0 : curve.size.back();
     };
-    std::size_t fragments = 0;
+    // debris (single particles) are not fragments
+    const auto fragments = std::count_if(rows.particles.begin(), rows.particles.end(), [](std::int64_t n) { return n >= 2; });
     double largest = 0.0;
     for (std::size_t i = 1; i < curve.passing.size(); i += 2) largest = std::max(largest, curve.passing[i] - curve.passing[i - 1]);
-    {
-      std::ifstream in((fs::path(k.dir) / "fragments.csv").string());
-      std::string line;
-      std::getline(in, line);
-      while (std::getline(in, line)) {
-        const auto a = line.find(','), b = line.find(',', a + 1);
-        if (a != std::string::npos && std::stoll(line.substr(a + 1, b - a - 1)) >= 2) ++fragments;
-      }
-    }
     const double d0 = k.original_diameter;
     table << k.name << ',' << k.shape << ',' << k.mode << ',' << format_double(k.velocity) << ',' << k.seed << ','
           << fragments << ',' << format_double(largest) << ',' << format_double(quantile(0.1)) << ','

@@ -16,8 +16,14 @@ struct SizeCurve {
 };
 SizeCurve size_curve(const std::vector<double>& diameters, const std::vector<double>& masses);
 SizeCurve size_curve(const FragmentReport& r);
-// From a case's fragments.csv (columns by header: equivalent_diameter, mass).
-SizeCurve read_size_curve(const std::string& fragments_csv);
+// The columns of a case's fragments.csv that the campaign figures use, one entry per row
+// (debris included), found by header name so that added or reordered columns do no harm.
+struct FragmentRows {
+  std::vector<double> diameter, mass;  // m (equivalent_diameter), kg
+  std::vector<std::int64_t> particles;
+};
+// Throws InputError naming the file, and the line and column of a missing or bad value.
+FragmentRows read_fragments_csv(const std::string& path);
 
 // CASE_DIR/figures/fragment_sizes.png, and with `series_plots` wall_force.png and
 // damage_ratio.png from series.h5.
