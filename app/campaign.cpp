@@ -1,10 +1,5 @@
 #include "campaign.hpp"
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <cstdio>
 #include <iostream>
 #include <filesystem>
@@ -17,9 +12,8 @@
 
 #include "agglo/case_config.hpp"
 #include "agglo/json.hpp"
+#include "agglo/process.hpp"
 #include "figures.hpp"
-
-extern char** environ;
 
 namespace agglo {
 
@@ -30,31 +24,16 @@ namespace fs = std::filesystem;
 std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, int slots, int threads, const char* who) {
   std::vector<int> codes(jobs.size(), -1);
   std::map<pid_t, std::size_t> running;
-  std::vector<std::string> env_strings;
-  for (char** e = environ; *e; ++e)
-    if (std::string(*e).rfind("OMP_NUM_THREADS=", 0) != 0) env_strings.emplace_back(*e);
-  env_strings.push_back("OMP_NUM_THREADS=" + std::to_string(threads));
-  std::vector<char*> env;
-  for (auto& s : env_strings) env.push_back(s.data());
-  env.push_back(nullptr);
+  const std::vector<std::string> env = environment_with("OMP_NUM_THREADS", std::to_string(threads));
   std::size_t next = 0, done = 0;
   while (done < jobs.size()) {
     while (next < jobs.size() && static_cast<int>(running.size()) < slots) {
       const Job& j = jobs[next];
-      std::vector<std::string> argv_strings = {exe};
-      argv_strings.insert(argv_strings.end(), j.args.begin(), j.args.end());
-      std::vector<char*> argv;
-      for (auto& s : argv_strings) argv.push_back(s.data());
-      argv.push_back(nullptr);
-      posix_spawn_file_actions_t actions;
-      posix_spawn_file_actions_init(&actions);
-      posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, j.log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
-      pid_t pid = 0;
-      const int err = posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), env.data());
-      posix_spawn_file_actions_destroy(&actions);
-      if (err != 0) {
-        codes[next] = 127;
+      std::vector<std::string> argv = {exe};
+      argv.insert(argv.end(), j.args.begin(), j.args.end());
+      const pid_t pid = start_process(argv, j.log, &env);
+      if (pid < 0) {
+        codes[next] = 127;  // the shell's code for a program it could not run
         ++done;
       } else {
         running[pid] = next;
@@ -63,12 +42,11 @@ std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, 
       ++next;
     }
     if (running.empty()) continue;
-    int status = 0;
-    const pid_t pid = waitpid(-1, &status, 0);
-    if (pid <= 0) continue;
-    auto it = running.find(pid);
+    const ChildExit exited = wait_any_process();
+    if (exited.pid <= 0) continue;
+    auto it = running.find(exited.pid);
     if (it == running.end()) continue;
-    codes[it->second] = WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+    codes[it->second] = exited.code;
     std::fprintf(stderr, "%s: %s %s (%zu/%zu)\n", who, jobs[it->second].name.c_str(),
                  codes[it->second] == 0 ? "done" : "FAILED", done + 1, jobs.size());
     running.erase(it);

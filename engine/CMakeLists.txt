@@ -19,6 +19,7 @@ add_library(agglo_engine
   src/vtk_frames.cpp
   src/vtu_reader.cpp
   src/lattice.cpp
+  src/process.cpp
 )
 target_include_directories(agglo_engine PUBLIC include)
 target_link_libraries(agglo_engine

@@ -1,7 +1,5 @@
 #include "agglo/case_images.hpp"
 
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -16,9 +14,8 @@
 #include <toml++/toml.h>
 #include <unordered_map>
 
+#include "agglo/process.hpp"
 #include "agglo/vtu_reader.hpp"
-
-extern char** environ;
 
 namespace agglo::render {
 
@@ -371,20 +368,15 @@ bool make_movie(const std::string& images_dir, const std::string& movie_path, do
   char rate[32];
   std::snprintf(rate, sizeof rate, "%g", frames_per_second);
   const std::string pattern = (fs::path(images_dir) / "frame_*.png").string();
-  std::vector<std::string> args = {ffmpeg, "-y", "-loglevel", "error", "-framerate", rate, "-pattern_type", "glob",
-                                   "-i", pattern, "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p",
-                                   "-c:v", "libx264", tmp};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, ffmpeg.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
+  const std::vector<std::string> args = {ffmpeg, "-y", "-loglevel", "error", "-framerate", rate, "-pattern_type", "glob",
+                                         "-i", pattern, "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p",
+                                         "-c:v", "libx264", tmp};
+  const int code = run_process(args);
+  if (code < 0) {
     if (why) *why = "could not start " + ffmpeg;
     return false;
   }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || !fs::exists(tmp)) {
+  if (code != 0 || !fs::exists(tmp)) {
     std::error_code ec;
     fs::remove(tmp, ec);
     if (why) *why = "ffmpeg failed on " + pattern;

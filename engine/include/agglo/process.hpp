@@ -1,0 +1,35 @@
+#pragma once
+// Child processes without a shell (posix_spawn): arguments reach the program as they are, so
+// paths and values need no quoting. OS plumbing, not physics: it sits in the engine because
+// that is the one library both the command line (child `agglo` runs) and the render room
+// (ffmpeg) may depend on.
+#include <sys/types.h>
+
+#include <string>
+#include <vector>
+
+namespace agglo {
+
+// The parent's environment ("NAME=value" entries) with `name` set to `value`.
+std::vector<std::string> environment_with(const std::string& name, const std::string& value);
+
+// Starts argv[0] (a path: PATH is not searched) with `env` (the parent's environment when
+// null), stdout and stderr to `log` (created or truncated; the parent's when empty).
+// Returns the child's pid, or -1 when it could not be started.
+pid_t start_process(const std::vector<std::string>& argv, const std::string& log = {},
+                    const std::vector<std::string>* env = nullptr);
+
+// Exit codes: the child's own, 128 when a signal ended it.
+int wait_process(pid_t pid);
+struct ChildExit {
+  pid_t pid = -1;  // <= 0: there was no child to wait for
+  int code = 0;
+};
+// Waits for whichever child ends first, so several can run at once.
+ChildExit wait_any_process();
+
+// start_process, then wait_process; -1 when the program could not be started.
+int run_process(const std::vector<std::string>& argv, const std::string& log = {},
+                const std::vector<std::string>* env = nullptr);
+
+}  // namespace agglo

@@ -1,0 +1,70 @@
+#include "agglo/process.hpp"
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+extern char** environ;
+
+namespace agglo {
+
+namespace {
+
+// posix_spawn takes char* const[]; it does not write through them.
+std::vector<char*> c_strings(const std::vector<std::string>& strings) {
+  std::vector<char*> out;
+  for (const auto& s : strings) out.push_back(const_cast<char*>(s.c_str()));
+  out.push_back(nullptr);
+  return out;
+}
+
+int exit_code(int wait_status) { return WIFEXITED(wait_status) ? WEXITSTATUS(wait_status) : 128; }
+
+}  // namespace
+
+std::vector<std::string> environment_with(const std::string& name, const std::string& value) {
+  const std::string prefix = name + "=";
+  std::vector<std::string> env;
+  for (char** e = environ; *e; ++e)
+    if (std::string(*e).rfind(prefix, 0) != 0) env.emplace_back(*e);
+  env.push_back(prefix + value);
+  return env;
+}
+
+pid_t start_process(const std::vector<std::string>& argv, const std::string& log, const std::vector<std::string>* env) {
+  const std::vector<char*> args = c_strings(argv);
+  const std::vector<char*> envp = env ? c_strings(*env) : std::vector<char*>{};
+  posix_spawn_file_actions_t actions;
+  if (!log.empty()) {
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  }
+  pid_t pid = 0;
+  const int err = posix_spawn(&pid, argv.front().c_str(), log.empty() ? nullptr : &actions, nullptr, args.data(),
+                              env ? envp.data() : environ);
+  if (!log.empty()) posix_spawn_file_actions_destroy(&actions);
+  return err == 0 ? pid : -1;
+}
+
+int wait_process(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return exit_code(status);
+}
+
+ChildExit wait_any_process() {
+  int status = 0;
+  ChildExit e;
+  e.pid = waitpid(-1, &status, 0);
+  e.code = exit_code(status);
+  return e;
+}
+
+int run_process(const std::vector<std::string>& argv, const std::string& log, const std::vector<std::string>* env) {
+  const pid_t pid = start_process(argv, log, env);
+  return pid < 0 ? -1 : wait_process(pid);
+}
+
+}  // namespace agglo
