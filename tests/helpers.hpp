@@ -32,6 +32,25 @@ inline Material hertz(double e, double nu, double density) {
   return m;
 }
 
+// The published PFC3D coal set (configs/materials/coal_published.toml: linear contacts, zeta
+// 0.75, mu 0.3, bonds of 7.9 / 3.95 MPa), spelled out so that new defaults do not move the tests.
+inline Material published_coal() {
+  Material m;
+  m.density = 1540.0;
+  m.contact.model = ContactModel::linear;
+  m.contact.effective_modulus = 2.3e9;
+  m.contact.stiffness_ratio = 2.17;
+  m.contact.friction = 0.3;
+  m.bond.effective_modulus = 2.3e9;
+  m.bond.stiffness_ratio = 2.17;
+  m.bond.tensile_strength = 7.9e6;
+  m.bond.cohesion = 3.95e6;
+  m.bond.friction_angle = 28.0;
+  m.bond.installation_gap = 1e-4;
+  m.damping.viscous_ratio = 0.75;
+  return m;
+}
+
 inline std::vector<Wall> floor_wall() { return {Wall{Vec3::Zero(), Vec3::UnitZ(), Vec3::Zero()}}; }
 
 // Contact duration and peak force of a sphere dropped on the floor at `speed`.

@@ -49,6 +49,17 @@ Simulation lattice_ball_on_wall(const Material& m, double speed, double ball = 3
   return Simulation(std::move(p), std::move(b), floor_wall(), m, o);
 }
 
+// A 4 x 4 x 4 bonded block shaken free; the gap keeps contacts away, so only bonds act.
+Simulation vibrating_block(double local_damping) {
+  Material m = elastic_linear(1e9, 1000.0);
+  m.bond.installation_gap = 1e-5;
+  m.damping.local = local_damping;
+  Particles p = cubic_block(4, 4, 4, 1e-3, 1e-3, m.density);
+  shake(p, 0.01, 11);
+  Bonds bonds = install_bonds(p, m.bond, 11);
+  return Simulation(std::move(p), std::move(bonds), {}, m, tracked());
+}
+
 }  // namespace
 
 TEST(EnergyBudget, UndampedFrictionlessUnbreakableImpactDissipatesNothing) {
@@ -99,12 +110,7 @@ TEST(EnergyBudget, UndampedFrictionlessUnbreakableImpactDissipatesNothing) {
 TEST(EnergyBudget, FreeVibratingBlockBalancesToTheShadowTerm) {
   // Bonds only (a gap keeps contacts away): the error is S_N - S_0 to second order in the
   // rotation of the bond frames, checked to 1e-3 of the largest S.
-  Material m = elastic_linear(1e9, 1000.0);
-  m.bond.installation_gap = 1e-5;
-  Particles p = cubic_block(4, 4, 4, 1e-3, 1e-3, m.density);
-  shake(p, 0.01, 11);
-  Bonds bonds = install_bonds(p, m.bond, 11);
-  Simulation sim(std::move(p), std::move(bonds), {}, m, tracked());
+  Simulation sim = vibrating_block(0.0);
   const double e0 = sim.energy().total(), s0 = shadow(sim);
   double max_residual = 0.0, max_shadow = 0.0, max_error = 0.0;
   for (int s = 0; s < 20000; ++s) {
@@ -319,13 +325,7 @@ TEST(EnergyBudget, GravityAndLoadsAreInputWork) {
 TEST(EnergyBudget, LocalDampingIsInTheBudget) {
   // The vibrating block with PFC local damping alpha = 0.3: the energy it removes is all in
   // damping_dissipated (most of the initial energy), the balance to the shadow term.
-  Material m = elastic_linear(1e9, 1000.0);
-  m.bond.installation_gap = 1e-5;
-  m.damping.local = 0.3;
-  Particles p = cubic_block(4, 4, 4, 1e-3, 1e-3, m.density);
-  shake(p, 0.01, 11);
-  Bonds bonds = install_bonds(p, m.bond, 11);
-  Simulation sim(std::move(p), std::move(bonds), {}, m, tracked());
+  Simulation sim = vibrating_block(0.3);
   const double e0 = sim.energy().total(), s0 = shadow(sim);
   sim.run(20000);
   const EnergyBudget b = sim.energy_budget();
@@ -337,26 +337,12 @@ TEST(EnergyBudget, LocalDampingIsInTheBudget) {
 }
 
 TEST(EnergyBudget, BreakingImpactBalancesWithinAPermille) {
-  // The coal of configs/materials/coal.toml (linear contacts, zeta 0.75, mu 0.3, bonds of
-  // 7.9 / 3.95 MPa) on a simple cubic ball at 20 m/s, oblique: bonds break, dashpots and
-  // friction work. The balance error is the shadow term and the open/close terms of the
-  // contacts, O((omega dt)^2) of the energy in the springs, with omega dt of a single spring
-  // about 0.2 / sqrt(number of springs on a particle) at the automatic step: measured
-  // 1.3e-4 of the input energy at its largest; the test allows 1e-3.
-  Material m;
-  m.density = 1540.0;
-  m.contact.model = ContactModel::linear;
-  m.contact.effective_modulus = 2.3e9;
-  m.contact.stiffness_ratio = 2.17;
-  m.contact.friction = 0.3;
-  m.bond.effective_modulus = 2.3e9;
-  m.bond.stiffness_ratio = 2.17;
-  m.bond.tensile_strength = 7.9e6;
-  m.bond.cohesion = 3.95e6;
-  m.bond.friction_angle = 28.0;
-  m.bond.installation_gap = 1e-4;
-  m.damping.viscous_ratio = 0.75;
-  Simulation sim = lattice_ball_on_wall(m, 20.0, 3.2e-3);
+  // The published coal set (published_coal()) on a simple cubic ball at 20 m/s, oblique: bonds
+  // break, dashpots and friction work. The balance error is the shadow term and the open/close
+  // terms of the contacts, O((omega dt)^2) of the energy in the springs, with omega dt of a
+  // single spring about 0.2 / sqrt(number of springs on a particle) at the automatic step:
+  // measured 1.3e-4 of the input energy at its largest; the test allows 1e-3.
+  Simulation sim = lattice_ball_on_wall(published_coal(), 20.0, 3.2e-3);
   const double input = sim.energy_budget().input();
   double max_error = 0.0;
   const auto steps = static_cast<int>(1.2e-4 / sim.time_step());
@@ -391,19 +377,12 @@ TEST(EnergyBudget, HertzMindlinImpactBalances) {
   // (|F_s|^2 / (2 k_s) changes with k_s at fixed F_s), and the Hertz spring is not linear over
   // a step (the trapezoid of F over the overlap increment is not its integral); measured
   // 4.8e-4 of the input energy at its largest; the test allows 3e-3.
-  Material m;
-  m.density = 1540.0;
+  Material m = published_coal();
   m.contact.model = ContactModel::hertz_mindlin;
   m.contact.youngs_modulus = 2.3e9;
   m.contact.poisson_ratio = 0.29;
   m.contact.restitution = 0.5;
-  m.contact.friction = 0.3;
-  m.bond.effective_modulus = 2.3e9;
-  m.bond.stiffness_ratio = 2.17;
-  m.bond.tensile_strength = 7.9e6;
-  m.bond.cohesion = 3.95e6;
-  m.bond.friction_angle = 28.0;
-  m.bond.installation_gap = 1e-4;
+  m.damping.viscous_ratio = 0.0;  // the restitution is this model's damping
   Simulation sim = lattice_ball_on_wall(m, 20.0, 3.2e-3);
   const double input = sim.energy_budget().input();
   double max_error = 0.0;
