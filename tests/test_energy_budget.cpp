@@ -274,15 +274,9 @@ TEST(EnergyBudget, RollingResistanceDissipatesTheRollingSpheresEnergy) {
 TEST(EnergyBudget, BreakingImpactWithRollingResistanceBalances) {
   // The breaking impact below with rolling resistance at every unbonded contact and at the
   // wall: the rolling springs' energy is in the contacts' strain, their slip in friction.
-  Material m = elastic_linear(2.3e9, 1540.0);
-  m.contact.stiffness_ratio = m.bond.stiffness_ratio = 2.17;
-  m.contact.friction = 0.3;
+  Material m = published_coal();
   m.contact.rolling_friction = 0.5;
   m.contact.rolling_at_walls = true;
-  m.bond.installation_gap = 1e-4;
-  m.bond.tensile_strength = 7.9e6;
-  m.bond.cohesion = 3.95e6;
-  m.damping.viscous_ratio = 0.75;
   Simulation sim = lattice_ball_on_wall(m, 20.0, 3.2e-3);
   const double input = sim.energy_budget().input();
   double max_error = 0.0;
