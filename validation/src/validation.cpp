@@ -642,7 +642,8 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
     if (std::find(o.extensions.begin(), o.extensions.end(), ext.name) == o.extensions.end()) continue;
     ExtensionFit F;
     F.name = ext.name;
-    const bool wanted = o.fit == "all" || pointed.count(ext.name) || (level_significant && pointed.empty());
+    // a significant level is what any strengthening (or weakening) extension produces: fit them all then
+    const bool wanted = o.fit == "all" || pointed.count(ext.name) || level_significant;
     if (!wanted) {
       F.skipped = "no significant cause test points at it (fit = \"significant\")";
       R.fits.push_back(F);
