@@ -43,7 +43,15 @@ std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, 
     }
     if (running.empty()) continue;
     const ChildExit exited = wait_any_process();
-    if (exited.pid <= 0) continue;
+    if (exited.pid <= 0) {  // no child left to wait for: the running ones' results are lost
+      for (const auto& [pid, index] : running) {
+        codes[index] = -1;
+        std::fprintf(stderr, "%s: %s FAILED (could not be waited for)\n", who, jobs[index].name.c_str());
+      }
+      done += running.size();
+      running.clear();
+      continue;
+    }
     auto it = running.find(exited.pid);
     if (it == running.end()) continue;
     codes[it->second] = exited.code;

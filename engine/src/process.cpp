@@ -1,5 +1,7 @@
 #include "agglo/process.hpp"
 
+#include <cerrno>
+
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -50,15 +52,18 @@ pid_t start_process(const std::vector<std::string>& argv, const std::string& log
 
 int wait_process(pid_t pid) {
   int status = 0;
-  waitpid(pid, &status, 0);
-  return exit_code(status);
+  pid_t got;
+  do got = waitpid(pid, &status, 0);
+  while (got < 0 && errno == EINTR);  // a signal handler ran: the child is still there
+  return got < 0 ? -1 : exit_code(status);  // no such child: its result is unknown, not success
 }
 
 ChildExit wait_any_process() {
   int status = 0;
   ChildExit e;
-  e.pid = waitpid(-1, &status, 0);
-  e.code = exit_code(status);
+  do e.pid = waitpid(-1, &status, 0);
+  while (e.pid < 0 && errno == EINTR);
+  e.code = e.pid > 0 ? exit_code(status) : -1;
   return e;
 }
 

@@ -373,7 +373,7 @@ bool make_movie(const std::string& images_dir, const std::string& movie_path, do
                                          "-c:v", "libx264", tmp};
   const int code = run_process(args);
   if (code < 0) {
-    if (why) *why = "could not start " + ffmpeg;
+    if (why) *why = "could not start (or wait for) " + ffmpeg;
     return false;
   }
   if (code != 0 || !fs::exists(tmp)) {

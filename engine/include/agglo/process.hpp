@@ -19,11 +19,11 @@ std::vector<std::string> environment_with(const std::string& name, const std::st
 pid_t start_process(const std::vector<std::string>& argv, const std::string& log = {},
                     const std::vector<std::string>* env = nullptr);
 
-// Exit codes: the child's own, 128 when a signal ended it.
+// Exit codes: the child's own, 128 when a signal ended it, -1 when it could not be waited for.
 int wait_process(pid_t pid);
 struct ChildExit {
   pid_t pid = -1;  // <= 0: there was no child to wait for
-  int code = 0;
+  int code = 0;   // as wait_process's
 };
 // Waits for whichever child ends first, so several can run at once.
 ChildExit wait_any_process();
