@@ -60,6 +60,17 @@ Simulation vibrating_block(double local_damping) {
   return Simulation(std::move(p), std::move(bonds), {}, m, tracked());
 }
 
+// Runs `duration` seconds; returns the largest |balance error| seen after any step.
+double max_balance_error(Simulation& sim, double duration) {
+  double max_error = 0.0;
+  const auto steps = static_cast<int>(duration / sim.time_step());
+  for (int s = 0; s < steps; ++s) {
+    sim.step();
+    max_error = std::max(max_error, std::abs(sim.energy_budget().error(sim.energy())));
+  }
+  return max_error;
+}
+
 }  // namespace
 
 TEST(EnergyBudget, UndampedFrictionlessUnbreakableImpactDissipatesNothing) {
@@ -256,12 +267,7 @@ TEST(EnergyBudget, RollingResistanceDissipatesTheRollingSpheresEnergy) {
   Simulation sim(std::move(p), Bonds{}, floor_wall(), m, o);
   sim.set_gravity({0, 0, -g});
   const double t_stop = v0 / (5.0 / 7.0 * mu_r * g);
-  const auto steps = static_cast<int>(1.2 * t_stop / sim.time_step());
-  double max_error = 0.0;
-  for (int s = 0; s < steps; ++s) {
-    sim.step();
-    max_error = std::max(max_error, std::abs(sim.energy_budget().error(sim.energy())));
-  }
+  const double max_error = max_balance_error(sim, 1.2 * t_stop);
   const EnergyBudget b = sim.energy_budget();
   const double expected = 0.7 * mass * v0 * v0;
   std::printf("rolling: friction %.9g J, 7/10 m v0^2 = %.9g J, v %.3g m/s, max |error| %.3g J\n", b.friction,
@@ -279,12 +285,7 @@ TEST(EnergyBudget, BreakingImpactWithRollingResistanceBalances) {
   m.contact.rolling_at_walls = true;
   Simulation sim = lattice_ball_on_wall(m, 20.0, 3.2e-3);
   const double input = sim.energy_budget().input();
-  double max_error = 0.0;
-  const auto steps = static_cast<int>(1.2e-4 / sim.time_step());
-  for (int s = 0; s < steps; ++s) {
-    sim.step();
-    max_error = std::max(max_error, std::abs(sim.energy_budget().error(sim.energy())));
-  }
+  const double max_error = max_balance_error(sim, 1.2e-4);
   std::printf("breaking impact with rolling: %zu bonds broken, friction %.3f of input, max |error| / input %.3g\n",
               sim.bonds_broken(), sim.energy_budget().friction / input, max_error / input);
   EXPECT_GT(sim.bonds_broken(), 0u);
@@ -444,12 +445,7 @@ TEST(EnergyBudget, HertzMindlinImpactBalances) {
   m.damping.viscous_ratio = 0.0;  // the restitution is this model's damping
   Simulation sim = lattice_ball_on_wall(m, 20.0, 3.2e-3);
   const double input = sim.energy_budget().input();
-  double max_error = 0.0;
-  const auto steps = static_cast<int>(1.2e-4 / sim.time_step());
-  for (int s = 0; s < steps; ++s) {
-    sim.step();
-    max_error = std::max(max_error, std::abs(sim.energy_budget().error(sim.energy())));
-  }
+  const double max_error = max_balance_error(sim, 1.2e-4);
   const EnergyBudget b = sim.energy_budget();
   std::printf("hertz impact: %zu bonds broken; damping %.3f, friction %.3f, broken %.3f of input; max |error| / "
               "input %.3g\n",
