@@ -1,10 +1,12 @@
 // The model extensions of issue #8, each against hand-computed numbers: Weibull bond strengths,
-// rate-dependent bond strength, rolling resistance at unbonded contacts.
+// rate-dependent bond strength, rolling resistance at unbonded contacts, flat-jointed bonds.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <tuple>
 
+#include "agglo/flat_joint.hpp"
+#include "agglo/lattice.hpp"
 #include "agglo/rolling_resistance.hpp"
 #include "agglo/strength.hpp"
 #include "helpers.hpp"
@@ -151,4 +153,146 @@ TEST(RollingResistance, BallRollingOnTheFloorDeceleratesAtFiveSeventhsMuRG) {
     // still rolling, not sliding: v = omega R
     EXPECT_NEAR(sim.particles().angular_velocity[0].y() * r, sim.particles().velocity[0].x(), 2e-3 * v0);
   }
+}
+
+namespace {
+
+FlatJointLaw flat_joint(int elements, double friction = 0.5) {
+  FlatJointLaw j;
+  j.elements = elements;
+  j.friction = friction;
+  j.tan_friction_angle = std::tan(28.0 * M_PI / 180.0);
+  return j;
+}
+
+}  // namespace
+
+TEST(FlatJoint, WholeJointCarriesTheParallelBondsLoads) {
+  // Every element bonded: the elements' forces sum to the bond's normal force, their moments
+  // about the centre to its bending moment (sum A_e w_e w_e^T = I at rho = R / sqrt 2), the
+  // shear and twist pass through; exact but for rounding.
+  const FlatJointLaw j = flat_joint(5);
+  std::uint8_t bonded = j.all_bonded();
+  const Vec3 n(0, 0, 1), axis(1, 0, 0), fs(1.0, 2.0, 0.0), mb(2e-4, -5e-4, 0.0);
+  FlatJointLoads out;
+  const BondStatus st = j.update(bonded, axis, n, 3.0, fs, 1e-4, mb, 1e-3, 1e15, 1e15, out);
+  EXPECT_EQ(st, BondStatus::intact);
+  EXPECT_EQ(bonded, 0x1f);
+  EXPECT_NEAR(out.normal, 3.0, 1e-12);
+  EXPECT_NEAR((out.bending - mb).norm(), 0.0, 1e-15);
+  EXPECT_NEAR((out.shear - fs).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(out.twist, 1e-4, 1e-18);
+}
+
+TEST(FlatJoint, TheMostStretchedElementBreaksAloneAndTheRestStillBend) {
+  // N = 4, axis x, n = z, pure bending M = (0, -m, 0): element 0 at r = rho (1, 0, 0) has w =
+  // r x n = (0, -rho, 0), so F_0 = A_e rho m / I = m / (2 rho) (tension), element 2 the same in
+  // compression, 1 and 3 none. sigma_0 = rho m / I; the strength is set at sigma_0 / 1.1: element
+  // 0 breaks alone. Then the joint applies element 2's compression: F_n = -F_0 and M_b = F_2 w_2
+  // = (0, -m / 2, 0), half the moment. A parallel bond's periphery stress m R / I is sqrt 2
+  // times the element's: at 0.9 of that strength the flat joint holds while the parallel bond
+  // breaks.
+  const double radius = 1e-3, area = M_PI * radius * radius, inertia = 0.25 * area * radius * radius;
+  const double rho = radius / std::sqrt(2.0), m = 1e-3;
+  const double sigma0 = rho * m / inertia, f0 = m / (2 * rho);
+  const FlatJointLaw j = flat_joint(4);
+  const Vec3 n(0, 0, 1), axis(1, 0, 0), mb(0, -m, 0);
+  std::uint8_t bonded = j.all_bonded();
+  FlatJointLoads out;
+  EXPECT_EQ(j.update(bonded, axis, n, 0.0, Vec3::Zero(), 0.0, mb, radius, sigma0 / 1.1, 1e15, out), BondStatus::intact);
+  EXPECT_EQ(bonded, 0b1110);
+  EXPECT_NEAR(out.normal, -f0, 1e-9 * f0);
+  EXPECT_NEAR((out.bending - Vec3(0, -0.5 * m, 0)).norm(), 0.0, 1e-12 * m);
+
+  bonded = j.all_bonded();
+  EXPECT_EQ(j.update(bonded, axis, n, 0.0, Vec3::Zero(), 0.0, mb, radius, sigma0 / 0.9, 1e15, out), BondStatus::intact);
+  EXPECT_EQ(bonded, 0b1111);
+  const ParallelBondLaw pb(BondParameters{});
+  const BondSection s = pb.section(radius, radius);  // lambda-bar = 1: R-bar = radius
+  EXPECT_EQ(pb.failure(s, 0.0, 0.0, 0.0, m * m, sigma0 / 0.9, 1e15), BondStatus::broken_tensile);
+}
+
+TEST(FlatJoint, BrokenElementsCarryCompressionAndFrictionNotTension) {
+  // N = 4 with elements 2 and 3 broken (slit): in tension F only the two bonded quarters pull,
+  // F / 2; in compression all four push, -F. Shear F_s = 4 s: the bonded elements carry s each,
+  // the broken ones at most mu F / 4 each (mu = 0.5, F = 1 N: 0.125 N against s = 1 N).
+  const FlatJointLaw j = flat_joint(4, 0.5);
+  const Vec3 n(0, 0, 1), axis(1, 0, 0);
+  FlatJointLoads out;
+  std::uint8_t bonded = 0b0011;
+  j.update(bonded, axis, n, 1.0, Vec3::Zero(), 0.0, Vec3::Zero(), 1e-3, 1e15, 1e15, out);
+  EXPECT_NEAR(out.normal, 0.5, 1e-15);
+  j.update(bonded, axis, n, -1.0, Vec3(4.0, 0, 0), 0.0, Vec3::Zero(), 1e-3, 1e15, 1e15, out);
+  EXPECT_NEAR(out.normal, -1.0, 1e-15);
+  EXPECT_NEAR(out.shear.x(), 2 * 1.0 + 2 * 0.125, 1e-12);
+  EXPECT_EQ(bonded, 0b0011);
+  // the last elements break in tension: the joint is broken
+  EXPECT_EQ(j.update(bonded, axis, n, 1e6, Vec3::Zero(), 0.0, Vec3::Zero(), 1e-3, 1.0, 1e15, out),
+            BondStatus::broken_tensile);
+  EXPECT_EQ(bonded, 0);
+}
+
+TEST(FlatJoint, IntactJointsMoveExactlyLikeParallelBonds) {
+  // A second method: an oblique elastic impact of a bonded lattice ball with unbreakable
+  // bonds, parallel bonds against flat joints of 6 elements. While every element is bonded the
+  // two are the same model, so the trajectories agree to rounding (1e-12 of the ball's size).
+  Material m = elastic_linear(2e9, 1500.0);
+  m.bond.installation_gap = 1e-4;
+  auto run = [&](int elements) {
+    m.bond.flat_joint_elements = elements;
+    Particles p = cubic_ball(0.5e-3, 3.2e-3, m.density);
+    double lowest = 1e9;
+    for (std::size_t i = 0; i < p.size(); ++i) lowest = std::min(lowest, p.position[i].z() - p.radius[i]);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      p.position[i].z() += 1e-5 - lowest;
+      p.velocity[i] = Vec3(1.0, 0.3, -5.0);
+    }
+    Bonds b = install_bonds(p, m.bond, 3);
+    SimulationOptions o;
+    o.impact_speed = 5.0;
+    Simulation sim(std::move(p), std::move(b), floor_wall(), m, o);
+    sim.run(3000);
+    return sim.particles();
+  };
+  const Particles pb = run(0), fj = run(6);
+  double worst = 0.0, rotation = 0.0;
+  for (std::size_t i = 0; i < pb.size(); ++i) {
+    worst = std::max(worst, (pb.position[i] - fj.position[i]).norm());
+    rotation = std::max(rotation, pb.angular_velocity[i].norm());
+  }
+  EXPECT_GT(rotation, 1.0);  // the bonds were bent and twisted
+  EXPECT_LT(worst, 1e-12 * 3.2e-3);
+}
+
+TEST(FlatJoint, PulledPairBreaksAtTheTensileStrength) {
+  // Pure tension stresses every element alike: all break in the same step, at F_n = sigma_c A,
+  // like a parallel bond (two heavy spheres pulled apart at 0.02 m/s, as above).
+  Material m = elastic_linear(1e9, 1e12);
+  m.bond.tensile_strength = 2e6;
+  m.bond.cohesion = 1e15;
+  m.bond.flat_joint_elements = 4;
+  const double r = 1e-3, area = M_PI * r * r, kn_area = 1e9 / (2 * r) * area, u = 0.02;
+  Particles p;
+  p.add({0, 0, 0}, r, m.density, {-0.5 * u, 0, 0});
+  p.add({2 * r, 0, 0}, r, m.density, {0.5 * u, 0, 0});
+  Bonds b = install_bonds(p, m.bond, 1);
+  SimulationOptions o;
+  o.time_step = m.bond.tensile_strength * area / (kn_area * u) / 2000.0;
+  Simulation sim(std::move(p), std::move(b), {}, m, o);
+  sim.run(2100);
+  ASSERT_EQ(sim.bonds().status[0], BondStatus::broken_tensile);
+  EXPECT_NEAR(sim.bonds().normal_force[0] / (m.bond.tensile_strength * area), 1.0, 1e-3);
+}
+
+TEST(FlatJoint, BadElementCountsAndSlitFractionsAreInputErrors) {
+  Material m = elastic_linear();
+  m.bond.flat_joint_elements = 2;
+  EXPECT_THROW(validate(m), InputError);
+  m.bond.flat_joint_elements = 9;
+  EXPECT_THROW(validate(m), InputError);
+  m.bond.flat_joint_elements = 4;
+  m.bond.flat_joint_slit_fraction = 1.0;
+  EXPECT_THROW(validate(m), InputError);
+  m.bond.flat_joint_slit_fraction = 0.5;
+  EXPECT_NO_THROW(validate(m));
 }

@@ -213,6 +213,12 @@ void read_material(Reader& r, Material& m) {
   r.number("material.bond.rate_coefficient", b.rate_coefficient, Range::non_negative);
   r.number("material.bond.rate_reference", b.rate_reference, Range::positive);
   r.number("material.bond.rate_time_constant", b.rate_time_constant, Range::non_negative);
+  {
+    std::int64_t elements = b.flat_joint_elements;
+    r.integer("material.bond.flat_joint_elements", elements, 0, 8);
+    b.flat_joint_elements = static_cast<int>(elements);
+  }
+  r.number("material.bond.flat_joint_slit_fraction", b.flat_joint_slit_fraction, Range::unit_interval);
   r.number("material.damping.viscous_ratio", m.damping.viscous_ratio, Range::non_negative);
   r.number("material.damping.local", m.damping.local, Range::unit_interval);
 }
@@ -613,6 +619,8 @@ std::string material_toml(const Material& m) {
     << "rate_coefficient = " << fmt(m.bond.rate_coefficient) << "\n"
     << "rate_reference = " << fmt(m.bond.rate_reference) << "\n"
     << "rate_time_constant = " << fmt(m.bond.rate_time_constant) << "\n"
+    << "flat_joint_elements = " << m.bond.flat_joint_elements << "\n"
+    << "flat_joint_slit_fraction = " << fmt(m.bond.flat_joint_slit_fraction) << "\n"
     << "\n[material.damping]\n"
     << "viscous_ratio = " << fmt(m.damping.viscous_ratio) << "\n"
     << "local = " << fmt(m.damping.local) << "\n";

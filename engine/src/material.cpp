@@ -83,6 +83,17 @@ void validate(const Material& m) {
   require("bond.rate_coefficient", b.rate_coefficient, Range::non_negative);
   require("bond.rate_reference", b.rate_reference, Range::positive);
   require("bond.rate_time_constant", b.rate_time_constant, Range::non_negative);
+  if (b.flat_joint_elements != 0 && (b.flat_joint_elements < 3 || b.flat_joint_elements > 8)) {
+    std::ostringstream s;
+    s << "material: bond.flat_joint_elements = " << b.flat_joint_elements
+      << " is not possible (0 for parallel bonds, or 3 to 8 elements)";
+    throw InputError(s.str());
+  }
+  if (!(b.flat_joint_slit_fraction >= 0.0 && b.flat_joint_slit_fraction < 1.0)) {
+    std::ostringstream s;
+    s << "material: bond.flat_joint_slit_fraction = " << b.flat_joint_slit_fraction << " is not in [0, 1)";
+    throw InputError(s.str());
+  }
   require("damping.viscous_ratio", m.damping.viscous_ratio, Range::non_negative);
   require("damping.local", m.damping.local, Range::unit_interval);
 }

@@ -7,6 +7,8 @@
 #include <type_traits>
 
 #include "agglo/contact_plane.hpp"
+#include "agglo/flat_joint.hpp"
+#include "agglo/strength.hpp"
 #include "agglo/scalar3.hpp"
 
 namespace agglo {
@@ -152,6 +154,25 @@ Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls
   }
   p_.force.resize(n, Vec3::Zero());
   p_.torque.resize(n, Vec3::Zero());
+  if (material_.bond.flat_joint_elements > 0 && bonds_.joint_bonded.size() != bonds_.size()) {
+    // each flat joint starts whole, its axis any direction in the interface plane
+    const FlatJointLaw joint = flat_joint_law();
+    bonds_.joint_axis.resize(bonds_.size());
+    bonds_.joint_bonded.assign(bonds_.size(), joint.all_bonded());
+    for (std::size_t k = 0; k < bonds_.size(); ++k) {
+      const Vec3 nrm = (p_.position[bonds_.b[k]] - p_.position[bonds_.a[k]]).normalized();
+      const Vec3 seed = std::abs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+      bonds_.joint_axis[k] = (seed - seed.dot(nrm) * nrm).normalized();
+      // slit elements, drawn per element from the pair's indices (the same for any run order)
+      for (int e = 0; e < joint.elements; ++e) {
+        const std::uint64_t key = mix64((static_cast<std::uint64_t>(bonds_.a[k]) << 32 ^ bonds_.b[k]) * 8 + e + 0x5117);
+        if (uniform_open01(key) < material_.bond.flat_joint_slit_fraction)
+          bonds_.joint_bonded[k] = static_cast<std::uint8_t>(bonds_.joint_bonded[k] & ~(1u << e));
+      }
+      if (bonds_.joint_bonded[k] == 0) bonds_.joint_bonded[k] = 1;  // a joint needs one bonded element to be a bond
+      if (bonds_.status[k] != BondStatus::intact) bonds_.joint_bonded[k] = 0;
+    }
+  }
 
   critical_ = estimate_critical_step(p_, bonds_, walls_, material_, options.impact_speed);
   dt_ = resolve_time_step(options.time_step, options.safety, critical_, nullptr);
@@ -470,6 +491,7 @@ void Simulation::compute_bonds(const Law& contact) {
   auto& nl = neighbours_;
   const auto& m = p_.mass;
   const ParallelBondLaw law = bond_law_;
+  const FlatJointLaw joint = flat_joint_law();
   const RollingResistanceLaw rolling{material_.contact.rolling_friction};
   constexpr bool track = Track;
   const bool damped = track && contact.has_damping();  // else the dashpot parts are all zero
@@ -605,8 +627,25 @@ void Simulation::compute_bonds(const Law& contact) {
           tensile_strength *= factor;
           cohesion *= factor;
         }
-        const BondStatus st =
-            law.failure(s_l, fn_l, norm2(fs_l), mt_l, norm2(mb_l), tensile_strength, cohesion);
+        // the loads the bond applies: the parallel bond's springs, or a flat joint's elements
+        double fn_app = fn_l, mt_app = mt_l;
+        S3 fs_app = fs_l, mb_app = mb_l;
+        BondStatus st;
+        if (joint.active()) {
+          Vec3& axis = B.joint_axis[k];
+          const Vec3 n_v(nrm_l.x, nrm_l.y, nrm_l.z);
+          rotate_with_contact_plane(axis, n_v, spin[l]);
+          axis = (axis - axis.dot(n_v) * n_v).normalized();
+          FlatJointLoads loads;
+          st = joint.update(B.joint_bonded[k], axis, n_v, fn_l, Vec3(fs_l.x, fs_l.y, fs_l.z), mt_l,
+                            Vec3(mb_l.x, mb_l.y, mb_l.z), s.radius[l], tensile_strength, cohesion, loads);
+          fn_app = loads.normal;
+          mt_app = loads.twist;
+          fs_app = load(loads.shear);
+          mb_app = load(loads.bending);
+        } else {
+          st = law.failure(s_l, fn_l, norm2(fs_l), mt_l, norm2(mb_l), tensile_strength, cohesion);
+        }
         if (st != BondStatus::intact) {
           if (track) {
             // Strain energy released: per spring F_prev F_fail / (2 k), the geometric mean of the
@@ -658,8 +697,8 @@ void Simulation::compute_bonds(const Law& contact) {
           strain_bonds += 0.5 * inverse_kn_area[l] *
                           (fn_l * fn_l + kappa * norm2(fs_l) + 2.0 * pi * kappa * ia * mt_l * mt_l + 4.0 * pi * ia * norm2(mb_l));
         }
-        const S3 f = fn_l * nrm_l + fs_l + fc;
-        const S3 moment = mt_l * nrm_l + mb_l;
+        const S3 f = fn_app * nrm_l + fs_app + fc;
+        const S3 moment = mt_app * nrm_l + mb_app;
         const S3 nf = cross(nrm_l, f);
         fa += f;
         ta += ca_l * nf + moment + mr;

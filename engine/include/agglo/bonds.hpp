@@ -27,6 +27,10 @@ struct Bonds {
   // rebuild: the bond kernel computes the pair's contact there, sharing its geometry.
   std::vector<Index> pair;
   static constexpr Index no_pair = ~Index{0};
+  // Flat joints only (flat_joint.hpp; empty for parallel bonds): the joint's in-plane axis,
+  // turning with the contact plane, and its bonded elements (bit e).
+  std::vector<Vec3> joint_axis;
+  std::vector<std::uint8_t> joint_bonded;
 
   // CSR by a (size N+1): bonds of particle p as 'a' are start[p]..start[p+1].
   std::vector<Index> start;

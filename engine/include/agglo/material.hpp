@@ -47,6 +47,13 @@ struct BondParameters {
   // The bond's rate is its stretch rate low-pass filtered over this time (an exponential
   // moving average), so the bond's vibration does not count as loading rate; 0 = instantaneous.
   double rate_time_constant = 1e-5;  // s
+  // Flat-jointed bonds (Potyondy 2012): the interface split into this many elements that break
+  // one at a time and, broken, still carry compression and friction; 0 = parallel bonds. See
+  // docs/models/flat_joint.md.
+  int flat_joint_elements = 0;       // N, 0 or 3..8
+  // Fraction of the flat joints' elements that start unbonded but in contact ("slit", Potyondy
+  // 2012): they carry compression and friction, never tension.
+  double flat_joint_slit_fraction = 0.0;  // phi_S, in [0, 1)
 };
 
 struct DampingParameters {

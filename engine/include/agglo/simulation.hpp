@@ -11,6 +11,7 @@
 
 #include "agglo/bonds.hpp"
 #include "agglo/contact_law.hpp"
+#include "agglo/flat_joint.hpp"
 #include "agglo/material.hpp"
 #include "agglo/neighbours.hpp"
 #include "agglo/parallel_bond.hpp"
@@ -152,6 +153,15 @@ class Simulation {
   Material material_;
   std::variant<LinearContactLaw, HertzMindlinContactLaw> contact_law_;
   ParallelBondLaw bond_law_;
+  // The flat-joint law of the material (inactive for parallel bonds).
+  [[nodiscard]] FlatJointLaw flat_joint_law() const {
+    FlatJointLaw j;
+    j.elements = material_.bond.flat_joint_elements;
+    j.friction = material_.contact.friction;
+    j.moment_factor = material_.bond.moment_factor;
+    j.tan_friction_angle = std::tan(material_.bond.friction_angle * pi / 180.0);
+    return j;
+  }
   NeighbourList neighbours_;
 
   double dt_ = 0.0;

@@ -1,0 +1,114 @@
+#pragma once
+// A flat-jointed bond after Potyondy 2012 (ARMA 12-501, "A flat-jointed bonded-particle material
+// for hard rock"; PFC5's flat-joint model): the bond's interface, a disc of radius R-bar, is
+// split into N elements (sectors of one ring here) that break one at a time. A broken element
+// still carries compression and, by Coulomb friction, shear: a partly broken interface keeps
+// resisting bending on its compressed side, which is what lets flat-jointed materials reach the
+// UCS / tensile-strength ratios of rock that parallel bonds (Potyondy & Cundall 2004) miss.
+//
+// The interface's deformation is carried by the parallel bond's own springs, read as
+// displacements: F_n = k_n A delta_n, M_b = k_n I theta_b, F_s = k_s A u_s, M_t = k_s J theta_t
+// as if the interface were whole (the bond kernel updates them in increments as before). Element
+// e, centred at r_e = rho d_e in the interface plane (d_e at angle 2 pi e / N from the joint's
+// axis t, which turns with the contact plane), with w_e = r_e x n and area A_e = A / N, then has
+//   F_n,e = F_n / N + A_e (M_b . w_e) / I          (tension positive)
+// because its normal opening is delta_n + theta_b . w_e. rho = R-bar / sqrt(2) makes
+// sum A_e w_e w_e^T = I in the plane for any N >= 3, so the whole joint has exactly the parallel
+// bond's normal, shear, bending and twist stiffness. Per element:
+//   bonded: F_n,e either sign, F_s,e = F_s / N; breaks in tension if F_n,e / A_e >= sigma_c, in
+//     shear if |F_s| / A + beta |M_t| R-bar / J > c - sigma_e tan(phi) (at least 0);
+//   broken: F_n,e = min(0, F_n,e) (compression only), |F_s,e| <= mu max(0, -F_n,e).
+// The joint's loads on a: F_n = sum F_n,e, M_b = sum F_n,e w_e, F_s = sum F_s,e, M_t = M_t * (bonded
+// fraction). When the last element breaks the bond is broken and the pair becomes an ordinary
+// contact, as with a parallel bond. (Simplifications against PFC5: one ring of elements; the
+// broken elements' friction caps the elastic share each step instead of keeping a slip history,
+// so the energy budget is exact only while every element is bonded.)
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "agglo/bonds.hpp"
+#include "agglo/parallel_bond.hpp"
+#include "agglo/types.hpp"
+
+namespace agglo {
+
+struct FlatJointLoads {
+  double normal = 0.0;         // N, on a along n, tension positive
+  Vec3 shear = Vec3::Zero();   // N, on a
+  double twist = 0.0;          // N m, on a about n
+  Vec3 bending = Vec3::Zero(); // N m, on a
+};
+
+struct FlatJointLaw {
+  static constexpr int max_elements = 8;  // the bonded elements are the bits of one byte
+  int elements = 0;          // N; 0 = parallel bonds
+  double friction = 0.0;     // mu of the broken elements (the contacts' friction)
+  double moment_factor = 1.0;
+  double tan_friction_angle = 0.0;
+
+  [[nodiscard]] bool active() const { return elements > 0; }
+  [[nodiscard]] std::uint8_t all_bonded() const {
+    return static_cast<std::uint8_t>((1u << elements) - 1u);
+  }
+
+  // Updates `bonded` (bit e set while element e is bonded) for this step's interface loads,
+  // fills `out` with the loads the joint applies, and returns intact while any element is
+  // bonded, else the mode of the last element to break. `axis` is a unit vector in the plane.
+  BondStatus update(std::uint8_t& bonded, const Vec3& axis, const Vec3& n, double normal_force, const Vec3& shear_force,
+                    double twist_moment, const Vec3& bending_moment, double radius, double tensile_strength,
+                    double cohesion, FlatJointLoads& out) const {
+    const int count = elements;
+    const double area = pi * radius * radius;
+    const double inertia = 0.25 * area * radius * radius;
+    const double element_area = area / count;
+    const double rho = radius / std::sqrt(2.0);
+    const Vec3 u = n.cross(axis);
+    double fne[max_elements];
+    Vec3 we[max_elements];
+    for (int e = 0; e < count; ++e) {
+      const double phi = 2.0 * pi * e / count;
+      we[e] = (rho * (std::cos(phi) * axis + std::sin(phi) * u)).cross(n);
+      fne[e] = normal_force / count + element_area * bending_moment.dot(we[e]) / inertia;
+    }
+    // the shear stress is uniform over the interface (the bonded elements share F_s)
+    const double tau = shear_force.norm() / area +
+                       moment_factor * std::abs(twist_moment) * radius / (0.5 * area * radius * radius);
+    BondStatus last = BondStatus::intact;
+    for (int e = 0; e < count; ++e) {
+      const auto bit = static_cast<std::uint8_t>(1u << e);
+      if (!(bonded & bit)) continue;
+      const double sigma = fne[e] / element_area;
+      if (sigma >= tensile_strength) {
+        bonded = static_cast<std::uint8_t>(bonded & ~bit);
+        last = BondStatus::broken_tensile;
+      } else if (tau > std::max(0.0, cohesion - sigma * tan_friction_angle)) {
+        bonded = static_cast<std::uint8_t>(bonded & ~bit);
+        last = BondStatus::broken_shear;
+      }
+    }
+    if (bonded == 0) return last == BondStatus::intact ? BondStatus::broken_tensile : last;
+    out = FlatJointLoads{};
+    int intact = 0;
+    const Vec3 share = shear_force / count;
+    const double share_norm = share.norm();
+    for (int e = 0; e < count; ++e) {
+      if (bonded & (1u << e)) {
+        ++intact;
+        out.normal += fne[e];
+        out.bending += fne[e] * we[e];
+        out.shear += share;
+      } else {
+        const double f = std::min(0.0, fne[e]);
+        out.normal += f;
+        out.bending += f * we[e];
+        const double limit = -friction * f;
+        out.shear += share_norm > limit ? share * (limit / share_norm) : share;
+      }
+    }
+    out.twist = twist_moment * intact / count;
+    return BondStatus::intact;
+  }
+};
+
+}  // namespace agglo
