@@ -1,5 +1,6 @@
 #pragma once
 // Small builders shared by the tests.
+#include <algorithm>
 #include <cmath>
 
 #include "agglo/simulation.hpp"
@@ -52,6 +53,16 @@ inline Material published_coal() {
 }
 
 inline std::vector<Wall> floor_wall() { return {Wall{Vec3::Zero(), Vec3::UnitZ(), Vec3::Zero()}}; }
+
+// Lifts (or lowers) `p` so its lowest surface is 10 um above the floor, every particle moving at `velocity`.
+inline void place_above_floor(Particles& p, const Vec3& velocity) {
+  double lowest = 1e9;
+  for (std::size_t i = 0; i < p.size(); ++i) lowest = std::min(lowest, p.position[i].z() - p.radius[i]);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p.position[i].z() += 1e-5 - lowest;
+    p.velocity[i] = velocity;
+  }
+}
 
 // Contact duration and peak force of a sphere dropped on the floor at `speed`.
 struct ImpactRecord {

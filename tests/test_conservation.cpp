@@ -150,12 +150,7 @@ TEST(Determinism, OneAndTwoThreadsGiveBitIdenticalResults) {
     m.bond.installation_gap = 0.05 * 0.5e-3;
     m.damping.viscous_ratio = 0.3;  // every path of the energy budget, the dashpot slots included
     Particles p = fcc_ball(0.5e-3, 8.6e-3, m.density);
-    double lowest = 1e9;
-    for (std::size_t i = 0; i < p.size(); ++i) lowest = std::min(lowest, p.position[i].z() - p.radius[i]);
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      p.position[i].z() += 1e-5 - lowest;
-      p.velocity[i] = Vec3(0.3, 0, -10.0);
-    }
+    place_above_floor(p, Vec3(0.3, 0, -10.0));
     Bonds b = install_bonds(p, m.bond, 3);
     SimulationOptions o;
     o.time_step = 1e-7;

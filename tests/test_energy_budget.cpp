@@ -38,12 +38,7 @@ double shadow(const Simulation& sim) {
 Simulation lattice_ball_on_wall(const Material& m, double speed, double ball = 3.2e-3,
                                 SimulationOptions o = tracked()) {
   Particles p = cubic_ball(0.5e-3, ball, m.density);
-  double lowest = 1e9;
-  for (std::size_t i = 0; i < p.size(); ++i) lowest = std::min(lowest, p.position[i].z() - p.radius[i]);
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    p.position[i].z() += 1e-5 - lowest;
-    p.velocity[i] = Vec3(0.1 * speed, 0.0, -speed);  // a little obliquity loads the shear springs
-  }
+  place_above_floor(p, Vec3(0.1 * speed, 0.0, -speed));  // a little obliquity loads the shear springs
   Bonds b = install_bonds(p, m.bond, 7);
   o.impact_speed = speed;
   return Simulation(std::move(p), std::move(b), floor_wall(), m, o);

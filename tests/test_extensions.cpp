@@ -241,12 +241,7 @@ TEST(FlatJoint, IntactJointsMoveExactlyLikeParallelBonds) {
   auto run = [&](int elements) {
     m.bond.flat_joint_elements = elements;
     Particles p = cubic_ball(0.5e-3, 3.2e-3, m.density);
-    double lowest = 1e9;
-    for (std::size_t i = 0; i < p.size(); ++i) lowest = std::min(lowest, p.position[i].z() - p.radius[i]);
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      p.position[i].z() += 1e-5 - lowest;
-      p.velocity[i] = Vec3(1.0, 0.3, -5.0);
-    }
+    place_above_floor(p, Vec3(1.0, 0.3, -5.0));
     Bonds b = install_bonds(p, m.bond, 3);
     SimulationOptions o;
     o.impact_speed = 5.0;
