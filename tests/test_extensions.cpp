@@ -279,6 +279,39 @@ TEST(FlatJoint, PulledPairBreaksAtTheTensileStrength) {
   EXPECT_NEAR(sim.bonds().normal_force[0] / (m.bond.tensile_strength * area), 1.0, 1e-3);
 }
 
+TEST(FlatJoint, ABrokenJointStillPressedPushesBackUntilItOpens) {
+  // Two spheres (R = 1 mm) bonded across a 50 um gap, approaching at 2u = 2 mm/s, their flat
+  // joint broken in every element from the start: they never touch (the joint's compression,
+  // 2u / omega ~ 4 nm, is far below the gap), yet the broken joint's compressed elements push
+  // them back, k = E A / L, omega = sqrt(2 k / m), and after half a period they part at 2u (no
+  // damping), the joint then open and retired. The bond counts as broken from the first step.
+  Material m = elastic_linear(1e9, 2500.0);
+  m.bond.flat_joint_elements = 4;
+  m.bond.installation_gap = 1e-4;
+  const double r = 1e-3, gap = 5e-5, u = 1e-3;
+  Particles p;
+  p.add({0, 0, 0}, r, m.density, {u, 0, 0});
+  p.add({2 * r + gap, 0, 0}, r, m.density, {-u, 0, 0});
+  Bonds b = install_bonds(p, m.bond, 1);
+  ASSERT_EQ(b.size(), 1u);
+  b.joint_axis = {Vec3(0, 1, 0)};
+  b.joint_bonded = {0};  // every element broken
+  b.joint_acting = {1};
+  const double k = 1e9 * M_PI * r * r / (2 * r), mass = p.mass[0];
+  const double half_period = M_PI / std::sqrt(2 * k / mass);
+  SimulationOptions o;
+  o.time_step = half_period / 500.0;
+  Simulation sim(std::move(p), std::move(b), {}, m, o);
+  sim.run(1);
+  EXPECT_NE(sim.bonds().status[0], BondStatus::intact);
+  EXPECT_TRUE(sim.bonds().acts(0));
+  sim.run(600);
+  const auto& q = sim.particles();
+  EXPECT_NEAR(q.velocity[1].x() - q.velocity[0].x(), 2 * u, 0.01 * 2 * u);
+  EXPECT_FALSE(sim.bonds().acts(0));
+  EXPECT_EQ(sim.bonds_broken(), 1u);
+}
+
 TEST(FlatJoint, BadElementCountsAndSlitFractionsAreInputErrors) {
   Material m = elastic_linear();
   m.bond.flat_joint_elements = 2;

@@ -159,6 +159,7 @@ Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls
     const FlatJointLaw joint = flat_joint_law();
     bonds_.joint_axis.resize(bonds_.size());
     bonds_.joint_bonded.assign(bonds_.size(), joint.all_bonded());
+    bonds_.joint_acting.assign(bonds_.size(), 1);
     for (std::size_t k = 0; k < bonds_.size(); ++k) {
       const Vec3 nrm = (p_.position[bonds_.b[k]] - p_.position[bonds_.a[k]]).normalized();
       const Vec3 seed = std::abs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
@@ -170,7 +171,7 @@ Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls
           bonds_.joint_bonded[k] = static_cast<std::uint8_t>(bonds_.joint_bonded[k] & ~(1u << e));
       }
       if (bonds_.joint_bonded[k] == 0) bonds_.joint_bonded[k] = 1;  // a joint needs one bonded element to be a bond
-      if (bonds_.status[k] != BondStatus::intact) bonds_.joint_bonded[k] = 0;
+      if (bonds_.status[k] != BondStatus::intact) bonds_.joint_bonded[k] = bonds_.joint_acting[k] = 0;
     }
   }
 
@@ -240,7 +241,7 @@ void Simulation::rebuild_neighbours() {
     const Index q_end = nl.start[a + 1];
     for (Index k = B.start[a]; k < B.start[a + 1]; ++k) {
       B.pair[k] = Bonds::no_pair;
-      if (B.status[k] != BondStatus::intact) continue;
+      if (!B.acts(k)) continue;
       while (q < q_end && nl.partner[q] < B.b[k]) ++q;
       if (q < q_end && nl.partner[q] == B.b[k]) {
         B.pair[k] = q;
@@ -631,6 +632,7 @@ void Simulation::compute_bonds(const Law& contact) {
         double fn_app = fn_l, mt_app = mt_l;
         S3 fs_app = fs_l, mb_app = mb_l;
         BondStatus st;
+        bool still_pressed = false;  // a broken flat joint whose compressed side still acts
         if (joint.active()) {
           Vec3& axis = B.joint_axis[k];
           const Vec3 n_v(nrm_l.x, nrm_l.y, nrm_l.z);
@@ -643,11 +645,22 @@ void Simulation::compute_bonds(const Law& contact) {
           mt_app = loads.twist;
           fs_app = load(loads.shear);
           mb_app = load(loads.bending);
+          still_pressed = loads.compressed;
         } else {
           st = law.failure(s_l, fn_l, norm2(fs_l), mt_l, norm2(mb_l), tensile_strength, cohesion);
         }
-        if (st != BondStatus::intact) {
-          if (track) {
+        const bool newly = st != BondStatus::intact && B.status[k] == BondStatus::intact;
+        if (newly && still_pressed) {
+          // a flat joint whose last element broke: it counts as broken from now on, and goes on
+          // acting below (its springs go on as the interface's displacements)
+          B.status[k] = st;
+          B.break_time[k] = now;
+          ++newly_broken;
+        } else if (st != BondStatus::intact && still_pressed) {
+          // a broken flat joint still pressed: acts below
+        } else if (st != BondStatus::intact) {
+          if (joint.active()) B.joint_acting[k] = 0;
+          if (track && newly) {
             // Strain energy released: per spring F_prev F_fail / (2 k), the geometric mean of the
             // energies of the last intact step (whose force acted) and the failing one (whose
             // did not). It is what the spring took from the particles, as the leapfrog applied
@@ -662,13 +675,15 @@ void Simulation::compute_bonds(const Law& contact) {
           }
           // the bond keeps the loads it failed under (for output); it no longer acts
           if (damped) bond_damp_force_[k].setZero();  // this step's dashpot force goes with the contact
-          B.status[k] = st;
-          B.break_time[k] = now;
+          if (newly) {
+            B.status[k] = st;
+            B.break_time[k] = now;
+            ++newly_broken;
+          }
           B.normal_force[k] = fn_l;
           store(B.shear_force[k], fs_l);
           store(B.bending_moment[k], mb_l);
           B.twist_moment[k] = mt_l;
-          ++newly_broken;
           if (q != Bonds::no_pair) {
             // the pair becomes an ordinary contact; this step's contact force goes through its slot
             const S3 nfc = cross(nrm_l, fc);
@@ -692,7 +707,7 @@ void Simulation::compute_bonds(const Law& contact) {
         store(B.bending_moment[k], mb_l);
         B.twist_moment[k] = mt_l;
         B.normal_force[k] = fn_l;
-        if (track) {
+        if (track && B.status[k] == BondStatus::intact) {
           const double ia = s.inverse_area[l];
           strain_bonds += 0.5 * inverse_kn_area[l] *
                           (fn_l * fn_l + kappa * norm2(fs_l) + 2.0 * pi * kappa * ia * mt_l * mt_l + 4.0 * pi * ia * norm2(mb_l));
@@ -714,7 +729,7 @@ void Simulation::compute_bonds(const Law& contact) {
     Index pending = 0;
     bool have_pending = false;
     for (Index k = B.start[a]; k < B.start[a + 1]; ++k) {
-      if (B.status[k] != BondStatus::intact) continue;
+      if (!B.acts(k)) continue;
       if (have_pending) {
         two_bonds(pending, k, 2);
         have_pending = false;
@@ -860,7 +875,7 @@ void Simulation::integrate_with() {
     }
     for (Index q = B.b_start[i]; q < B.b_start[i + 1]; ++q) {
       const Index k = B.b_list[q];
-      if (B.status[k] == BondStatus::intact) {
+      if (B.acts(k)) {
         f += B.slot_force_b[k];
         t += B.slot_torque_b[k];
       }

@@ -31,6 +31,7 @@ struct Bonds {
   // turning with the contact plane, and its bonded elements (bit e).
   std::vector<Vec3> joint_axis;
   std::vector<std::uint8_t> joint_bonded;
+  std::vector<std::uint8_t> joint_acting;  // 1 while the joint acts: intact, or broken but still pressed
 
   // CSR by a (size N+1): bonds of particle p as 'a' are start[p]..start[p+1].
   std::vector<Index> start;
@@ -42,6 +43,10 @@ struct Bonds {
   std::size_t initial_count = 0;
 
   [[nodiscard]] std::size_t size() const { return a.size(); }
+  // Whether bond k applies loads: intact, or a broken flat joint still pressed together.
+  [[nodiscard]] bool acts(std::size_t k) const {
+    return status[k] == BondStatus::intact || (!joint_acting.empty() && joint_acting[k] != 0);
+  }
   [[nodiscard]] std::size_t broken_count() const;
   [[nodiscard]] std::size_t broken_count(BondStatus mode) const;
 };

@@ -19,10 +19,13 @@
 //     shear if |F_s| / A + beta |M_t| R-bar / J > c - sigma_e tan(phi) (at least 0);
 //   broken: F_n,e = min(0, F_n,e) (compression only), |F_s,e| <= mu max(0, -F_n,e).
 // The joint's loads on a: F_n = sum F_n,e, M_b = sum F_n,e w_e, F_s = sum F_s,e, M_t = M_t * (bonded
-// fraction). When the last element breaks the bond is broken and the pair becomes an ordinary
-// contact, as with a parallel bond. (Simplifications against PFC5: one ring of elements; the
-// broken elements' friction caps the elastic share each step instead of keeping a slip history,
-// so the energy budget is exact only while every element is bonded.)
+// fraction). When the last element breaks the bond counts as broken (damage ratio, fragments),
+// but, as in PFC5, the broken joint goes on pressing its faces together while any element is in
+// compression: its compressed side still resists rotation (the grains interlock instead of
+// rolling). Once every element is in tension the joint has opened and the pair becomes an ordinary
+// contact. (Simplifications against PFC5: one ring of elements; the broken elements' friction
+// caps the elastic share each step instead of keeping a slip history, so the energy budget is
+// exact only while every element is bonded.)
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -38,6 +41,7 @@ struct FlatJointLoads {
   Vec3 shear = Vec3::Zero();   // N, on a
   double twist = 0.0;          // N m, on a about n
   Vec3 bending = Vec3::Zero(); // N m, on a
+  bool compressed = false;     // some broken element is closed, loaded or not (a broken joint still acts)
 };
 
 struct FlatJointLaw {
@@ -54,7 +58,8 @@ struct FlatJointLaw {
 
   // Updates `bonded` (bit e set while element e is bonded) for this step's interface loads,
   // fills `out` with the loads the joint applies, and returns intact while any element is
-  // bonded, else the mode of the last element to break. `axis` is a unit vector in the plane.
+  // bonded, else the mode of the last element to break (tensile for a joint already broken).
+  // `axis` is a unit vector in the plane.
   BondStatus update(std::uint8_t& bonded, const Vec3& axis, const Vec3& n, double normal_force, const Vec3& shear_force,
                     double twist_moment, const Vec3& bending_moment, double radius, double tensile_strength,
                     double cohesion, FlatJointLoads& out) const {
@@ -87,7 +92,6 @@ struct FlatJointLaw {
         last = BondStatus::broken_shear;
       }
     }
-    if (bonded == 0) return last == BondStatus::intact ? BondStatus::broken_tensile : last;
     out = FlatJointLoads{};
     int intact = 0;
     const Vec3 share = shear_force / count;
@@ -100,6 +104,7 @@ struct FlatJointLaw {
         out.shear += share;
       } else {
         const double f = std::min(0.0, fne[e]);
+        out.compressed = out.compressed || fne[e] <= 0.0;  // closed (at rest counts): not yet opened
         out.normal += f;
         out.bending += f * we[e];
         const double limit = -friction * f;
@@ -107,6 +112,7 @@ struct FlatJointLaw {
       }
     }
     out.twist = twist_moment * intact / count;
+    if (bonded == 0) return last == BondStatus::intact ? BondStatus::broken_tensile : last;
     return BondStatus::intact;
   }
 };
