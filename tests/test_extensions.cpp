@@ -157,6 +157,10 @@ TEST(RollingResistance, BallRollingOnTheFloorDeceleratesAtFiveSeventhsMuRG) {
 
 namespace {
 
+// Springs and broken-element histories for the hand checks (the loads do not depend on them).
+const FlatJointSprings springs{1e6, 1e6, 1.0};
+Vec3 element_shear[FlatJointLaw::max_elements];
+
 FlatJointLaw flat_joint(int elements, double friction = 0.5) {
   FlatJointLaw j;
   j.elements = elements;
@@ -175,7 +179,7 @@ TEST(FlatJoint, WholeJointCarriesTheParallelBondsLoads) {
   std::uint8_t bonded = j.all_bonded();
   const Vec3 n(0, 0, 1), axis(1, 0, 0), fs(1.0, 2.0, 0.0), mb(2e-4, -5e-4, 0.0);
   FlatJointLoads out;
-  const BondStatus st = j.update(bonded, axis, n, 3.0, fs, 1e-4, mb, 1e-3, 1e15, 1e15, out);
+  const BondStatus st = j.update(bonded, axis, n, 3.0, fs, Vec3::Zero(), 1e-4, mb, 1e-3, springs, 1e15, 1e15, element_shear, out);
   EXPECT_EQ(st, BondStatus::intact);
   EXPECT_EQ(bonded, 0x1f);
   EXPECT_NEAR(out.normal, 3.0, 1e-12);
@@ -199,13 +203,13 @@ TEST(FlatJoint, TheMostStretchedElementBreaksAloneAndTheRestStillBend) {
   const Vec3 n(0, 0, 1), axis(1, 0, 0), mb(0, -m, 0);
   std::uint8_t bonded = j.all_bonded();
   FlatJointLoads out;
-  EXPECT_EQ(j.update(bonded, axis, n, 0.0, Vec3::Zero(), 0.0, mb, radius, sigma0 / 1.1, 1e15, out), BondStatus::intact);
+  EXPECT_EQ(j.update(bonded, axis, n, 0.0, Vec3::Zero(), Vec3::Zero(), 0.0, mb, radius, springs, sigma0 / 1.1, 1e15, element_shear, out), BondStatus::intact);
   EXPECT_EQ(bonded, 0b1110);
   EXPECT_NEAR(out.normal, -f0, 1e-9 * f0);
   EXPECT_NEAR((out.bending - Vec3(0, -0.5 * m, 0)).norm(), 0.0, 1e-12 * m);
 
   bonded = j.all_bonded();
-  EXPECT_EQ(j.update(bonded, axis, n, 0.0, Vec3::Zero(), 0.0, mb, radius, sigma0 / 0.9, 1e15, out), BondStatus::intact);
+  EXPECT_EQ(j.update(bonded, axis, n, 0.0, Vec3::Zero(), Vec3::Zero(), 0.0, mb, radius, springs, sigma0 / 0.9, 1e15, element_shear, out), BondStatus::intact);
   EXPECT_EQ(bonded, 0b1111);
   const ParallelBondLaw pb(BondParameters{});
   const BondSection s = pb.section(radius, radius);  // lambda-bar = 1: R-bar = radius
@@ -214,22 +218,35 @@ TEST(FlatJoint, TheMostStretchedElementBreaksAloneAndTheRestStillBend) {
 
 TEST(FlatJoint, BrokenElementsCarryCompressionAndFrictionNotTension) {
   // N = 4 with elements 2 and 3 broken (slit): in tension F only the two bonded quarters pull,
-  // F / 2; in compression all four push, -F. Shear F_s = 4 s: the bonded elements carry s each,
-  // the broken ones at most mu F / 4 each (mu = 0.5, F = 1 N: 0.125 N against s = 1 N).
+  // F / 2; in compression all four push, -F. A shear increment of 4 s with the joint's shear
+  // F_s = 4 s: the bonded elements carry s each, the broken ones take s each into their own
+  // history, capped at mu F / 4 (mu = 0.5, F = 1 N: 0.125 N against s = 1 N), and lose in slip
+  // (1 - lambda) F_trial . (F_prev + F_new) / (2 k_s,e) each, k_s,e = k_s A / 4.
   const FlatJointLaw j = flat_joint(4, 0.5);
   const Vec3 n(0, 0, 1), axis(1, 0, 0);
   FlatJointLoads out;
   std::uint8_t bonded = 0b0011;
-  j.update(bonded, axis, n, 1.0, Vec3::Zero(), 0.0, Vec3::Zero(), 1e-3, 1e15, 1e15, out);
+  Vec3 history[4] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+  j.update(bonded, axis, n, 1.0, Vec3::Zero(), Vec3::Zero(), 0.0, Vec3::Zero(), 1e-3, springs, 1e15, 1e15, history, out);
   EXPECT_NEAR(out.normal, 0.5, 1e-15);
-  j.update(bonded, axis, n, -1.0, Vec3(4.0, 0, 0), 0.0, Vec3::Zero(), 1e-3, 1e15, 1e15, out);
+  EXPECT_FALSE(out.compressed);
+  j.update(bonded, axis, n, -1.0, Vec3(4.0, 0, 0), Vec3(4.0, 0, 0), 0.0, Vec3::Zero(), 1e-3, springs, 1e15, 1e15,
+           history, out);
   EXPECT_NEAR(out.normal, -1.0, 1e-15);
+  EXPECT_TRUE(out.compressed);
   EXPECT_NEAR(out.shear.x(), 2 * 1.0 + 2 * 0.125, 1e-12);
+  EXPECT_NEAR(history[2].x(), 0.125, 1e-15);
+  const double ks_e = springs.ks_area / 4, lambda = 0.125;
+  EXPECT_NEAR(out.slip, 2 * (1 - lambda) * 1.0 * (0.0 + 0.125) / (2 * ks_e), 1e-18);
   EXPECT_EQ(bonded, 0b0011);
-  // the last elements break in tension: the joint is broken
-  EXPECT_EQ(j.update(bonded, axis, n, 1e6, Vec3::Zero(), 0.0, Vec3::Zero(), 1e-3, 1.0, 1e15, out),
+  // the last elements break in tension: the joint is broken, and open
+  EXPECT_EQ(j.update(bonded, axis, n, 1e6, Vec3::Zero(), Vec3::Zero(), 0.0, Vec3::Zero(), 1e-3, springs, 1.0, 1e15,
+                     history, out),
             BondStatus::broken_tensile);
   EXPECT_EQ(bonded, 0);
+  EXPECT_FALSE(out.compressed);
+  // the two bonded elements' tension energy (F / 4)^2 / (2 k_n,e) each went with them
+  EXPECT_NEAR(out.released, 2 * 0.5 * (1e6 / 4) * (1e6 / 4) / (springs.kn_area / 4), 1e-6);
 }
 
 TEST(FlatJoint, IntactJointsMoveExactlyLikeParallelBonds) {
@@ -277,6 +294,35 @@ TEST(FlatJoint, PulledPairBreaksAtTheTensileStrength) {
   sim.run(2100);
   ASSERT_EQ(sim.bonds().status[0], BondStatus::broken_tensile);
   EXPECT_NEAR(sim.bonds().normal_force[0] / (m.bond.tensile_strength * area), 1.0, 1e-3);
+}
+
+TEST(FlatJoint, BreakingImpactBalancesItsEnergy) {
+  // The published coal's breaking impact (tests/test_energy_budget.cpp) with flat joints of 6
+  // elements: elements break one by one, broken ones slip and keep pressing, joints open and
+  // retire; the budget must close. Measured 3.6e-4 of the input energy at its largest (the
+  // elements' released energy is taken at the failing step, not by the parallel bond's
+  // geometric mean, an error of F du / 2 per element); the test allows 2e-3.
+  Material m = published_coal();
+  m.bond.flat_joint_elements = 6;
+  Particles p = cubic_ball(0.5e-3, 3.2e-3, m.density);
+  place_above_floor(p, Vec3(2.0, 0.0, -20.0));
+  Bonds b = install_bonds(p, m.bond, 7);
+  SimulationOptions o;
+  o.track_energy = true;
+  o.impact_speed = 20.0;
+  Simulation sim(std::move(p), std::move(b), floor_wall(), m, o);
+  const double input = sim.energy_budget().input();
+  double max_error = 0.0;
+  const auto steps = static_cast<int>(1.2e-4 / sim.time_step());
+  for (int s = 0; s < steps; ++s) {
+    sim.step();
+    max_error = std::max(max_error, std::abs(sim.energy_budget().error(sim.energy())));
+  }
+  const EnergyBudget e = sim.energy_budget();
+  std::printf("flat-joint impact: %zu of %zu bonds broken; friction %.3f, broken %.3f of input; max |error| / input %.3g\n",
+              sim.bonds_broken(), sim.bonds().size(), e.friction / input, e.bond_broken / input, max_error / input);
+  EXPECT_GT(sim.bonds_broken(), 0u);
+  EXPECT_LT(max_error, 2e-3 * input);
 }
 
 TEST(FlatJoint, ABrokenJointStillPressedPushesBackUntilItOpens) {

@@ -154,25 +154,34 @@ Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls
   }
   p_.force.resize(n, Vec3::Zero());
   p_.torque.resize(n, Vec3::Zero());
-  if (material_.bond.flat_joint_elements > 0 && bonds_.joint_bonded.size() != bonds_.size()) {
-    // each flat joint starts whole, its axis any direction in the interface plane
+  if (material_.bond.flat_joint_elements > 0) {
+    // Each flat joint starts whole (but for its slits), its axis any direction in the interface
+    // plane; state that the bonds bring along (a restart, a test) is kept.
     const FlatJointLaw joint = flat_joint_law();
-    bonds_.joint_axis.resize(bonds_.size());
-    bonds_.joint_bonded.assign(bonds_.size(), joint.all_bonded());
-    bonds_.joint_acting.assign(bonds_.size(), 1);
-    for (std::size_t k = 0; k < bonds_.size(); ++k) {
-      const Vec3 nrm = (p_.position[bonds_.b[k]] - p_.position[bonds_.a[k]]).normalized();
-      const Vec3 seed = std::abs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
-      bonds_.joint_axis[k] = (seed - seed.dot(nrm) * nrm).normalized();
-      // slit elements, drawn per element from the pair's indices (the same for any run order)
-      for (int e = 0; e < joint.elements; ++e) {
-        const std::uint64_t key = mix64((static_cast<std::uint64_t>(bonds_.a[k]) << 32 ^ bonds_.b[k]) * 8 + e + 0x5117);
-        if (uniform_open01(key) < material_.bond.flat_joint_slit_fraction)
-          bonds_.joint_bonded[k] = static_cast<std::uint8_t>(bonds_.joint_bonded[k] & ~(1u << e));
+    const std::size_t m = bonds_.size();
+    if (bonds_.joint_bonded.size() != m || bonds_.joint_axis.size() != m) {
+      bonds_.joint_axis.resize(m);
+      bonds_.joint_bonded.assign(m, joint.all_bonded());
+      for (std::size_t k = 0; k < m; ++k) {
+        const Vec3 nrm = (p_.position[bonds_.b[k]] - p_.position[bonds_.a[k]]).normalized();
+        const Vec3 seed = std::abs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+        bonds_.joint_axis[k] = (seed - seed.dot(nrm) * nrm).normalized();
+        // slit elements, drawn per element from the pair's indices (the same for any run order)
+        for (int e = 0; e < joint.elements; ++e) {
+          const std::uint64_t key = mix64((static_cast<std::uint64_t>(bonds_.a[k]) << 32 ^ bonds_.b[k]) * 8 + e + 0x5117);
+          if (uniform_open01(key) < material_.bond.flat_joint_slit_fraction)
+            bonds_.joint_bonded[k] = static_cast<std::uint8_t>(bonds_.joint_bonded[k] & ~(1u << e));
+        }
+        if (bonds_.joint_bonded[k] == 0) bonds_.joint_bonded[k] = 1;  // a joint needs one bonded element to be a bond
+        if (bonds_.status[k] != BondStatus::intact) bonds_.joint_bonded[k] = 0;
       }
-      if (bonds_.joint_bonded[k] == 0) bonds_.joint_bonded[k] = 1;  // a joint needs one bonded element to be a bond
-      if (bonds_.status[k] != BondStatus::intact) bonds_.joint_bonded[k] = bonds_.joint_acting[k] = 0;
     }
+    if (bonds_.joint_acting.size() != m) {
+      bonds_.joint_acting.resize(m);
+      for (std::size_t k = 0; k < m; ++k) bonds_.joint_acting[k] = bonds_.status[k] == BondStatus::intact ? 1 : 0;
+    }
+    if (bonds_.joint_shear.size() != m * static_cast<std::size_t>(joint.elements))
+      bonds_.joint_shear.assign(m * static_cast<std::size_t>(joint.elements), Vec3::Zero());
   }
 
   critical_ = estimate_critical_step(p_, bonds_, walls_, material_, options.impact_speed);
@@ -633,14 +642,25 @@ void Simulation::compute_bonds(const Law& contact) {
         S3 fs_app = fs_l, mb_app = mb_l;
         BondStatus st;
         bool still_pressed = false;  // a broken flat joint whose compressed side still acts
+        double joint_strain = 0.0;   // J, the flat joint's energy after the step
         if (joint.active()) {
           Vec3& axis = B.joint_axis[k];
           const Vec3 n_v(nrm_l.x, nrm_l.y, nrm_l.z);
           rotate_with_contact_plane(axis, n_v, spin[l]);
           axis = (axis - axis.dot(n_v) * n_v).normalized();
+          Vec3* element_shear = &B.joint_shear[k * static_cast<std::size_t>(joint.elements)];
+          for (int e = 0; e < joint.elements; ++e) rotate_with_contact_plane(element_shear[e], n_v, spin[l]);
+          const S3 vs_l = lane(vs, l);
+          const Vec3 increment = (s.ks_area[l] * dt) * Vec3(vs_l.x, vs_l.y, vs_l.z);
           FlatJointLoads loads;
-          st = joint.update(B.joint_bonded[k], axis, n_v, fn_l, Vec3(fs_l.x, fs_l.y, fs_l.z), mt_l,
-                            Vec3(mb_l.x, mb_l.y, mb_l.z), s.radius[l], tensile_strength, cohesion, loads);
+          st = joint.update(B.joint_bonded[k], axis, n_v, fn_l, Vec3(fs_l.x, fs_l.y, fs_l.z), increment, mt_l,
+                            Vec3(mb_l.x, mb_l.y, mb_l.z), s.radius[l], {s.kn_area[l], s.ks_area[l], s.ks_polar[l]},
+                            tensile_strength, cohesion, element_shear, loads);
+          if (track) {
+            lost += loads.slip;
+            released += loads.released;
+            joint_strain = loads.strain;
+          }
           fn_app = loads.normal;
           mt_app = loads.twist;
           fs_app = load(loads.shear);
@@ -660,7 +680,7 @@ void Simulation::compute_bonds(const Law& contact) {
           // a broken flat joint still pressed: acts below
         } else if (st != BondStatus::intact) {
           if (joint.active()) B.joint_acting[k] = 0;
-          if (track && newly) {
+          if (track && newly && !joint.active()) {  // (a flat joint's elements released theirs as they broke)
             // Strain energy released: per spring F_prev F_fail / (2 k), the geometric mean of the
             // energies of the last intact step (whose force acted) and the failing one (whose
             // did not). It is what the spring took from the particles, as the leapfrog applied
@@ -707,7 +727,9 @@ void Simulation::compute_bonds(const Law& contact) {
         store(B.bending_moment[k], mb_l);
         B.twist_moment[k] = mt_l;
         B.normal_force[k] = fn_l;
-        if (track && B.status[k] == BondStatus::intact) {
+        if (track && joint.active()) {
+          strain_bonds += joint_strain;
+        } else if (track) {
           const double ia = s.inverse_area[l];
           strain_bonds += 0.5 * inverse_kn_area[l] *
                           (fn_l * fn_l + kappa * norm2(fs_l) + 2.0 * pi * kappa * ia * mt_l * mt_l + 4.0 * pi * ia * norm2(mb_l));
@@ -945,9 +967,18 @@ Energy Simulation::energy() const {
     e.kinetic_translational += 0.5 * p_.mass[i] * p_.velocity[i].squaredNorm();
     e.kinetic_rotational += 0.5 * p_.inertia[i] * p_.angular_velocity[i].squaredNorm();
   }
+  const FlatJointLaw joint = flat_joint_law();
   for (std::size_t k = 0; k < bonds_.size(); ++k) {
-    if (bonds_.status[k] != BondStatus::intact) continue;
+    if (!bonds_.acts(k)) continue;
     const BondSection s = bond_law_.section(p_.radius[bonds_.a[k]], p_.radius[bonds_.b[k]]);
+    if (joint.active()) {
+      const Vec3 n = (p_.position[bonds_.b[k]] - p_.position[bonds_.a[k]]).normalized();
+      e.bond_strain += joint.strain_energy(bonds_.joint_bonded[k], bonds_.joint_axis[k], n, bonds_.normal_force[k],
+                                           bonds_.shear_force[k], bonds_.twist_moment[k], bonds_.bending_moment[k],
+                                           s.radius, {s.kn_area, s.ks_area, s.ks_polar},
+                                           &bonds_.joint_shear[k * static_cast<std::size_t>(joint.elements)]);
+      continue;
+    }
     const double fn = bonds_.normal_force[k];
     const double mt = bonds_.twist_moment[k];
     e.bond_strain += 0.5 * fn * fn / s.kn_area + 0.5 * bonds_.shear_force[k].squaredNorm() / s.ks_area +

@@ -32,6 +32,7 @@ struct Bonds {
   std::vector<Vec3> joint_axis;
   std::vector<std::uint8_t> joint_bonded;
   std::vector<std::uint8_t> joint_acting;  // 1 while the joint acts: intact, or broken but still pressed
+  std::vector<Vec3> joint_shear;           // N per bond (bond k at k N): the broken elements' shear forces on a
 
   // CSR by a (size N+1): bonds of particle p as 'a' are start[p]..start[p+1].
   std::vector<Index> start;

@@ -23,9 +23,9 @@
 // but, as in PFC5, the broken joint goes on pressing its faces together while any element is in
 // compression: its compressed side still resists rotation (the grains interlock instead of
 // rolling). Once every element is in tension the joint has opened and the pair becomes an ordinary
-// contact. (Simplifications against PFC5: one ring of elements; the broken elements' friction
-// caps the elastic share each step instead of keeping a slip history, so the energy budget is
-// exact only while every element is bonded.)
+// contact. A broken element keeps its own shear force, loaded by the joint's shear increments
+// and capped by Coulomb (a slip history, as at contacts), so the joint never gives back more
+// than it took. (Simplification against PFC5: one ring of elements.)
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -42,6 +42,14 @@ struct FlatJointLoads {
   double twist = 0.0;          // N m, on a about n
   Vec3 bending = Vec3::Zero(); // N m, on a
   bool compressed = false;     // some broken element is closed, loaded or not (a broken joint still acts)
+  // energy budget (J): lost in the broken elements' slip this step, released by the elements
+  // that broke this step, and stored in the joint after the step
+  double slip = 0.0, released = 0.0, strain = 0.0;
+};
+
+// The whole joint's springs: k-bar_n A, k-bar_s A, k-bar_s J.
+struct FlatJointSprings {
+  double kn_area = 0.0, ks_area = 0.0, ks_polar = 0.0;
 };
 
 struct FlatJointLaw {
@@ -56,64 +64,125 @@ struct FlatJointLaw {
     return static_cast<std::uint8_t>((1u << elements) - 1u);
   }
 
-  // Updates `bonded` (bit e set while element e is bonded) for this step's interface loads,
-  // fills `out` with the loads the joint applies, and returns intact while any element is
-  // bonded, else the mode of the last element to break (tensile for a joint already broken).
-  // `axis` is a unit vector in the plane.
+  // Updates `bonded` (bit e set while element e is bonded) and the broken elements' shear forces
+  // `element_shear` (N of them, on a, already turned with the contact plane) for this step's
+  // interface springs, the joint's shear increment k-bar_s A dt v_s being `shear_increment`;
+  // fills `out` with the loads the joint applies and its energy terms. Returns intact while any
+  // element is bonded, else the mode of the last element to break (tensile for a joint already
+  // broken). `axis` is a unit vector in the plane.
   BondStatus update(std::uint8_t& bonded, const Vec3& axis, const Vec3& n, double normal_force, const Vec3& shear_force,
-                    double twist_moment, const Vec3& bending_moment, double radius, double tensile_strength,
-                    double cohesion, FlatJointLoads& out) const {
+                    const Vec3& shear_increment, double twist_moment, const Vec3& bending_moment, double radius,
+                    const FlatJointSprings& k, double tensile_strength, double cohesion, Vec3* element_shear,
+                    FlatJointLoads& out) const {
     const int count = elements;
     const double area = pi * radius * radius;
-    const double inertia = 0.25 * area * radius * radius;
     const double element_area = area / count;
-    const double rho = radius / std::sqrt(2.0);
-    const Vec3 u = n.cross(axis);
     double fne[max_elements];
     Vec3 we[max_elements];
-    for (int e = 0; e < count; ++e) {
-      const double phi = 2.0 * pi * e / count;
-      we[e] = (rho * (std::cos(phi) * axis + std::sin(phi) * u)).cross(n);
-      fne[e] = normal_force / count + element_area * bending_moment.dot(we[e]) / inertia;
-    }
+    element_forces(axis, n, normal_force, bending_moment, radius, fne, we);
+    const Vec3 share = shear_force / count;
+    const double kn_e = k.kn_area / count, ks_e = k.ks_area / count;
+    out = FlatJointLoads{};
     // the shear stress is uniform over the interface (the bonded elements share F_s)
     const double tau = shear_force.norm() / area +
                        moment_factor * std::abs(twist_moment) * radius / (0.5 * area * radius * radius);
     BondStatus last = BondStatus::intact;
     for (int e = 0; e < count; ++e) {
       const auto bit = static_cast<std::uint8_t>(1u << e);
-      if (!(bonded & bit)) continue;
-      const double sigma = fne[e] / element_area;
-      if (sigma >= tensile_strength) {
-        bonded = static_cast<std::uint8_t>(bonded & ~bit);
-        last = BondStatus::broken_tensile;
-      } else if (tau > std::max(0.0, cohesion - sigma * tan_friction_angle)) {
-        bonded = static_cast<std::uint8_t>(bonded & ~bit);
-        last = BondStatus::broken_shear;
+      if (!(bonded & bit)) {
+        element_shear[e] += shear_increment / count;
+        continue;
       }
+      const double sigma = fne[e] / element_area;
+      BondStatus mode = BondStatus::intact;
+      if (sigma >= tensile_strength) mode = BondStatus::broken_tensile;
+      else if (tau > std::max(0.0, cohesion - sigma * tan_friction_angle)) mode = BondStatus::broken_shear;
+      if (mode == BondStatus::intact) continue;
+      bonded = static_cast<std::uint8_t>(bonded & ~bit);
+      last = mode;
+      // an opening element's normal spring lets go; its shear goes on as its own history
+      if (fne[e] > 0.0) out.released += 0.5 * fne[e] * fne[e] / kn_e;
+      if (k.ks_polar > 0.0) out.released += 0.5 * twist_moment * twist_moment / k.ks_polar / count;  // its twist share
+      element_shear[e] = share;
     }
-    out = FlatJointLoads{};
     int intact = 0;
-    const Vec3 share = shear_force / count;
-    const double share_norm = share.norm();
     for (int e = 0; e < count; ++e) {
       if (bonded & (1u << e)) {
         ++intact;
         out.normal += fne[e];
         out.bending += fne[e] * we[e];
         out.shear += share;
-      } else {
-        const double f = std::min(0.0, fne[e]);
-        out.compressed = out.compressed || fne[e] <= 0.0;  // closed (at rest counts): not yet opened
-        out.normal += f;
-        out.bending += f * we[e];
-        const double limit = -friction * f;
-        out.shear += share_norm > limit ? share * (limit / share_norm) : share;
+        continue;
       }
+      const double f = std::min(0.0, fne[e]);
+      out.compressed = out.compressed || fne[e] <= 0.0;  // closed (at rest counts): not yet opened
+      out.normal += f;
+      out.bending += f * we[e];
+      // Coulomb slip, energy as at contacts (contact_law.hpp): D = (1 - lambda) F_trial . (F_prev + F_new) / (2 k)
+      Vec3& fs = element_shear[e];
+      const double limit = -friction * f;
+      const double s2 = fs.squaredNorm();
+      if (s2 > limit * limit) {
+        const double lambda = limit / std::sqrt(s2);
+        const Vec3 trial = fs;
+        const Vec3 previous = trial - shear_increment / count;
+        fs *= lambda;
+        out.slip += (1.0 - lambda) * trial.dot(previous + fs) / (2.0 * ks_e);
+      }
+      out.shear += fs;
     }
     out.twist = twist_moment * intact / count;
+    out.strain = strain_energy(bonded, fne, twist_moment, share, k, element_shear);
     if (bonded == 0) return last == BondStatus::intact ? BondStatus::broken_tensile : last;
     return BondStatus::intact;
+  }
+
+  // The joint's elastic energy for its current springs and element states (energy budget).
+  [[nodiscard]] double strain_energy(std::uint8_t bonded, const Vec3& axis, const Vec3& n, double normal_force,
+                                     const Vec3& shear_force, double twist_moment, const Vec3& bending_moment,
+                                     double radius, const FlatJointSprings& k, const Vec3* element_shear) const {
+    double fne[max_elements];
+    Vec3 we[max_elements];
+    element_forces(axis, n, normal_force, bending_moment, radius, fne, we);
+    return strain_energy(bonded, fne, twist_moment, shear_force / elements, k, element_shear);
+  }
+
+ private:
+  // F_n,e = F_n / N + A_e (M_b . w_e) / I at r_e = rho d_e, rho = R / sqrt 2, w_e = r_e x n.
+  void element_forces(const Vec3& axis, const Vec3& n, double normal_force, const Vec3& bending_moment, double radius,
+                      double* fne, Vec3* we) const {
+    const int count = elements;
+    const double area = pi * radius * radius;
+    const double inertia = 0.25 * area * radius * radius;
+    const double rho = radius / std::sqrt(2.0);
+    const Vec3 u = n.cross(axis);
+    for (int e = 0; e < count; ++e) {
+      const double phi = 2.0 * pi * e / count;
+      we[e] = (rho * (std::cos(phi) * axis + std::sin(phi) * u)).cross(n);
+      fne[e] = normal_force / count + (area / count) * bending_moment.dot(we[e]) / inertia;
+    }
+  }
+
+  // sum over the elements of F_n,e^2 / (2 k_n,e) (bonded, or broken and closed) and
+  // |F_s,e|^2 / (2 k_s,e) (the bonded share, or the broken element's own), plus the bonded
+  // fraction's twist M_t^2 / (2 k_s J): for a whole joint exactly the parallel bond's energy.
+  [[nodiscard]] double strain_energy(std::uint8_t bonded, const double* fne, double twist_moment, const Vec3& share,
+                                     const FlatJointSprings& k, const Vec3* element_shear) const {
+    const int count = elements;
+    const double kn_e = k.kn_area / count, ks_e = k.ks_area / count;
+    double e_sum = 0.0;
+    int intact = 0;
+    for (int e = 0; e < count; ++e) {
+      if (bonded & (1u << e)) {
+        ++intact;
+        e_sum += 0.5 * fne[e] * fne[e] / kn_e + 0.5 * share.squaredNorm() / ks_e;
+      } else {
+        const double f = std::min(0.0, fne[e]);
+        e_sum += 0.5 * f * f / kn_e + 0.5 * element_shear[e].squaredNorm() / ks_e;
+      }
+    }
+    if (k.ks_polar > 0.0) e_sum += 0.5 * twist_moment * twist_moment / k.ks_polar * intact / count;
+    return e_sum;
   }
 };
 
