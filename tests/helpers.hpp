@@ -54,6 +54,16 @@ inline Material published_coal() {
 
 inline std::vector<Wall> floor_wall() { return {Wall{Vec3::Zero(), Vec3::UnitZ(), Vec3::Zero()}}; }
 
+// One sphere on the floor at its equilibrium overlap under gravity g (linear contact: k_n
+// delta = m g, k_n = pi R E_c at a wall), moving at `velocity`.
+inline Particles sphere_on_floor(const Material& m, double radius, double g, const Vec3& velocity) {
+  const double mass = 4.0 / 3.0 * M_PI * m.density * radius * radius * radius;
+  const double overlap = mass * g / (M_PI * radius * m.contact.effective_modulus);
+  Particles p;
+  p.add({0, 0, radius - overlap}, radius, m.density, velocity);
+  return p;
+}
+
 // Lifts (or lowers) `p` so its lowest surface is 10 um above the floor, every particle moving at `velocity`.
 inline void place_above_floor(Particles& p, const Vec3& velocity) {
   double lowest = 1e9;

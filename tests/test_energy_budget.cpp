@@ -204,11 +204,8 @@ TEST(EnergyBudget, SlidingFrictionWorkIsMuNTimesTheSlip) {
   const double mu = 0.4, radius = 1e-3, v0 = 0.2, g = 9.81;
   Material m = elastic_linear(2e9, 1500.0);
   m.contact.friction = mu;
-  const double mass = 4.0 / 3.0 * M_PI * m.density * radius * radius * radius;
-  const double kn = M_PI * radius * m.contact.effective_modulus;
-  const double overlap = mass * g / kn;
-  Particles p;
-  p.add({0, 0, radius - overlap}, radius, m.density, {v0, 0, 0});
+  Particles p = sphere_on_floor(m, radius, g, {v0, 0, 0});
+  const double mass = p.mass[0];
   SimulationOptions o;
   o.track_energy = true;
   o.safety = 0.1;
@@ -250,12 +247,9 @@ TEST(EnergyBudget, RollingResistanceDissipatesTheRollingSpheresEnergy) {
   m.contact.friction = 0.5;  // enough to keep it from sliding (it needs 2/7 mu_r)
   m.contact.rolling_friction = mu_r;
   m.contact.rolling_at_walls = true;
-  const double mass = 4.0 / 3.0 * M_PI * m.density * radius * radius * radius;
-  const double kn = M_PI * radius * m.contact.effective_modulus;
-  const double overlap = mass * g / kn;
-  Particles p;
-  p.add({0, 0, radius - overlap}, radius, m.density, {v0, 0, 0});
-  p.angular_velocity[0] = Vec3(0, v0 / (radius - overlap), 0);  // rolling: v = omega h
+  Particles p = sphere_on_floor(m, radius, g, {v0, 0, 0});
+  const double mass = p.mass[0];
+  p.angular_velocity[0] = Vec3(0, v0 / p.position[0].z(), 0);  // rolling: v = omega h
   SimulationOptions o;
   o.track_energy = true;
   o.safety = 0.2;

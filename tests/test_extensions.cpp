@@ -138,10 +138,8 @@ TEST(RollingResistance, BallRollingOnTheFloorDeceleratesAtFiveSeventhsMuRG) {
     m.contact.rolling_friction = mu_r;
     m.contact.rolling_at_walls = true;
     const double r = 1e-3, g = 9.81, v0 = 0.1;
-    const double mass = 4.0 / 3.0 * M_PI * m.density * r * r * r;
-    const double overlap = mass * g / (M_PI * r * m.contact.effective_modulus);  // k_n = pi R E_c at a wall
-    Particles p;
-    p.add({0, 0, r - overlap}, r, m.density, {v0, 0, 0}, {0, v0 / r, 0});
+    Particles p = sphere_on_floor(m, r, g, {v0, 0, 0});
+    p.angular_velocity[0] = Vec3(0, v0 / r, 0);
     SimulationOptions o;
     Simulation sim(std::move(p), Bonds{}, floor_wall(), m, o);
     sim.set_gravity({0, 0, -g});
