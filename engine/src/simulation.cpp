@@ -670,14 +670,14 @@ void Simulation::compute_bonds(const Law& contact) {
           st = law.failure(s_l, fn_l, norm2(fs_l), mt_l, norm2(mb_l), tensile_strength, cohesion);
         }
         const bool newly = st != BondStatus::intact && B.status[k] == BondStatus::intact;
-        if (newly && still_pressed) {
-          // a flat joint whose last element broke: it counts as broken from now on, and goes on
-          // acting below (its springs go on as the interface's displacements)
-          B.status[k] = st;
-          B.break_time[k] = now;
-          ++newly_broken;
-        } else if (st != BondStatus::intact && still_pressed) {
-          // a broken flat joint still pressed: acts below
+        if (st != BondStatus::intact && still_pressed) {
+          // a broken flat joint still pressed acts on below (its springs go on as the interface's
+          // displacements); once its last element has broken it counts as broken
+          if (newly) {
+            B.status[k] = st;
+            B.break_time[k] = now;
+            ++newly_broken;
+          }
         } else if (st != BondStatus::intact) {
           if (joint.active()) B.joint_acting[k] = 0;
           if (track && newly && !joint.active()) {  // (a flat joint's elements released theirs as they broke)

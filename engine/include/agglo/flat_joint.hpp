@@ -31,6 +31,7 @@
 #include <cstdint>
 
 #include "agglo/bonds.hpp"
+#include "agglo/coulomb_slip.hpp"
 #include "agglo/parallel_bond.hpp"
 #include "agglo/types.hpp"
 
@@ -118,17 +119,8 @@ struct FlatJointLaw {
       out.compressed = out.compressed || fne[e] <= 0.0;  // closed (at rest counts): not yet opened
       out.normal += f;
       out.bending += f * we[e];
-      // Coulomb slip, energy as at contacts (contact_law.hpp): D = (1 - lambda) F_trial . (F_prev + F_new) / (2 k)
-      Vec3& fs = element_shear[e];
-      const double limit = -friction * f;
-      const double s2 = fs.squaredNorm();
-      if (s2 > limit * limit) {
-        const double lambda = limit / std::sqrt(s2);
-        const Vec3 trial = fs;
-        const Vec3 previous = trial - shear_increment / count;
-        fs *= lambda;
-        out.slip += (1.0 - lambda) * trial.dot(previous + fs) / (2.0 * ks_e);
-      }
+      Vec3& fs = element_shear[e];  // Coulomb slip, as at contacts
+      out.slip += cap_with_slip(fs, fs - shear_increment / count, -friction * f, ks_e);
       out.shear += fs;
     }
     out.twist = twist_moment * intact / count;

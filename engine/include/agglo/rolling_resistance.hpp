@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "agglo/coulomb_slip.hpp"
 #include "agglo/types.hpp"
 
 namespace agglo {
@@ -36,10 +37,8 @@ struct RollingResistanceLaw {
   // increment of the relative rotation `dtheta` = (omega_a - omega_b) dt, for the unit normal n
   // (a to b), the normal stiffness k_n and the elastic compressive normal force f_n >= 0; the
   // history must already be rotated with the contact plane. Returns the moment on a (b gets
-  // minus it). With `dissipated`, adds the energy lost in rolling slip this step, found as the
-  // shear spring's (contact_law.hpp): the spring takes -1/2 (M_prev + M_new) . dtheta_roll and
-  // stores |M|^2 / (2 k_r); with M_new = lambda M_trial the difference is
-  //   D = (1 - lambda) M_trial . (M_prev + M_new) / (2 k_r),   zero while it sticks.
+  // minus it). With `dissipated`, adds the energy lost in rolling slip this step (coulomb_slip.hpp:
+  // the spring takes -1/2 (M_prev + M_new) . dtheta_roll and stores |M|^2 / (2 k_r)).
   Vec3 update(Vec3& moment, const Vec3& n, const Vec3& dtheta, double normal_stiffness, double radius_eff,
               double normal_force, double* dissipated = nullptr) const {
     const Vec3 previous = moment;
@@ -48,13 +47,8 @@ struct RollingResistanceLaw {
     moment -= kr * rolling;
     moment -= moment.dot(n) * n;
     const double limit = coefficient * radius_eff * std::max(0.0, normal_force);
-    const double m2 = moment.squaredNorm();
-    if (m2 > limit * limit) {
-      const double lambda = m2 > 0.0 ? limit / std::sqrt(m2) : 0.0;
-      const Vec3 trial = moment;
-      moment *= lambda;
-      if (dissipated && kr > 0.0) *dissipated += (1.0 - lambda) * trial.dot(previous + moment) / (2.0 * kr);
-    }
+    const double lost = cap_with_slip(moment, previous, limit, kr);
+    if (dissipated) *dissipated += lost;
     return moment;
   }
 };
