@@ -972,8 +972,8 @@ Energy Simulation::energy() const {
     if (!bonds_.acts(k)) continue;
     const BondSection s = bond_law_.section(p_.radius[bonds_.a[k]], p_.radius[bonds_.b[k]]);
     if (joint.active()) {
-      const Vec3 n = (p_.position[bonds_.b[k]] - p_.position[bonds_.a[k]]).normalized();
-      e.bond_strain += joint.strain_energy(bonds_.joint_bonded[k], bonds_.joint_axis[k], n, bonds_.normal_force[k],
+      const Vec3 nrm = (p_.position[bonds_.b[k]] - p_.position[bonds_.a[k]]).normalized();
+      e.bond_strain += joint.strain_energy(bonds_.joint_bonded[k], bonds_.joint_axis[k], nrm, bonds_.normal_force[k],
                                            bonds_.shear_force[k], bonds_.twist_moment[k], bonds_.bending_moment[k],
                                            s.radius, {s.kn_area, s.ks_area, s.ks_polar},
                                            &bonds_.joint_shear[k * static_cast<std::size_t>(joint.elements)]);
