@@ -192,6 +192,55 @@ TEST(Walls, AMovingWallHitsAParticleAtRestLikeAnInfiniteMass) {
   EXPECT_NEAR(sim.walls()[0].point_at(sim.time()).z(), speed * sim.time(), 1e-15);
 }
 
+TEST(Walls, CurvedJawPushesTowardItsAxisWithinItsArc) {
+  // A jaw of radius 10 mm (deepest point at the origin, normal +z, axis y: its centre of
+  // curvature at z = 10 mm) and a sphere of radius 1 mm at 20 degrees from the deepest point.
+  // Its centre 8.99 mm from the axis stands 1.01 mm from the surface; at 9.01 mm it overlaps the
+  // jaw by 0.01 mm, and the linear wall spring k_w = pi R E_c pushes it toward the axis with
+  // k_w * 1e-5 m. At 40 degrees, beyond the jaw's 30-degree arc, nothing touches it.
+  Material m = elastic_linear(2e9, 1500.0);
+  const double rj = 10e-3, radius = 1e-3, delta = 1e-5;
+  Wall jaw{Vec3::Zero(), Vec3::UnitZ(), Vec3::Zero()};
+  jaw.jaw_radius = rj;
+  jaw.jaw_axis = Vec3::UnitY();
+  jaw.jaw_half_angle = M_PI / 6.0;
+  const Vec3 centre(0, 0, rj);
+  auto at = [&](double degrees, double from_axis) {
+    const double a = degrees * M_PI / 180.0;
+    return Vec3(from_axis * std::sin(a), 0.0, rj - from_axis * std::cos(a));
+  };
+  // the gap by hand: 10 - 8.99 = 1.01 mm along the inward normal
+  const Wall::Gap g = jaw.gap(at(20, rj - radius - delta), 0.0);
+  EXPECT_NEAR(g.distance, radius + delta, 1e-15);
+  const Vec3 inward = (centre - at(20, 1.0)).normalized();
+  EXPECT_NEAR((g.normal - inward).norm(), 0.0, 1e-12);
+  EXPECT_TRUE(std::isinf(jaw.gap(at(40, rj - radius), 0.0).distance));
+  // a plane is the jaw's limit: the gap along its normal
+  const Wall plane{Vec3(0, 0, 1), Vec3::UnitZ(), Vec3::Zero()};
+  EXPECT_NEAR(plane.gap(Vec3(3, 4, 2.5), 0.0).distance, 1.5, 1e-15);
+
+  for (double degrees : {20.0, 40.0}) {
+    Particles p;
+    p.add(at(degrees, rj - radius + delta), radius, m.density);
+    SimulationOptions o;
+    o.time_step = 1e-9;
+    Simulation sim(std::move(p), Bonds{}, {jaw}, m, o);
+    sim.run(1);
+    const Vec3 v = sim.particles().velocity[0];
+    if (degrees > 30.0) {
+      EXPECT_EQ(v.norm(), 0.0);
+      continue;
+    }
+    // one step from rest: v = F dt / m, F = k_w delta toward the axis (the step moves the sphere
+    // by F dt^2 / m, which changes delta by k_w dt^2 / m = 1e-6 of itself: the tolerance)
+    const double kw = M_PI * radius * 2e9;
+    const Vec3 expected = kw * delta * o.time_step / sim.particles().mass[0] * (centre - at(degrees, 1.0)).normalized();
+    EXPECT_NEAR((v - expected).norm() / expected.norm(), 0.0, 2e-6);
+    EXPECT_NEAR(sim.particles().angular_velocity[0].norm(), 0.0, 1e-12);  // normal force through the centre
+    EXPECT_NEAR(sim.wall_force(0), kw * delta * std::cos(degrees * M_PI / 180.0), 2e-6 * kw * delta);
+  }
+}
+
 TEST(Friction, SlidingOnTheWallDeceleratesAtMuG) {
   // A sphere pressed on the wall by gravity and sliding: friction mu m g decelerates it and
   // spins it up until it rolls, at v = 5/7 v0 for a solid sphere (no slip: v = w R). 1 %.

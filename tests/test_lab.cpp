@@ -162,6 +162,49 @@ TEST(LabTest, SingleSphereBrazilianStressIsTwoFOverPiDt) {
   EXPECT_EQ(r.stop_reason, "max_strain");
 }
 
+TEST(LabTest, CurvedJawsTouchTheDiscWithoutOverlapAndLoadItLikePlatens) {
+  // One sphere between ISRM jaws: at the jaws' deepest points it sees what flat platens give
+  // (2F / (pi D t), to 1 %). Two spheres side by side at x = -1.5R and +1.5R (the right one
+  // 0.05R higher), a disc of 6R: flat platens would touch them, but a jaw of radius 1.5 x 3R =
+  // 4.5R centred between them rises away from its deepest point more slowly than a sphere's
+  // bottom, so each would stand in it. A jaw touches a sphere at (x, z) when the sphere's centre
+  // lies rj - R from the jaw's axis: the lower jaw's deepest point z_l = z - rj + S, the upper
+  // one's z_u = z + rj - S, S = sqrt((rj - R)^2 - x^2), and each jaw backs off to the sphere
+  // that stands out most toward it: z_l from the left sphere, z_u from the right one.
+  const double R = 0.5e-3;
+  CaseConfig c;
+  c.source = "jaws";
+  c.specimen.shape = "disc";
+  c.specimen.thickness = 2 * R;
+  c.test.kind = TestKind::brazilian;
+  c.test.platen = "curved";
+  c.test.max_strain = 1e-3;
+  c.time.step = 1e-8;
+  {
+    Particles p;
+    p.add(Vec3::Zero(), R, 1540.0);
+    c.specimen.diameter = 2 * R;
+    const LabResult r = run_lab_test(c, p);
+    EXPECT_NEAR(r.initial_length, 2 * R, 1e-15);
+    const LabSample& last = r.curve.back();
+    const double force = M_PI * R * c.material.contact.effective_modulus * last.strain * R;
+    EXPECT_NEAR(last.stress / (2 * force / (M_PI * 2 * R * 2 * R)), 1.0, 0.01);
+  }
+  {
+    Particles p;
+    p.add(Vec3(-1.5 * R, 0, 0), R, 1540.0);
+    p.add(Vec3(1.5 * R, 0, 0.05 * R), R, 1540.0);
+    c.specimen.diameter = 6 * R;
+    c.test.max_strain = 1e-5;
+    const LabResult r = run_lab_test(c, p);
+    const double rj = 4.5 * R, S = std::sqrt(3.5 * 3.5 * R * R - 1.5 * 1.5 * R * R);
+    const double zl = 0.0 - rj + S, zu = 0.05 * R + rj - S;
+    EXPECT_NEAR(r.initial_length, zu - zl, 1e-9 * R);
+    EXPECT_GT(r.initial_length, 2.05 * R);  // wider apart than flat platens would be
+    EXPECT_LT(std::abs(r.curve.front().force_bottom), 1e-6);  // N: nothing pressed at the start (44 N without the back-off)
+  }
+}
+
 TEST(LabTest, ElasticSpecimenModulusAndPoissonRatioIndependentOfRateAndSeed) {
   // Unbreakable bonds: E and nu are properties of the packing alone. Halving the strain rate
   // must not change them by more than 1 % and 0.005 (quasi-static; measured 0.1 % and 0.0002),
@@ -271,6 +314,15 @@ TEST(LabConfig, ErrorsNameFileLineAndKey) {
               "[specimen]\nshape = \"cylinder\"\ndiameter = 0.01\n[test]\nkind = \"uniaxial\"\nstrain_rate = -1\n");
   EXPECT_NE(m.find("agglo_lab_rate.toml:6:"), std::string::npos) << m;
   EXPECT_NE(m.find("test.strain_rate"), std::string::npos) << m;
+  // ISRM jaws for a uniaxial test; a jaw narrower than the disc
+  m = message("agglo_lab_jaw.toml",
+              "[specimen]\nshape = \"cylinder\"\ndiameter = 0.01\n[test]\nkind = \"uniaxial\"\nplaten = \"curved\"\n");
+  EXPECT_NE(m.find("agglo_lab_jaw.toml:6:"), std::string::npos) << m;
+  EXPECT_NE(m.find("brazilian"), std::string::npos) << m;
+  m = message("agglo_lab_jawr.toml",
+              "[specimen]\nshape = \"disc\"\ndiameter = 0.01\n[test]\nkind = \"brazilian\"\njaw_radius_ratio = 0.8\n");
+  EXPECT_NE(m.find("agglo_lab_jawr.toml:6:"), std::string::npos) << m;
+  EXPECT_NE(m.find("test.jaw_radius_ratio"), std::string::npos) << m;
   // a uniaxial test of a sphere
   m = message("agglo_lab_shape.toml", "[specimen]\nshape = \"sphere\"\n[test]\nkind = \"uniaxial\"\n");
   EXPECT_NE(m.find("agglo_lab_shape.toml:4:"), std::string::npos) << m;

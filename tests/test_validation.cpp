@@ -149,6 +149,52 @@ TEST(ValidationStatistics, TailProbabilitiesByHand) {
   EXPECT_NEAR(incomplete_beta(2, 3, 0.4), 0.5248, 1e-4);  // I_0.4(2,3) = 0.5248 (by hand: 1 - sum)
 }
 
+TEST(ValidationCaution, CrushedBrazilianDiscsAreNamedInTheCompressionTensionTest) {
+  // A hand-made simulator (no engine): UCS 30 MPa and sigma_t 3 MPa at every seed (+-1 % by
+  // seed), the discs' pre-peak cracks next to the platens at the fraction given. Data: UCS
+  // 30 MPa, sigma_t 1.5 MPa. The compression_tension test carries a caution exactly when the
+  // seeds' mean fraction is above one half (0.9 here, then 0.1).
+  for (double near : {0.9, 0.1}) {
+    Simulator fake = [near](const std::vector<SimJob>& jobs) {
+      std::vector<SimOutcome> out;
+      for (const auto& j : jobs) {
+        SimOutcome o;
+        o.ok = true;
+        const double seed_factor = 1.0 + 0.01 * static_cast<double>(j.seed % 3 - 1);
+        if (j.conditions.test == "uniaxial") o.values["ucs"] = 30e6 * seed_factor;
+        else {
+          o.values["tensile_strength"] = 3e6 * seed_factor;
+          o.values["peak_cracks_near_platens"] = near + 0.05 * static_cast<double>(j.seed % 2);
+        }
+        out.push_back(o);
+      }
+      return out;
+    };
+    const MeasurementSet data = parse_measurements(
+        "test,size,strain_rate,repeat,ucs,tensile_strength\n"
+        "uniaxial,0.006,20,1,30.3e6,\nuniaxial,0.006,20,2,29.7e6,\n"
+        "brazilian,0.008,20,1,,1.52e6\nbrazilian,0.008,20,2,,1.48e6\n",
+        "caution.csv");
+    ValidationOptions o;
+    o.seeds = {1, 2, 3};
+    o.fit = "significant";
+    const ValidationResult r = validate_measurements(data, fake, o);
+    const CauseTest* t = nullptr;
+    for (const auto& x : r.tests)
+      if (x.name == "compression_tension") t = &x;
+    ASSERT_NE(t, nullptr);
+    EXPECT_TRUE(t->applicable);
+    if (near > 0.5) {
+      // mean over seeds 1-3: near + 0.05 x (1 + 0 + 1) / 3
+      EXPECT_NE(t->caution.find("crushed under their platens"), std::string::npos) << t->caution;
+      EXPECT_NE(t->caution.find("93 %"), std::string::npos) << t->caution;
+      EXPECT_NE(validation_markdown(r, o, {}).find("*Caution:*"), std::string::npos);
+    } else {
+      EXPECT_EQ(t->caution, "");
+    }
+  }
+}
+
 TEST(HiddenEffect, RateDependentStrengthIsNamedAndRecovered) {
   // Hidden: rate_coefficient C = 0.2 (rate_0 = 1 /s, tau = 1e-5 s). Conditions: 6 mm cylinders
   // at 100, 300 and 1000 /s, 2 repeats each; noise 1 %. Effect size: UCS about +15 % at 100 /s to

@@ -391,6 +391,13 @@ CaseConfig read_case_config(const std::string& path,
   r.number("test.fit_low", t.fit_low, Range::unit_interval);
   r.number("test.fit_high", t.fit_high, Range::unit_open_closed);
   if (!(t.fit_low < t.fit_high)) throw InputError(path + ": [test] fit_low must be below fit_high");
+  r.string("test.platen", t.platen, {"flat", "curved"});
+  r.number("test.jaw_radius_ratio", t.jaw_radius_ratio, Range::positive);
+  if (const toml::node* n = r.node("test.jaw_radius_ratio"); n && !(t.jaw_radius_ratio > 1.0))
+    throw InputError(r.location(*n, "test.jaw_radius_ratio") + " must be above 1 (the disc must fit the jaw)");
+  if (t.platen == "curved" && t.kind != TestKind::brazilian)
+    throw InputError(r.location(*r.node("test.platen"), "test.platen") +
+                     " = \"curved\" (ISRM jaws) needs [test] kind = \"brazilian\"");
   if (t.kind != TestKind::impact) {
     const std::string need = t.kind == TestKind::uniaxial ? "cylinder" : "disc";
     if (s.shape != need)
@@ -663,7 +670,9 @@ std::string resolved_rest(const CaseConfig& c, const std::string& head) {
     << "local_damping = " << fmt(t.local_damping) << "\n"
     << "strain_interval = " << fmt(t.strain_interval) << "\n"
     << "fit_low = " << fmt(t.fit_low) << "\n"
-    << "fit_high = " << fmt(t.fit_high) << "\n";
+    << "fit_high = " << fmt(t.fit_high) << "\n"
+    << "platen = " << quoted(t.platen) << "\n"
+    << "jaw_radius_ratio = " << fmt(t.jaw_radius_ratio) << "\n";
   s << "\n[time]\n";
   if (c.time.step > 0.0)
     s << "step = " << fmt(c.time.step) << "\n";

@@ -84,7 +84,6 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
     lo = std::min(lo, p.position[i].z() - p.radius[i]);
     hi = std::max(hi, p.position[i].z() + p.radius[i]);
   }
-  r.initial_length = hi - lo;
   r.diameter = c.specimen.diameter;
   if (t.kind == TestKind::uniaxial) {
     r.area = 0.25 * pi * r.diameter * r.diameter;
@@ -92,10 +91,37 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
     r.thickness = c.specimen.thickness;
     r.area = r.diameter * r.thickness;  // the loaded diametral plane
   }
+  std::vector<Wall> walls = {Wall{Vec3(0, 0, lo), Vec3::UnitZ(), Vec3::Zero()},
+                             Wall{Vec3(0, 0, hi), -Vec3::UnitZ(), Vec3::Zero()}};
+  if (t.platen == "curved") {
+    // ISRM jaws centred on the disc; an arc of +-30 degrees about the loading axis is wider
+    // than the ~10 degrees a disc touches at failure (ISRM 1978). A jaw curves away from the
+    // disc more slowly than the disc's own surface, so a grain beside the lowest one may stand
+    // in it: each jaw backs off until the nearest grain just touches it.
+    double cx = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i) cx += p.position[i].x();
+    cx /= static_cast<double>(p.size());
+    for (Wall& w : walls) {
+      w.point.x() = cx;
+      w.jaw_radius = t.jaw_radius_ratio * 0.5 * r.diameter;
+      w.jaw_axis = Vec3::UnitY();
+      w.jaw_half_angle = pi / 6.0;
+      // backing off by the largest overlap frees an off-centre grain only by overlap x cos(its
+      // angle): repeat until none is left (each pass leaves (1 - cos) of it, ~0.1 at 25 degrees)
+      for (int pass = 0; pass < 1000; ++pass) {
+        double overlap = 0.0;
+        for (std::size_t i = 0; i < p.size(); ++i)
+          overlap = std::max(overlap, p.radius[i] - w.gap(p.position[i], 0.0).distance);
+        if (overlap <= 1e-12 * w.jaw_radius) break;
+        w.point -= overlap * w.normal;
+      }
+    }
+  }
+  r.initial_length = (walls[1].point - walls[0].point).dot(walls[0].normal);
   const double closing = t.strain_rate * r.initial_length;  // m/s, both platens together
   r.platen_speed = 0.5 * closing;
-  std::vector<Wall> walls = {Wall{Vec3(0, 0, lo), Vec3::UnitZ(), Vec3(0, 0, r.platen_speed)},
-                             Wall{Vec3(0, 0, hi), -Vec3::UnitZ(), Vec3(0, 0, -r.platen_speed)}};
+  walls[0].velocity = r.platen_speed * walls[0].normal;
+  walls[1].velocity = r.platen_speed * walls[1].normal;
 
   SimulationOptions so;
   so.safety = c.time.safety;
@@ -132,10 +158,18 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
     log << "agglo: " << to_string(t.kind) << " test: " << r.particles << " particles, " << r.bonds_initial
         << " bonds (coordination " << r.coordination << "), platen separation " << r.initial_length
         << " m, strain rate " << t.strain_rate << " /s (platens at " << r.platen_speed << " m/s each), local damping "
-        << r.local_damping << "\n"
+        << r.local_damping;
+    if (t.platen == "curved") log << ", ISRM curved jaws of radius " << t.jaw_radius_ratio * 0.5 * r.diameter << " m";
+    log << "\n"
         << "agglo: critical time step " << est.critical << " s; time step " << so.time_step << " s\n";
     if (!warning.empty()) log << "agglo: warning: " << warning << "\n";
   }
+
+  // each bond's midpoint height at the start, against the middle of the platen gap
+  std::vector<double> bond_height(bonds.size());
+  const double gap_middle = 0.5 * (walls[0].point.z() + walls[1].point.z());
+  for (std::size_t k = 0; k < bonds.size(); ++k)
+    bond_height[k] = std::abs(0.5 * (p.position[bonds.a[k]].z() + p.position[bonds.b[k]].z()) - gap_middle);
 
   Simulation sim(std::move(p), std::move(bonds), std::move(walls), material, so);
   const double dt = sim.time_step();
@@ -232,6 +266,16 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
   } else {
     r.tensile_strength = r.peak_stress;
   }
+  {
+    const std::vector<double>& broke = sim.bonds().break_time;
+    std::size_t near = 0;
+    for (std::size_t k = 0; k < broke.size(); ++k) {
+      if (broke[k] < 0.0 || broke[k] > peak.time) continue;
+      ++r.peak_cracks;
+      if (bond_height[k] > 0.35 * r.initial_length) ++near;
+    }
+    r.peak_cracks_near_platens = r.peak_cracks ? static_cast<double>(near) / static_cast<double>(r.peak_cracks) : 0.0;
+  }
   r.bonds_broken = sim.bonds_broken();
   r.bonds_broken_tensile = sim.bonds().broken_count(BondStatus::broken_tensile);
   r.bonds_broken_shear = sim.bonds().broken_count(BondStatus::broken_shear);
@@ -327,7 +371,8 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
   if (r.kind == TestKind::uniaxial)
     s.set("height", c.specimen.height);
   else
-    s.set("thickness", r.thickness);
+    s.set("thickness", r.thickness).set("platen", c.test.platen);
+  if (c.test.platen == "curved") s.set("jaw_radius", c.test.jaw_radius_ratio * 0.5 * r.diameter);
   s.set("initial_platen_separation", r.initial_length)
       .set("strain_rate", c.test.strain_rate)
       .set("platen_speed", r.platen_speed)
@@ -339,6 +384,8 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
       .set("bonds_broken_shear", static_cast<std::uint64_t>(r.bonds_broken_shear))
       .set("damage_ratio", r.bonds_initial ? static_cast<double>(r.bonds_broken) / static_cast<double>(r.bonds_initial) : 0.0)
       .set("mean_coordination", r.coordination)
+      .set("peak_cracks", static_cast<std::uint64_t>(r.peak_cracks))
+      .set("peak_cracks_near_platens", r.peak_cracks_near_platens)
       .set("samples", static_cast<std::uint64_t>(r.curve.size()))
       .set("steps", r.steps)
       .set("time_step", r.time_step)
@@ -367,6 +414,10 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
     log << "agglo: tensile strength " << r.tensile_strength / 1e6 << " MPa (peak force " << r.peak_force << " N)";
   log << "; " << r.bonds_broken_tensile << " tensile and " << r.bonds_broken_shear << " shear cracks; " << r.steps
       << " steps in " << r.loop_seconds << " s (" << r.stop_reason << "); wrote " << out_dir << "\n";
+  if (r.kind == TestKind::brazilian && r.peak_cracks > 0 && r.peak_cracks_near_platens > 0.5)
+    log << "agglo: warning: " << static_cast<int>(std::lround(100.0 * r.peak_cracks_near_platens)) << " % of the "
+        << r.peak_cracks << " bonds broken up to the peak lay next to a platen: the disc crushed under its loading "
+        << "points rather than split from the centre (ISRM), so the peak is not a tensile strength\n";
   return r;
 }
 

@@ -151,6 +151,16 @@ Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls
     if (!(len > 0.0) || !std::isfinite(len))
       throw InputError("wall: normal must be a non-zero finite vector");
     w.normal /= len;
+    if (w.jaw_radius != 0.0) {
+      const double axis = w.jaw_axis.norm();
+      if (!(w.jaw_radius > 0.0) || !std::isfinite(w.jaw_radius))
+        throw InputError("wall: jaw_radius must be a positive finite length (0 for a plane)");
+      if (!(axis > 0.0) || !std::isfinite(axis)) throw InputError("wall: jaw_axis must be a non-zero finite vector");
+      w.jaw_axis /= axis;
+      if (std::abs(w.jaw_axis.dot(w.normal)) > 1e-9) throw InputError("wall: jaw_axis must be perpendicular to the normal");
+      if (!(w.jaw_half_angle > 0.0 && w.jaw_half_angle < 0.5 * pi))
+        throw InputError("wall: jaw_half_angle must lie in (0, pi/2) rad");
+    }
   }
   p_.force.resize(n, Vec3::Zero());
   p_.torque.resize(n, Vec3::Zero());
@@ -799,7 +809,8 @@ void Simulation::compute_walls(const Law& law) {
       for (std::size_t wi = 0; wi < nw; ++wi) {
         const Wall& wall = walls_[wi];
         Vec3& shear = wall_shear_[i * nw + wi];
-        const double h = (p_.position[i] - wall.point_at(now)).dot(wall.normal);
+        const Wall::Gap g = wall.gap(p_.position[i], now);
+        const double h = g.distance;
         const double overlap = p_.radius[i] - h;
         if (overlap <= 0.0) {
           Vec3& rolling_history = wall_rolling_[i * nw + wi];
@@ -813,9 +824,9 @@ void Simulation::compute_walls(const Law& law) {
           continue;
         }
         ContactPoint c = wall_contact(p_.radius[i], p_.mass[i]);
-        c.normal = -wall.normal;  // from the particle towards the wall
+        c.normal = -g.normal;  // from the particle towards the wall
         c.overlap = overlap;
-        const double arm = h;     // the contact point lies on the plane
+        const double arm = h;     // the contact point lies on the surface
         const Vec3 vrel = wall.velocity - (p_.velocity[i] + arm * p_.angular_velocity[i].cross(c.normal));
         c.normal_velocity = vrel.dot(c.normal);
         c.shear_velocity = vrel - c.normal_velocity * c.normal;
@@ -1006,7 +1017,7 @@ double Simulation::contact_energy(const Law& law) const {
     }
     for (std::size_t wi = 0; wi < walls_.size(); ++wi) {
       const Wall& wall = walls_[wi];
-      const double overlap = p_.radius[i] - (p_.position[i] - wall.point_at(time())).dot(wall.normal);
+      const double overlap = p_.radius[i] - wall.gap(p_.position[i], time()).distance;
       if (overlap <= 0.0) continue;
       ContactPoint c = wall_contact(p_.radius[i], p_.mass[i]);
       c.overlap = overlap;

@@ -90,6 +90,24 @@ def read_csv(path):
     return [dict(zip(header, map(float, l.split(",")))) for l in lines[1:]]
 
 
+def read_vtu_arrays(path):
+    """The named arrays of a VTU file as written by the engine (appended raw, UInt64 headers)."""
+    import re
+    import numpy as np
+    raw = Path(path).read_bytes()
+    at = raw.index(b'<AppendedData encoding="raw">')
+    data = raw[raw.index(b"_", at) + 1:]
+    kinds = {"Float64": np.float64, "Int64": np.int64, "UInt8": np.uint8}
+    arrays = {}
+    for m in re.finditer(r'<DataArray type="(\w+)" Name="(\w+)" NumberOfComponents="(\d+)" format="appended" offset="(\d+)"',
+                         raw[:at].decode()):
+        offset = int(m.group(4))
+        size = int(np.frombuffer(data[offset:offset + 8], np.uint64)[0])
+        a = np.frombuffer(data[offset + 8:offset + 8 + size], kinds[m.group(1)])
+        arrays[m.group(2)] = a.reshape(-1, int(m.group(3))) if int(m.group(3)) > 1 else a
+    return arrays
+
+
 class OutputContract(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
@@ -705,6 +723,23 @@ class LabTests(unittest.TestCase):
             self.assertEqual(s["thickness"], 0.0025)  # default diameter / 2
             self.assertAlmostEqual(s["tensile_strength"] / (2 * s["peak_force"] / (math.pi * 0.005 * 0.0025)), 1.0,
                                    places=12)
+            # where it failed, recounted from the frames: the bonds broken by the peak's time
+            # (bonds frame: break_time) whose midpoint at the start (first bonds frame) lay in the
+            # outer 15 % of the platen separation
+            frames = sorted((case.out / "frames").glob("bonds_*.vtu"))
+            first, last = read_vtu_arrays(frames[0]), read_vtu_arrays(frames[-1])
+            rows = read_csv(case.out / "stress_strain.csv")
+            peak_time = max(rows, key=lambda row: row["stress"])["time"]
+            ends = first["connectivity"].reshape(-1, 2)
+            z = 0.5 * (first["Points"][ends[:, 0], 2] + first["Points"][ends[:, 1], 2])
+            broke = last["break_time"]
+            by_peak = (broke >= 0) & (broke <= peak_time)
+            middle = z.min() + 0.5 * (z.max() - z.min())  # bond midpoints span the disc almost symmetrically
+            self.assertEqual(s["peak_cracks"], int(by_peak.sum()))
+            self.assertGreater(s["peak_cracks"], 0)
+            near = (abs(z - middle) > 0.35 * s["initial_platen_separation"]) & by_peak
+            # the platens' middle is not the bond midpoints' middle: allow one bond either way
+            self.assertAlmostEqual(s["peak_cracks_near_platens"], near.sum() / by_peak.sum(), delta=1.5 / by_peak.sum())
         finally:
             case.close()
 

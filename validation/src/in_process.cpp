@@ -47,6 +47,7 @@ Simulator in_process_lab_simulator(const std::string& bases_dir, const Overrides
         r.values["poisson_ratio"] = lab.poisson_ratio;
         r.values["tensile_strength"] = lab.tensile_strength;
         r.values["peak_stress"] = lab.peak_stress;
+        r.values["peak_cracks_near_platens"] = lab.peak_cracks_near_platens;
         r.values["strain_rate"] = c.test.strain_rate;
         r.values["diameter"] = lab.diameter;
         r.values["damage_ratio"] =

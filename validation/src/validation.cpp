@@ -190,6 +190,17 @@ NodePrediction predict_node(const std::vector<ConditionGroup>& groups, const std
       }
       break;
     }
+    // where the lab specimens failed, averaged over the seeds (see LabResult)
+    double near = 0.0;
+    int with_near = 0;
+    for (std::size_t s = 0; s < seeds; ++s) {
+      const SimOutcome& o = outcomes[offset + c * seeds + s];
+      auto it = o.values.find("peak_cracks_near_platens");
+      if (!o.ok || it == o.values.end()) continue;
+      near += it->second;
+      ++with_near;
+    }
+    if (with_near > 0) p.context[c]["peak_cracks_near_platens"] = near / with_near;
   }
   for (auto& [q, v] : ss) p.pooled_rel_var[q] = p.pooled_dof[q] > 0 ? v / p.pooled_dof[q] : 0.0;
   return p;
@@ -556,6 +567,23 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
       t.statistic = t.effect / t.effect_error;
       t.p_value = student_t_two_sided_p(t.statistic, dof_or(static_cast<double>(rc.size() + rt.size()) - 2));
       t.description += " (ln of measured ratio / simulated ratio)";
+      // A measured Brazilian disc splits from its centre (ISRM); if the model's discs crushed
+      // under the platens instead, their peak is partly a compressive strength and the ratio
+      // compares unlike failures.
+      double near = 0.0;
+      int discs = 0;
+      for (const auto& p : pts) {
+        if (p.quantity != "tensile_strength") continue;
+        auto it = base.context[p.condition].find("peak_cracks_near_platens");
+        if (it == base.context[p.condition].end()) continue;
+        near += it->second;
+        ++discs;
+      }
+      if (discs > 0 && near / discs > 0.5)
+        t.caution = "the model's Brazilian discs crushed under their platens: " + fmt(100.0 * near / discs, 2) +
+                    " % of the bonds broken up to the peak lay next to a platen (a uniform spread: 19 %), where a "
+                    "valid test splits from the centre, so the simulated tensile strength is partly a crushing strength "
+                    "and the ratio compares unlike failures";
     } else {
       t.why_not = "needs both UCS and tensile-strength measurements";
     }
@@ -819,6 +847,7 @@ JsonObject validation_json(const ValidationResult& r, const ValidationOptions& o
     else
       x.set("why_not", t.why_not);
     x.set("significant", t.significant).set("extension", t.extension);
+    if (!t.caution.empty()) x.set("caution", t.caution);
     tests.push_back(x);
   }
   j.set("cause_tests", tests);
@@ -887,7 +916,11 @@ std::string validation_markdown(const ValidationResult& r, const ValidationOptio
       s << "| – | " << t.name << " | not applicable: " << t.why_not << " | | | | |\n";
   }
   s << "\n";
-  for (const auto& t : r.tests) s << "- **" << t.name << "**: " << t.description << ".\n";
+  for (const auto& t : r.tests) {
+    s << "- **" << t.name << "**: " << t.description << ".";
+    if (!t.caution.empty()) s << " *Caution:* " << t.caution << ".";
+    s << "\n";
+  }
   s << "\n## The extensions fitted, and the gain on held-out conditions\n\n";
   s << "Each extension has one parameter, scanned over a grid (simulated at every condition and seed) and "
        "interpolated between the nodes; it is fitted by the likelihood of the means and the scatter. The held-out "

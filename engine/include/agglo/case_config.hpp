@@ -43,6 +43,8 @@ struct TestConfig {
   double local_damping = 0.7;      // PFC local damping of the test (replaces the material's); < 0: the material's
   double strain_interval = 2e-5;   // strain between rows of the stress-strain record
   double fit_low = 0.3, fit_high = 0.7;  // window of the modulus fit, fractions of the peak stress
+  std::string platen = "flat";     // Brazilian: "flat" platens or ISRM "curved" jaws
+  double jaw_radius_ratio = 1.5;   // curved jaws: jaw radius / disc radius (ISRM 1978: 1.5)
 };
 
 struct ImpactConfig {

@@ -52,6 +52,13 @@ struct LabResult {
   double local_damping = 0.0;
   std::size_t particles = 0, bonds_initial = 0, bonds_broken = 0, bonds_broken_tensile = 0, bonds_broken_shear = 0;
   double coordination = 0.0;
+  // Where the specimen failed: of the bonds broken up to the peak, the fraction whose midpoint
+  // (at the start) lay in the outer 15 % of the platen separation at either end. A Brazilian
+  // disc that splits from its centre (the ISRM condition for a valid test) breaks few bonds
+  // there before the peak; one crushed under the platens breaks most (a uniform spread puts 19 %
+  // of a disc's bonds there, 30 % of a cylinder's).
+  std::size_t peak_cracks = 0;
+  double peak_cracks_near_platens = 0.0;
   std::uint64_t steps = 0;
   double time_step = 0.0, critical_time_step = 0.0, simulated_time = 0.0, loop_seconds = 0.0;
   PhaseTimers timers;

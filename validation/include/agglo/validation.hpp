@@ -69,6 +69,7 @@ struct CauseTest {
   double p_value = 1.0;
   bool significant = false;
   std::string extension;   // the extension it points at ("" = recalibration)
+  std::string caution;     // what may bias the test's evidence ("" = nothing known)
 };
 
 // One (condition, quantity) point.
