@@ -155,11 +155,11 @@ void write_case_figures(const std::string& case_dir, const FragmentReport& r, bo
 
 void write_lab_figures(const std::string& case_dir, const LabResult& r) {
   const fs::path figures = fs::path(case_dir) / "figures";
-  const bool uniaxial = r.kind == TestKind::uniaxial;
+  const bool uniaxial = r.kind == TestKind::uniaxial, tension = r.kind == TestKind::tension;
   render::Chart c;
-  c.title = uniaxial ? "Uniaxial compression" : "Brazilian test";
-  c.x_label = uniaxial ? "axial strain (%)" : "diametral strain (%)";
-  c.y_label = uniaxial ? "axial stress (MPa)" : "2F / (pi D t) (MPa)";
+  c.title = uniaxial ? "Uniaxial compression" : tension ? "Direct tension" : "Brazilian test";
+  c.x_label = uniaxial ? "axial strain (%)" : tension ? "axial extension (%)" : "diametral strain (%)";
+  c.y_label = uniaxial ? "axial stress (MPa)" : tension ? "grip force / (pi D^2 / 4) (MPa)" : "2F / (pi D t) (MPa)";
   render::Line stress{uniaxial ? "axial stress" : "tensile stress", {}, {}, false};
   render::Line tensile{"tensile cracks", {}, {}, false}, shear{"shear cracks", {}, {}, false};
   for (const auto& s : r.curve) {

@@ -462,3 +462,49 @@ TEST(EnergyBudget, CanBeSwitchedOff) {
     EXPECT_EQ(off.particles().velocity[i], on.particles().velocity[i]);
   }
 }
+
+TEST(EnergyBudget, AGripsWorkIsTheEnergyItPutsIn) {
+  // Two bonded spheres along z; the lower one is driven down at 0.5 m/s (a grip), the upper one
+  // free and undamped. Work done by the grip = -F . v summed over the steps. What it puts in
+  // goes to the bond's strain energy and the free sphere's motion: the balance must hold to the
+  // integrator's shadow term (as for the walls: far below 1e-3 of the input at safety 0.2), and
+  // the grip's particle keeps its velocity and does not rotate. The pull by hand: the bond's
+  // normal force is the grip's load, F_z on the grip = +k_n A (stretch) while stretched.
+  Material m = elastic_linear(1e9, 1500.0);
+  const double R = 0.5e-3, v = 0.5;
+  Particles p;
+  p.add(Vec3(0, 0, 0), R, m.density);
+  p.add(Vec3(0, 0, 2 * R), R, m.density);
+  Bonds b = install_bonds(p, m.bond, 1);
+  ASSERT_EQ(b.size(), 1u);
+  Simulation sim(std::move(p), std::move(b), {}, m, tracked());
+  const std::size_t g = sim.drive({0}, Vec3(0, 0, -v));
+  EXPECT_EQ(g, 0u);
+  const double kn_area = m.bond.effective_modulus / (2 * R) * M_PI * R * R;
+  double max_error = 0.0, max_input = 0.0, max_pull_deviation = 0.0;
+  const auto steps = static_cast<int>(2e-5 / sim.time_step());
+  for (int s = 0; s < steps; ++s) {
+    sim.step();
+    const EnergyBudget e = sim.energy_budget();
+    max_error = std::max(max_error, std::abs(e.error(sim.energy())));
+    max_input = std::max(max_input, e.wall_work);
+    // stretched (the touching contact open): the bond alone pulls the grip up, k_n A x stretch
+    const Particles& q = sim.particles();
+    const double stretch = (q.position[1] - q.position[0]).norm() - 2 * R;
+    if (stretch > 1e-3 * R)
+      max_pull_deviation = std::max(max_pull_deviation, std::abs(sim.driven_force(0).z() / (kn_area * stretch) - 1.0));
+  }
+  ASSERT_GT(max_input, 0.0);
+  EXPECT_LT(max_error / max_input, 1e-3);
+  const Particles& q = sim.particles();
+  EXPECT_EQ(q.velocity[0], Vec3(0, 0, -v));
+  EXPECT_EQ(q.angular_velocity[0].norm(), 0.0);
+  EXPECT_NEAR(q.position[0].z(), -v * sim.time(), 1e-12);
+  // the incremental bond force lags the stretch by at most a step's increment: 2 %
+  EXPECT_GT(max_pull_deviation, 0.0);
+  EXPECT_LT(max_pull_deviation, 0.02);
+  // misuse is an input error
+  EXPECT_THROW(sim.drive({0}, Vec3::Zero()), InputError);
+  EXPECT_THROW(sim.drive({7}, Vec3::Zero()), InputError);
+  EXPECT_THROW(sim.set_gravity(Vec3(0, 0, -9.81)), InputError);
+}

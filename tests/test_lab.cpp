@@ -140,6 +140,48 @@ TEST(LabTest, BondedChainBetweenPlatensGivesTheSeriesStiffness) {
   EXPECT_NEAR(last.stress / (expected * last.strain), 1.0, 0.01);
 }
 
+TEST(LabTest, DirectTensionOfABondedChainGivesTheBondsInSeries) {
+  // Four touching spheres in a column along z (centres 0, 2R, 4R, 6R; length 8R), the grips
+  // the outer 20 % at each end: the end spheres. Pulled apart, the contacts open and three
+  // bonds (E-bar pi R^2 / 2R each) carry the load in series: F = k_b / 3 x 8R eps, so the stress
+  // F / (pi R^2) over the strain is 4/3 E-bar. 1 %: the quasi-static response up to the inertia
+  // of the two free spheres at 20 /s.
+  const double R = 0.5e-3;
+  Particles p;
+  for (int k = 0; k < 4; ++k) p.add(Vec3(0, 0, 2 * k * R), R, 1540.0);
+  CaseConfig c;
+  c.source = "pull";
+  c.specimen.shape = "cylinder";
+  c.specimen.diameter = 2 * R;
+  c.specimen.height = 8 * R;
+  c.test.kind = TestKind::tension;
+  c.test.grip_fraction = 0.2;
+  c.test.max_strain = 1e-3;
+  c.material.bond.tensile_strength = c.material.bond.cohesion = 1e15;
+  c.material.bond.installation_gap = 1e-9;
+  c.material.damping.viscous_ratio = 0.0;
+  const LabResult r = run_lab_test(c, p);
+  ASSERT_EQ(r.bonds_initial, 3u);
+  EXPECT_EQ(r.grip_particles, 2u);
+  EXPECT_NEAR(r.initial_length, 8 * R, 1e-15);
+  const LabSample& last = r.curve.back();
+  EXPECT_NEAR(last.stress / (4.0 / 3.0 * c.material.bond.effective_modulus * last.strain), 1.0, 0.01);
+  EXPECT_NEAR(last.force_bottom / last.force_top, 1.0, 0.01);  // the two grips carry the same pull
+  EXPECT_EQ(r.tensile_strength, r.peak_stress);
+  EXPECT_EQ(r.stop_reason, "max_strain");
+
+  // breakable bonds: the chain fails once the bond stress F / (pi R^2) reaches sigma-bar_c
+  // (a straight chain carries no moment), so sigma_t = sigma-bar_c to 2 %: the peak row averages
+  // the force over its strain interval (half an interval of the rise is 0.9 % of sigma-bar_c
+  // here) and the free spheres' inertia
+  c.material.bond.tensile_strength = 5e6;
+  c.test.max_strain = 0.05;
+  const LabResult broken = run_lab_test(c, p);
+  EXPECT_NEAR(broken.tensile_strength / 5e6, 1.0, 0.02);
+  EXPECT_EQ(broken.bonds_broken_tensile, 1u);
+  EXPECT_EQ(broken.stop_reason, "post_peak");
+}
+
 TEST(LabTest, SingleSphereBrazilianStressIsTwoFOverPiDt) {
   // One sphere between two platens closing at strain rate e: each wall overlaps by e R at
   // closure 2 e R, so F = k_w e R with k_w = pi R E_c, and the recorded stress is 2F / (pi D t).
@@ -319,6 +361,10 @@ TEST(LabConfig, ErrorsNameFileLineAndKey) {
               "[specimen]\nshape = \"cylinder\"\ndiameter = 0.01\n[test]\nkind = \"uniaxial\"\nplaten = \"curved\"\n");
   EXPECT_NE(m.find("agglo_lab_jaw.toml:6:"), std::string::npos) << m;
   EXPECT_NE(m.find("brazilian"), std::string::npos) << m;
+  m = message("agglo_lab_grip.toml",
+              "[specimen]\nshape = \"cylinder\"\ndiameter = 0.01\n[test]\nkind = \"tension\"\ngrip_fraction = 0.5\n");
+  EXPECT_NE(m.find("agglo_lab_grip.toml:6:"), std::string::npos) << m;
+  EXPECT_NE(m.find("test.grip_fraction"), std::string::npos) << m;
   m = message("agglo_lab_jawr.toml",
               "[specimen]\nshape = \"disc\"\ndiameter = 0.01\n[test]\nkind = \"brazilian\"\njaw_radius_ratio = 0.8\n");
   EXPECT_NE(m.find("agglo_lab_jawr.toml:6:"), std::string::npos) << m;

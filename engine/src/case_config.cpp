@@ -282,6 +282,7 @@ std::string to_string(TestKind k) {
   switch (k) {
     case TestKind::uniaxial: return "uniaxial";
     case TestKind::brazilian: return "brazilian";
+    case TestKind::tension: return "tension";
     default: return "impact";
   }
 }
@@ -376,8 +377,11 @@ CaseConfig read_case_config(const std::string& path,
 
   auto& t = c.test;
   std::string kind;
-  if (r.string("test.kind", kind, {"impact", "uniaxial", "brazilian"}))
-    t.kind = kind == "uniaxial" ? TestKind::uniaxial : kind == "brazilian" ? TestKind::brazilian : TestKind::impact;
+  if (r.string("test.kind", kind, {"impact", "uniaxial", "brazilian", "tension"}))
+    t.kind = kind == "uniaxial"    ? TestKind::uniaxial
+             : kind == "brazilian" ? TestKind::brazilian
+             : kind == "tension"   ? TestKind::tension
+                                   : TestKind::impact;
   r.number("test.strain_rate", t.strain_rate, Range::positive);
   r.number("test.stop_fraction", t.stop_fraction, Range::unit_interval);
   r.number("test.stop_window", t.stop_window, Range::non_negative);
@@ -395,11 +399,14 @@ CaseConfig read_case_config(const std::string& path,
   r.number("test.jaw_radius_ratio", t.jaw_radius_ratio, Range::positive);
   if (const toml::node* n = r.node("test.jaw_radius_ratio"); n && !(t.jaw_radius_ratio > 1.0))
     throw InputError(r.location(*n, "test.jaw_radius_ratio") + " must be above 1 (the disc must fit the jaw)");
+  r.number("test.grip_fraction", t.grip_fraction, Range::positive);
+  if (const toml::node* n = r.node("test.grip_fraction"); n && !(t.grip_fraction < 0.4))
+    throw InputError(r.location(*n, "test.grip_fraction") + " must be below 0.4 (the grips must leave a free length)");
   if (t.platen == "curved" && t.kind != TestKind::brazilian)
     throw InputError(r.location(*r.node("test.platen"), "test.platen") +
                      " = \"curved\" (ISRM jaws) needs [test] kind = \"brazilian\"");
   if (t.kind != TestKind::impact) {
-    const std::string need = t.kind == TestKind::uniaxial ? "cylinder" : "disc";
+    const std::string need = t.kind == TestKind::brazilian ? "disc" : "cylinder";
     if (s.shape != need)
       throw InputError(r.location(*r.node("test.kind"), "test.kind") + " = \"" + kind + "\" needs [specimen] shape = \"" +
                        need + "\" (got \"" + s.shape + "\")");
@@ -672,7 +679,8 @@ std::string resolved_rest(const CaseConfig& c, const std::string& head) {
     << "fit_low = " << fmt(t.fit_low) << "\n"
     << "fit_high = " << fmt(t.fit_high) << "\n"
     << "platen = " << quoted(t.platen) << "\n"
-    << "jaw_radius_ratio = " << fmt(t.jaw_radius_ratio) << "\n";
+    << "jaw_radius_ratio = " << fmt(t.jaw_radius_ratio) << "\n"
+    << "grip_fraction = " << fmt(t.grip_fraction) << "\n";
   s << "\n[time]\n";
   if (c.time.step > 0.0)
     s << "step = " << fmt(c.time.step) << "\n";

@@ -1,5 +1,7 @@
 #include "agglo/lab_test.hpp"
 
+#include <array>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -66,7 +68,9 @@ ElasticFit fit_elastic(const std::vector<LabSample>& curve, std::size_t peak_ind
 
 LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hooks) {
   const TestConfig& t = c.test;
-  if (t.kind == TestKind::impact) throw InputError(c.source + ": run_lab_test needs [test] kind = uniaxial or brazilian");
+  if (t.kind == TestKind::impact)
+    throw InputError(c.source + ": run_lab_test needs [test] kind = uniaxial, brazilian or tension");
+  const bool tension = t.kind == TestKind::tension;
   LabResult r;
   r.kind = t.kind;
   Material material = c.material;
@@ -85,7 +89,7 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
     hi = std::max(hi, p.position[i].z() + p.radius[i]);
   }
   r.diameter = c.specimen.diameter;
-  if (t.kind == TestKind::uniaxial) {
+  if (t.kind != TestKind::brazilian) {
     r.area = 0.25 * pi * r.diameter * r.diameter;
   } else {
     r.thickness = c.specimen.thickness;
@@ -122,6 +126,23 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
   r.platen_speed = 0.5 * closing;
   walls[0].velocity = r.platen_speed * walls[0].normal;
   walls[1].velocity = r.platen_speed * walls[1].normal;
+  // Direct tension: no platens, two grips (the particles whose centres lie within grip_fraction
+  // of the height from either end) pulled apart at the same speeds, as PFC's fixed-velocity
+  // balls of a direct tension test; the specimen's ends are held as if glued to end caps.
+  std::vector<Index> grip_bottom, grip_top;
+  if (tension) {
+    const double grip = t.grip_fraction * r.initial_length;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (p.position[i].z() < lo + grip) grip_bottom.push_back(static_cast<Index>(i));
+      else if (p.position[i].z() > hi - grip) grip_top.push_back(static_cast<Index>(i));
+    }
+    if (grip_bottom.empty() || grip_top.empty())
+      throw InputError(c.source + ": [test] grip_fraction = " + format_double(t.grip_fraction) +
+                       " leaves a grip without particles");
+    r.grip_particles = grip_bottom.size() + grip_top.size();
+  }
+  const std::array<Vec3, 2> grip_velocity = {-walls[0].velocity, -walls[1].velocity};
+  if (tension) walls.clear();
 
   SimulationOptions so;
   so.safety = c.time.safety;
@@ -160,6 +181,7 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
         << " m, strain rate " << t.strain_rate << " /s (platens at " << r.platen_speed << " m/s each), local damping "
         << r.local_damping;
     if (t.platen == "curved") log << ", ISRM curved jaws of radius " << t.jaw_radius_ratio * 0.5 * r.diameter << " m";
+    if (tension) log << "; grips of " << grip_bottom.size() << " and " << grip_top.size() << " particles pulled apart";
     log << "\n"
         << "agglo: critical time step " << est.critical << " s; time step " << so.time_step << " s\n";
     if (!warning.empty()) log << "agglo: warning: " << warning << "\n";
@@ -167,11 +189,21 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
 
   // each bond's midpoint height at the start, against the middle of the platen gap
   std::vector<double> bond_height(bonds.size());
-  const double gap_middle = 0.5 * (walls[0].point.z() + walls[1].point.z());
+  const double gap_middle = walls.empty() ? 0.5 * (lo + hi) : 0.5 * (walls[0].point.z() + walls[1].point.z());
   for (std::size_t k = 0; k < bonds.size(); ++k)
     bond_height[k] = std::abs(0.5 * (p.position[bonds.a[k]].z() + p.position[bonds.b[k]].z()) - gap_middle);
 
   Simulation sim(std::move(p), std::move(bonds), std::move(walls), material, so);
+  if (tension) {
+    sim.drive(grip_bottom, grip_velocity[0]);
+    sim.drive(grip_top, grip_velocity[1]);
+  }
+  // the load each end carries, compressive (platens) or tensile (grips) positive
+  auto end_load = [&](std::size_t end) {
+    if (!tension) return sim.wall_force(end);
+    const double fz = sim.driven_force(end).z();  // the specimen pulls the bottom grip up, the top one down
+    return end == 0 ? fz : -fz;
+  };
   const double dt = sim.time_step();
   r.time_step = dt;
   r.critical_time_step = sim.critical_step().critical;
@@ -190,9 +222,11 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
     LabSample s;
     s.time = sim.time();
     s.strain = t.strain_rate * s.time;
-    s.force_bottom = summed ? sum_bottom / static_cast<double>(summed) : sim.wall_force(0);
-    s.force_top = summed ? sum_top / static_cast<double>(summed) : sim.wall_force(1);
-    if (t.kind == TestKind::uniaxial) {
+    s.force_bottom = summed ? sum_bottom / static_cast<double>(summed) : end_load(0);
+    s.force_top = summed ? sum_top / static_cast<double>(summed) : end_load(1);
+    if (tension) {
+      s.stress = platen_stress(s.force_bottom, s.force_top, r.area);
+    } else if (t.kind == TestKind::uniaxial) {
       s.stress = platen_stress(s.force_bottom, s.force_top, r.area);
       s.lateral_strain = radial0 > 0.0 ? mean_radial(sim.particles()) / radial0 - 1.0 : 0.0;
     } else {
@@ -221,8 +255,8 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
   const auto loop_start = std::chrono::steady_clock::now();
   for (std::uint64_t step = 1; step <= max_steps; ++step) {
     sim.step();
-    sum_bottom += sim.wall_force(0);
-    sum_top += sim.wall_force(1);
+    sum_bottom += end_load(0);
+    sum_top += end_load(1);
     ++summed;
     bool stop = false;
     if (step % every == 0 || step == max_steps) {
@@ -264,7 +298,7 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
     r.poisson_ratio = fit.poisson_ratio;
     r.fit_points = fit.points;
   } else {
-    r.tensile_strength = r.peak_stress;
+    r.tensile_strength = r.peak_stress;  // Brazilian or direct
   }
   {
     const std::vector<double>& broke = sim.bonds().break_time;
@@ -324,12 +358,14 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
     series.set_attribute("time", "units", "s");
     series.set_attribute("strain", "units", "1");
     series.set_attribute("strain", "description",
-                         r.kind == TestKind::uniaxial ? "axial strain: platen closure / initial platen separation"
-                                                      : "diametral strain: platen closure / initial platen separation");
+                         r.kind == TestKind::uniaxial    ? "axial strain: platen closure / initial platen separation"
+                         : r.kind == TestKind::tension ? "axial extension: grip separation change / initial specimen length"
+                                                         : "diametral strain: platen closure / initial platen separation");
     series.set_attribute("stress", "units", "Pa");
     series.set_attribute("stress", "description",
-                         r.kind == TestKind::uniaxial ? "axial stress: mean platen force / (pi D^2 / 4)"
-                                                      : "Brazilian indirect tensile stress 2 F / (pi D t), F the mean platen force");
+                         r.kind == TestKind::uniaxial    ? "axial stress: mean platen force / (pi D^2 / 4)"
+                         : r.kind == TestKind::tension ? "axial tensile stress: mean grip force / (pi D^2 / 4)"
+                                                         : "Brazilian indirect tensile stress 2 F / (pi D t), F the mean platen force");
     series.set_attribute("lateral_strain", "units", "1");
     series.set_attribute("lateral_strain", "description",
                          "change of the mean radial position of the particles of the middle third, expansion positive");
@@ -368,10 +404,12 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
       .set("peak_force", r.peak_force)
       .set("stop_reason", r.stop_reason)
       .set("diameter", r.diameter);
-  if (r.kind == TestKind::uniaxial)
-    s.set("height", c.specimen.height);
-  else
+  if (r.kind == TestKind::brazilian)
     s.set("thickness", r.thickness).set("platen", c.test.platen);
+  else
+    s.set("height", c.specimen.height);
+  if (r.kind == TestKind::tension)
+    s.set("grip_fraction", c.test.grip_fraction).set("grip_particles", static_cast<std::uint64_t>(r.grip_particles));
   if (c.test.platen == "curved") s.set("jaw_radius", c.test.jaw_radius_ratio * 0.5 * r.diameter);
   s.set("initial_platen_separation", r.initial_length)
       .set("strain_rate", c.test.strain_rate)
@@ -411,7 +449,8 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
     log << "agglo: UCS " << r.peak_stress / 1e6 << " MPa at strain " << r.peak_strain << ", E " << r.youngs_modulus / 1e9
         << " GPa, nu " << r.poisson_ratio;
   else
-    log << "agglo: tensile strength " << r.tensile_strength / 1e6 << " MPa (peak force " << r.peak_force << " N)";
+    log << "agglo: " << (r.kind == TestKind::tension ? "direct tensile strength " : "tensile strength ")
+        << r.tensile_strength / 1e6 << " MPa (peak force " << r.peak_force << " N)";
   log << "; " << r.bonds_broken_tensile << " tensile and " << r.bonds_broken_shear << " shear cracks; " << r.steps
       << " steps in " << r.loop_seconds << " s (" << r.stop_reason << "); wrote " << out_dir << "\n";
   if (r.kind == TestKind::brazilian && r.peak_cracks > 0 && r.peak_cracks_near_platens > 0.5)

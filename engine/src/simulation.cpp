@@ -366,6 +366,8 @@ Vec3 mass_moment(const Particles& p) {
 }  // namespace
 
 void Simulation::set_gravity(const Vec3& g) {
+  if (!driven_members_.empty() && g.squaredNorm() > 0.0)
+    throw InputError("set_gravity: driven particles and gravity cannot be combined");
   for (std::size_t i = 0; i < p_.size(); ++i) p_.force[i] += p_.mass[i] * (g - gravity_);
   // bank the work of the gravity in force so far, and start the new one from here
   const Vec3 moment = mass_moment(p_);
@@ -873,6 +875,54 @@ void Simulation::compute_walls(const Law& law) {
 
 void Simulation::integrate() {
   track_energy_ ? integrate_with<true>() : integrate_with<false>();
+  if (track_energy_ && !driven_members_.empty()) {
+    // the grips hold their particles against the interaction force F: they deliver -F . v
+    // (the same trapezoid over the synchronised steps as the walls)
+    double power = 0.0;
+    for (std::size_t g = 0; g < driven_members_.size(); ++g) power -= driven_force(g).dot(driven_velocity_[g]);
+    wall_work_ += 0.5 * dt_ * (driven_power_ + power);
+    driven_power_ = power;
+  }
+}
+
+std::size_t Simulation::drive(const std::vector<Index>& particles, const Vec3& velocity) {
+  const std::size_t n = p_.size();
+  if (!std::isfinite(velocity.squaredNorm())) throw InputError("drive: the velocity must be finite");
+  if (gravity_.squaredNorm() > 0.0) throw InputError("drive: driven particles and gravity cannot be combined");
+  if (driven_group_.empty()) {
+    driven_group_.assign(n, -1);
+    driven_particle_force_.assign(n, Vec3::Zero());
+  }
+  const auto g = static_cast<std::int32_t>(driven_members_.size());
+  std::vector<Index> members(particles);
+  std::sort(members.begin(), members.end());
+  for (std::size_t k = 0; k < members.size(); ++k) {
+    const Index i = members[k];
+    if (static_cast<std::size_t>(i) >= n) throw InputError("drive: particle index " + std::to_string(i) + " out of range");
+    if (driven_group_[i] >= 0 || (k > 0 && members[k - 1] == i))
+      throw InputError("drive: particle " + std::to_string(i) + " is already driven");
+  }
+  double kinetic_change = 0.0;  // the drive sets velocities: the budget's reference moves with them
+  for (Index i : members) {
+    kinetic_change += 0.5 * p_.mass[i] * (velocity.squaredNorm() - p_.velocity[i].squaredNorm()) -
+                      0.5 * p_.inertia[i] * p_.angular_velocity[i].squaredNorm();
+    driven_group_[i] = g;
+    p_.velocity[i] = velocity;
+    p_.angular_velocity[i].setZero();
+    driven_particle_force_[i] = p_.force[i];
+    p_.force[i].setZero();
+    p_.torque[i].setZero();
+  }
+  driven_members_.push_back(std::move(members));
+  driven_velocity_.push_back(velocity);
+  if (track_energy_) initial_energy_ += kinetic_change;
+  return static_cast<std::size_t>(g);
+}
+
+Vec3 Simulation::driven_force(std::size_t g) const {
+  Vec3 total = Vec3::Zero();
+  for (Index i : driven_members_.at(g)) total += driven_particle_force_[i];
+  return total;
 }
 
 template <bool Track>
@@ -912,6 +962,20 @@ void Simulation::integrate_with() {
         f += B.slot_force_b[k];
         t += B.slot_torque_b[k];
       }
+    }
+    if (!driven_group_.empty() && driven_group_[i] >= 0) {
+      // a grip's particle: held at its velocity; what the others exert on it is the grip's load
+      driven_particle_force_[i] = f;
+      p_.force[i].setZero();
+      p_.torque[i].setZero();
+      p_.velocity[i] = driven_velocity_[static_cast<std::size_t>(driven_group_[i])];
+      p_.angular_velocity[i].setZero();
+      if (track) {  // the dashpots' share on this side is dissipated as at a free particle
+        const double power = -fd.dot(p_.velocity[i]);
+        damped_[i] += half_dt * (damp_power_[i] + power);
+        damp_power_[i] = power;
+      }
+      continue;
     }
     f += p_.mass[i] * gravity;
     Vec3 fl = Vec3::Zero(), tl = Vec3::Zero();  // the local damping's change of f and t

@@ -31,7 +31,7 @@ struct SpecimenConfig {
 
 // The laboratory tests of `[test]` (docs/config.md): platens, two walls moving toward each
 // other, load a cylinder along its axis (uniaxial) or a disc across a diameter (Brazilian).
-enum class TestKind { impact, uniaxial, brazilian };
+enum class TestKind { impact, uniaxial, brazilian, tension };
 std::string to_string(TestKind k);
 
 struct TestConfig {
@@ -45,6 +45,7 @@ struct TestConfig {
   double fit_low = 0.3, fit_high = 0.7;  // window of the modulus fit, fractions of the peak stress
   std::string platen = "flat";     // Brazilian: "flat" platens or ISRM "curved" jaws
   double jaw_radius_ratio = 1.5;   // curved jaws: jaw radius / disc radius (ISRM 1978: 1.5)
+  double grip_fraction = 0.1;      // tension: the grips hold the particles in this fraction of the height at each end
 };
 
 struct ImpactConfig {

@@ -8,6 +8,8 @@
 //   Poisson's ratio and the uniaxial compressive strength (UCS, the peak stress).
 // - brazilian: a disc (axis y) pressed across a diameter by platens along z; tensile strength
 //   sigma_t = 2 F / (pi D t) at the peak force (ISRM suggested method).
+// - tension: a cylinder (axis z) pulled apart by two grips, the particles near its ends driven
+//   at a prescribed speed (direct tension); tensile strength = peak mean grip force / (pi D^2/4).
 // The runner is a function of the case and the particles, so a calibration can rerun a
 // specimen with other micro-parameters without packing it again.
 #include <cstdint>
@@ -58,6 +60,7 @@ struct LabResult {
   // there before the peak; one crushed under the platens breaks most (a uniform spread puts 19 %
   // of a disc's bonds there, 30 % of a cylinder's).
   std::size_t peak_cracks = 0;
+  std::size_t grip_particles = 0;  // tension: the particles the two grips hold
   double peak_cracks_near_platens = 0.0;
   std::uint64_t steps = 0;
   double time_step = 0.0, critical_time_step = 0.0, simulated_time = 0.0, loop_seconds = 0.0;

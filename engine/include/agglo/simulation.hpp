@@ -124,6 +124,17 @@ class Simulation {
   // A uniform body acceleration (gravity), m/s^2.
   void set_gravity(const Vec3& g);
 
+  // Particles driven at a prescribed velocity (the grips of a direct tension test, PFC's balls
+  // of fixed velocity): each moves rigidly with its group and does not rotate, while its bonds
+  // and contacts load the rest of the specimen. Returns the group's index. The grips' work
+  // (-F . v summed over their particles) counts as wall_work in the energy budget; a particle
+  // belongs to one group at most, and gravity is refused with driven particles (their weight
+  // would be held by the grip but counted by the external work).
+  std::size_t drive(const std::vector<Index>& particles, const Vec3& velocity);
+  // Sum of the bond and contact forces on group g (N) at the last evaluation: what the rest of
+  // the specimen pulls or pushes the grip with.
+  [[nodiscard]] Vec3 driven_force(std::size_t g) const;
+
   [[nodiscard]] const PhaseTimers& timers() const { return timers_; }
   void reset_timers() { timers_.reset(); }
 
@@ -194,6 +205,13 @@ class Simulation {
   std::vector<double> damped_, friction_, bond_broken_energy_;  // J, cumulative per particle
   std::vector<double> bond_strain_, contact_strain_;     // J, per particle at the last evaluation
   double wall_power_ = 0.0, wall_work_ = 0.0;            // W at the last step, J cumulative
+  // Driven particles (drive()): group per particle (-1: free), each group's velocity, members
+  // (ascending) and the last interaction force of each driven particle.
+  std::vector<std::int32_t> driven_group_;
+  std::vector<Vec3> driven_velocity_;
+  std::vector<std::vector<Index>> driven_members_;
+  std::vector<Vec3> driven_particle_force_;
+  double driven_power_ = 0.0;                            // W, the grips' power at the last step
   double initial_energy_ = 0.0;
   // Constant forces: the leapfrog's work of a constant force F is exactly F . (x_now - x_start).
   std::vector<Vec3> load_origin_;                        // position of each load's particle when added
