@@ -115,14 +115,17 @@ const ExtensionFit* fit_of(const ValidationResult& r, const std::string& name) {
 TEST(Measurements, ParsesConditionsRepeatsAndQuantities) {
   const MeasurementSet m = parse_measurements(
       "# comment\ntest,size,strain_rate,repeat,ucs,tensile_strength,source\n"
-      "uniaxial,0.01,20,1,30e6,,\"paper, table 5\"\nuniaxial,0.01,20,2,32e6,,x\nbrazilian,0.01,,1,,3e6,x\n",
+      "uniaxial,0.01,20,1,30e6,,\"paper, table 5\"\nuniaxial,0.01,20,2,32e6,,x\nbrazilian,0.01,,1,,3e6,x\n"
+      "tension,0.01,,1,,2.5e6,direct\n",
       "m.csv");
-  ASSERT_EQ(m.rows.size(), 3u);
+  ASSERT_EQ(m.rows.size(), 4u);
+  EXPECT_EQ(m.rows[3].conditions.test, "tension");
+  EXPECT_EQ(m.rows[3].values.at("tensile_strength"), 2.5e6);
   EXPECT_EQ(m.rows[0].values.at("ucs"), 30e6);
   EXPECT_EQ(m.rows[1].repeat, 2);
   EXPECT_EQ(m.rows[2].values.count("ucs"), 0u);
   const auto g = group_conditions(m);
-  ASSERT_EQ(g.size(), 2u);
+  ASSERT_EQ(g.size(), 3u);
   EXPECT_EQ(g[0].values.at("ucs").size(), 2u);
   EXPECT_EQ(g[0].conditions.key(), "uniaxial_d0.01_r20");
 }
@@ -131,10 +134,14 @@ TEST(Measurements, RejectsBadFilesWithLineAndColumn) {
   EXPECT_EQ(error_of("test,ucs,colour\nuniaxial,1,red\n").rfind("m.csv:1:10: unknown column 'colour'", 0), 0u);
   EXPECT_EQ(error_of("size,ucs\n0.01,1\n").rfind("m.csv:1:1: the header has no 'test' column", 0), 0u);
   EXPECT_EQ(error_of("test,ucs\nuniaxial,abc\n"), "m.csv:2:10: column 'ucs': 'abc' is not a number");
-  EXPECT_EQ(error_of("test,ucs\ntriaxial,1\n"), "m.csv:2:1: test 'triaxial' is not one of uniaxial, brazilian, impact");
+  EXPECT_EQ(error_of("test,ucs\ntriaxial,1\n"),
+            "m.csv:2:1: test 'triaxial' is not one of uniaxial, brazilian, tension, impact");
   EXPECT_EQ(error_of("test,size,ucs\nuniaxial,-1,1\n"), "m.csv:2:10: column 'size' = -1 must be > 0");
   EXPECT_EQ(error_of("test,ucs,tensile_strength\nuniaxial,1,2\n"),
-            "m.csv:2:12: 'tensile_strength' is measured by a brazilian test, this row's test is uniaxial");
+            "m.csv:2:12: 'tensile_strength' is measured by a brazilian|tension test (| separates alternatives), this "
+            "row's test is uniaxial");
+  EXPECT_EQ(error_of("test,ucs\ntension,1\n"),
+            "m.csv:2:9: 'ucs' is measured by a uniaxial test (| separates alternatives), this row's test is tension");
   EXPECT_EQ(error_of("test,ucs\nuniaxial,1,2\n"), "m.csv:2:12: 3 fields, the header has 2");
   EXPECT_EQ(error_of("test,ucs\nuniaxial,\n"), "m.csv:2:1: the row holds no measured value");
   EXPECT_EQ(error_of("test,velocity,ucs\nuniaxial,3,1\n"), "m.csv:2:1: 'velocity' is a condition of impact tests only");
@@ -153,7 +160,9 @@ TEST(ValidationCaution, CrushedBrazilianDiscsAreNamedInTheCompressionTensionTest
   // A hand-made simulator (no engine): UCS 30 MPa and sigma_t 3 MPa at every seed (+-1 % by
   // seed), the discs' pre-peak cracks next to the platens at the fraction given. Data: UCS
   // 30 MPa, sigma_t 1.5 MPa. The compression_tension test carries a caution exactly when the
-  // seeds' mean fraction is above one half (0.9 here, then 0.1).
+  // seeds' mean fraction is above one half (0.9 here, then 0.1), for Brazilian discs only: the
+  // same tensile strengths measured in direct tension (grips, not platens) get none.
+  for (const std::string tension : {"brazilian", "tension"})
   for (double near : {0.9, 0.1}) {
     Simulator fake = [near](const std::vector<SimJob>& jobs) {
       std::vector<SimOutcome> out;
@@ -172,8 +181,8 @@ TEST(ValidationCaution, CrushedBrazilianDiscsAreNamedInTheCompressionTensionTest
     };
     const MeasurementSet data = parse_measurements(
         "test,size,strain_rate,repeat,ucs,tensile_strength\n"
-        "uniaxial,0.006,20,1,30.3e6,\nuniaxial,0.006,20,2,29.7e6,\n"
-        "brazilian,0.008,20,1,,1.52e6\nbrazilian,0.008,20,2,,1.48e6\n",
+        "uniaxial,0.006,20,1,30.3e6,\nuniaxial,0.006,20,2,29.7e6,\n" +
+            tension + ",0.008,20,1,,1.52e6\n" + tension + ",0.008,20,2,,1.48e6\n",
         "caution.csv");
     ValidationOptions o;
     o.seeds = {1, 2, 3};
@@ -184,7 +193,7 @@ TEST(ValidationCaution, CrushedBrazilianDiscsAreNamedInTheCompressionTensionTest
       if (x.name == "compression_tension") t = &x;
     ASSERT_NE(t, nullptr);
     EXPECT_TRUE(t->applicable);
-    if (near > 0.5) {
+    if (near > 0.5 && tension == "brazilian") {
       // mean over seeds 1-3: near + 0.05 x (1 + 0 + 1) / 3
       EXPECT_NE(t->caution.find("crushed under their platens"), std::string::npos) << t->caution;
       EXPECT_NE(t->caution.find("93 %"), std::string::npos) << t->caution;

@@ -16,7 +16,7 @@ const std::vector<QuantityInfo>& measured_quantities() {
       {"ucs", "ucs", "Pa", "uniaxial"},
       {"youngs_modulus", "youngs_modulus", "Pa", "uniaxial"},
       {"poisson_ratio", "poisson_ratio", "1", "uniaxial"},
-      {"tensile_strength", "tensile_strength", "Pa", "brazilian"},
+      {"tensile_strength", "tensile_strength", "Pa", "brazilian|tension"},
       {"damage_ratio", "damage_ratio", "1", "impact"},
       {"mass_fraction_broken", "mass_fraction_broken", "1", "impact"},
       {"fragment_count", "fragment_count", "1", "impact"},
@@ -25,6 +25,17 @@ const std::vector<QuantityInfo>& measured_quantities() {
       {"broken", "broken", "1", "impact"},
   };
   return q;
+}
+
+bool measured_by(const QuantityInfo& q, const std::string& test) {
+  std::size_t from = 0;
+  while (from <= q.test.size()) {
+    const std::size_t bar = q.test.find('|', from);
+    const std::size_t end = bar == std::string::npos ? q.test.size() : bar;
+    if (q.test.compare(from, end - from, test) == 0 && end - from == test.size()) return true;
+    from = end + 1;
+  }
+  return false;
 }
 
 const QuantityInfo* find_quantity(const std::string& column) {
@@ -135,7 +146,7 @@ MeasurementSet parse_measurements(const std::string& text, const std::string& na
                            "; free text: source note label sample)");
         }
       }
-      if (!has_test) throw InputError(at(1) + ": the header has no 'test' column (uniaxial, brazilian or impact)");
+      if (!has_test) throw InputError(at(1) + ": the header has no 'test' column (uniaxial, brazilian, tension or impact)");
       if (!has_quantity) throw InputError(at(1) + ": the header names no measured quantity (e.g. ucs, tensile_strength)");
       continue;
     }
@@ -156,8 +167,8 @@ MeasurementSet parse_measurements(const std::string& text, const std::string& na
         return v;
       };
       if (h == "test") {
-        if (f != "uniaxial" && f != "brazilian" && f != "impact")
-          throw InputError(at(cols[c]) + ": test '" + f + "' is not one of uniaxial, brazilian, impact");
+        if (f != "uniaxial" && f != "brazilian" && f != "tension" && f != "impact")
+          throw InputError(at(cols[c]) + ": test '" + f + "' is not one of uniaxial, brazilian, tension, impact");
         m.conditions.test = f;
       } else if (h == "shape") {
         m.conditions.shape = f;
@@ -190,11 +201,11 @@ MeasurementSet parse_measurements(const std::string& text, const std::string& na
     // each quantity must come from the row's test
     for (const auto& [col, v] : m.values) {
       const QuantityInfo* q = find_quantity(col);
-      if (q->test != m.conditions.test) {
+      if (!measured_by(*q, m.conditions.test)) {
         int c = 1;
         for (std::size_t k = 0; k < header.size(); ++k)
           if (header[k] == col) c = cols[k];
-        throw InputError(at(c) + ": '" + col + "' is measured by a " + q->test + " test, this row's test is " +
+        throw InputError(at(c) + ": '" + col + "' is measured by a " + q->test + " test (| separates alternatives), this row's test is " +
                          m.conditions.test);
       }
     }

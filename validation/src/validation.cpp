@@ -544,8 +544,8 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
     CauseTest t;
     t.name = "compression_tension";
     t.description =
-        "bias between compression (UCS) and tension (Brazilian): the measured UCS / tensile-strength ratio against the "
-        "model's";
+        "bias between compression (UCS) and tension (Brazilian or direct): the measured UCS / tensile-strength ratio "
+        "against the model's";
     t.extension = "rolling";
     std::vector<double> rc, uc, rt, ut;
     for (const auto& p : pts) {
@@ -573,7 +573,7 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
       double near = 0.0;
       int discs = 0;
       for (const auto& p : pts) {
-        if (p.quantity != "tensile_strength") continue;
+        if (p.quantity != "tensile_strength" || groups[p.condition].conditions.test != "brazilian") continue;
         auto it = base.context[p.condition].find("peak_cracks_near_platens");
         if (it == base.context[p.condition].end()) continue;
         near += it->second;

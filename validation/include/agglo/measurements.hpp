@@ -14,9 +14,11 @@ struct QuantityInfo {
   std::string column;       // CSV column
   std::string summary_key;  // summary.json field of `agglo run`
   std::string unit;
-  std::string test;         // the test kind that produces it: uniaxial, brazilian or impact
+  std::string test;         // the test kinds that produce it, | between alternatives: uniaxial, brazilian, tension, impact
 };
 const std::vector<QuantityInfo>& measured_quantities();
+// Whether a test of kind `test` produces q.
+bool measured_by(const QuantityInfo& q, const std::string& test);
 const QuantityInfo* find_quantity(const std::string& column);
 
 struct Conditions {
