@@ -743,6 +743,28 @@ class LabTests(unittest.TestCase):
         finally:
             case.close()
 
+    def test_direct_tension_pulls_the_grips_apart(self):
+        case = self.case("cylinder", "tension")
+        try:
+            r = case.run()
+            self.assertEqual(r.returncode, 0, r.stderr)
+            s = json.loads((case.out / "summary.json").read_text())
+            self.assertEqual(s["test"], "tension")
+            self.assertGreater(s["grip_particles"], 0)
+            rows = read_csv(case.out / "stress_strain.csv")
+            # sigma_t is the largest tensile stress, the mean grip force over pi D^2 / 4
+            self.assertEqual(s["tensile_strength"], max(row["stress"] for row in rows))
+            area = math.pi * 0.005 ** 2 / 4
+            for row in rows[1:]:
+                self.assertAlmostEqual(row["stress"], 0.5 * (row["force_bottom"] + row["force_top"]) / area,
+                                       delta=1e-9 * abs(row["stress"]) + 1e-9)
+            self.assertGreater(s["tensile_strength"], 0)
+            self.assertEqual(s["stop_reason"], "post_peak")
+            resolved = tomllib.loads((case.out / "case.resolved.toml").read_text())
+            self.assertEqual(resolved["test"]["grip_fraction"], 0.1)
+        finally:
+            case.close()
+
     def test_calibrate_writes_a_runnable_material(self):
         case = self.case("cylinder", "uniaxial")
         try:
