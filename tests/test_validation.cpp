@@ -12,8 +12,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <sstream>
 
+#include "agglo/case_config.hpp"
 #include "agglo/measurements.hpp"
 #include "agglo/strength.hpp"
 #include "agglo/types.hpp"
@@ -111,6 +114,34 @@ const ExtensionFit* fit_of(const ValidationResult& r, const std::string& name) {
 }
 
 }  // namespace
+
+TEST(ShippedConfigs, EveryCaseAndMaterialReads) {
+  // The cases of configs/cases and configs/validation, and every material of configs/materials
+  // through a minimal case, read without error: a renamed key or a bad value in a shipped file
+  // fails here, not in a user's first run. The flat-jointed coal keeps its model.
+  namespace fs = std::filesystem;
+  const fs::path root(AGGLO_SOURCE_DIR);
+  int cases = 0;
+  for (const char* dir : {"configs/cases", "configs/validation"})
+    for (const auto& e : fs::directory_iterator(root / dir))
+      if (e.path().extension() == ".toml") {
+        EXPECT_NO_THROW(read_case_config(e.path().string())) << e.path();
+        ++cases;
+      }
+  EXPECT_GE(cases, 9);
+  const fs::path tmp = fs::temp_directory_path() / "agglo_shipped_material.toml";
+  for (const auto& e : fs::directory_iterator(root / "configs/materials")) {
+    if (e.path().extension() != ".toml") continue;
+    std::ofstream(tmp) << "[material]\nfile = \"" << e.path().string() << "\"\n[specimen]\nshape = \"sphere\"\n";
+    CaseConfig c;
+    EXPECT_NO_THROW(c = read_case_config(tmp.string())) << e.path();
+    if (e.path().filename() == "coal_flat_joint.toml") {
+      EXPECT_EQ(c.material.bond.flat_joint_elements, 8);
+      EXPECT_DOUBLE_EQ(c.material.bond.flat_joint_slit_fraction, 0.6);
+      EXPECT_DOUBLE_EQ(c.material.contact.rolling_friction, 2.0);
+    }
+  }
+}
 
 TEST(Measurements, ParsesConditionsRepeatsAndQuantities) {
   const MeasurementSet m = parse_measurements(
