@@ -288,11 +288,16 @@ int run_calibration(const std::string& path, const std::string& out_override, st
   CaseConfig u = read_case_config(cfg.uniaxial, cfg.set);
   if (u.test.kind != TestKind::uniaxial)
     throw InputError(path + ": [calibration] uniaxial = " + cfg.uniaxial + " is not a [test] kind = \"uniaxial\" case");
-  CaseConfig b;
+  CaseConfig b, d;
   if (!cfg.brazilian.empty()) {
     b = read_case_config(cfg.brazilian, cfg.set);
     if (b.test.kind != TestKind::brazilian)
       throw InputError(path + ": [calibration] brazilian = " + cfg.brazilian + " is not a [test] kind = \"brazilian\" case");
+  }
+  if (!cfg.tension.empty()) {
+    d = read_case_config(cfg.tension, cfg.set);
+    if (d.test.kind != TestKind::tension)
+      throw InputError(path + ": [calibration] tension = " + cfg.tension + " is not a [test] kind = \"tension\" case");
   }
   const std::string out = out_override.empty() ? cfg.out : out_override;
   fs::create_directories(fs::path(out) / "cache");
@@ -300,6 +305,7 @@ int run_calibration(const std::string& path, const std::string& out_override, st
   // the specimens of every seed are packed once and kept with the calibration
   u.specimen.cache = (fs::path(out) / "cache" / "uniaxial.h5").string();
   if (!cfg.brazilian.empty()) b.specimen.cache = (fs::path(out) / "cache" / "brazilian.h5").string();
+  if (!cfg.tension.empty()) d.specimen.cache = (fs::path(out) / "cache" / "tension.h5").string();
 
   MicroParameters p0 = micro_of(u.material);
   if (cfg.start_modulus > 0.0) p0.modulus = cfg.start_modulus;
@@ -333,25 +339,42 @@ int run_calibration(const std::string& path, const std::string& out_override, st
     write_stress_strain_csv((fs::path(out) / "final" / ("uniaxial_s" + std::to_string(cfg.seeds[i]) + ".csv")).string(),
                             final_runs[i]);
 
-  std::vector<double> tensile;
-  double tensile_mean = 0.0, tensile_std = 0.0;
-  if (!cfg.brazilian.empty()) {
-    b.material = result.material;
-    const LabSpecimens discs = prepare_specimens(b, cfg.seeds, o.parallel);
-    const std::vector<LabResult> br = run_on_specimens(discs, result.material, o.parallel);
-    for (std::size_t i = 0; i < br.size(); ++i) {
-      tensile.push_back(br[i].tensile_strength);
-      tensile_mean += br[i].tensile_strength / static_cast<double>(br.size());
-      write_stress_strain_csv((fs::path(out) / "final" / ("brazilian_s" + std::to_string(cfg.seeds[i]) + ".csv")).string(),
-                              br[i]);
+  // tensile strengths with the fitted material, reported against, not fitted: the Brazilian
+  // disc's and the direct one (the model's disc crushes under its platens: docs/validation.md)
+  struct Tensile {
+    std::vector<double> per_seed;
+    double mean = 0.0, std = 0.0;
+  };
+  auto tensile_runs = [&](CaseConfig& c, const char* name) {
+    Tensile t;
+    c.material = result.material;
+    const LabSpecimens specimens_t = prepare_specimens(c, cfg.seeds, o.parallel);
+    const std::vector<LabResult> runs = run_on_specimens(specimens_t, result.material, o.parallel);
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      t.per_seed.push_back(runs[i].tensile_strength);
+      t.mean += runs[i].tensile_strength / static_cast<double>(runs.size());
+      write_stress_strain_csv(
+          (fs::path(out) / "final" / (std::string(name) + "_s" + std::to_string(cfg.seeds[i]) + ".csv")).string(), runs[i]);
     }
-    for (double t : tensile)
-      tensile_std += tensile.size() > 1 ? (t - tensile_mean) * (t - tensile_mean) / static_cast<double>(tensile.size() - 1) : 0.0;
-    tensile_std = std::sqrt(tensile_std);
-    log.precision(4);
-    log << "calibrate: Brazilian tensile strength " << tensile_mean / 1e6 << " MPa (seed std " << tensile_std / 1e6
-        << " MPa), sigma_t / UCS = " << tensile_mean / fin.mean.ucs << "\n";
+    for (double x : t.per_seed)
+      t.std += t.per_seed.size() > 1 ? (x - t.mean) * (x - t.mean) / static_cast<double>(t.per_seed.size() - 1) : 0.0;
+    t.std = std::sqrt(t.std);
+    return t;
+  };
+  Tensile brazilian, direct;
+  log.precision(4);
+  if (!cfg.brazilian.empty()) {
+    brazilian = tensile_runs(b, "brazilian");
+    log << "calibrate: Brazilian tensile strength " << brazilian.mean / 1e6 << " MPa (seed std " << brazilian.std / 1e6
+        << " MPa), sigma_t / UCS = " << brazilian.mean / fin.mean.ucs << "\n";
   }
+  if (!cfg.tension.empty()) {
+    direct = tensile_runs(d, "tension");
+    log << "calibrate: direct tensile strength " << direct.mean / 1e6 << " MPa (seed std " << direct.std / 1e6
+        << " MPa), UCS / sigma_t = " << fin.mean.ucs / direct.mean << "\n";
+  }
+  const std::vector<double>& tensile = brazilian.per_seed;
+  const double tensile_mean = brazilian.mean, tensile_std = brazilian.std;
 
   const std::string status = result.converged ? (result.poisson_reachable ? "converged" : "converged_without_poisson_ratio")
                                               : "not_converged";
@@ -366,6 +389,7 @@ int run_calibration(const std::string& path, const std::string& out_override, st
       << " GPa, nu " << fin.mean.poisson_ratio << " +- " << fin.std.poisson_ratio << ", UCS " << fin.mean.ucs / 1e6
       << " +- " << fin.std.ucs / 1e6 << " MPa";
     if (!tensile.empty()) m << ", Brazilian sigma_t " << tensile_mean / 1e6 << " +- " << tensile_std / 1e6 << " MPa";
+    if (!direct.per_seed.empty()) m << ", direct sigma_t " << direct.mean / 1e6 << " +- " << direct.std / 1e6 << " MPa";
     m << ".\n# Fitted: moduli (bond and contact scaled together), stiffness ratios, bond strengths (tensile and\n"
       << "# cohesion scaled together); everything else from the start material.\n\n"
       << material_toml(result.material);
@@ -405,6 +429,12 @@ int run_calibration(const std::string& path, const std::string& out_override, st
       t.set("achieved", tensile_mean).set("seed_std", tensile_std).set("per_seed", tensile);
       t.set("ratio_to_ucs", tensile_mean / fin.mean.ucs).set("fitted", false);
       targets.set("tensile_strength", t);
+    }
+    if (!direct.per_seed.empty()) {
+      JsonObject t;
+      t.set("achieved", direct.mean).set("seed_std", direct.std).set("per_seed", direct.per_seed);
+      t.set("ucs_ratio", fin.mean.ucs / direct.mean).set("fitted", false);
+      targets.set("direct_tensile_strength", t);
     }
     std::vector<JsonObject> history;
     for (const auto& e : result.history) {

@@ -534,6 +534,11 @@ CalibrationConfig read_calibration_config(const std::string& path) {
     if (!fs::exists(c.brazilian))
       throw InputError(r.location(*r.node("calibration.brazilian"), "calibration.brazilian") + ": " + c.brazilian + " does not exist");
   }
+  if (r.string("calibration.tension", file)) {
+    c.tension = resolve(file);
+    if (!fs::exists(c.tension))
+      throw InputError(r.location(*r.node("calibration.tension"), "calibration.tension") + ": " + c.tension + " does not exist");
+  }
   c.out = "outputs/" + fs::path(path).stem().string();
   std::string out;
   if (r.string("calibration.out", out)) c.out = resolve(out);

@@ -768,8 +768,11 @@ class LabTests(unittest.TestCase):
     def test_calibrate_writes_a_runnable_material(self):
         case = self.case("cylinder", "uniaxial")
         try:
+            (case.dir / "tension.toml").write_text(
+                case.case.read_text().replace('kind = "uniaxial"', 'kind = "tension"'))
             (case.dir / "calib.toml").write_text(
-                '[calibration]\nuniaxial = "case.toml"\nseeds = [1]\niterations = 1\nout = "cal"\n'
+                '[calibration]\nuniaxial = "case.toml"\ntension = "tension.toml"\nseeds = [1]\niterations = 1\n'
+                'out = "cal"\n'
                 '[calibration.targets]\nyoungs_modulus = 2.0e9\npoisson_ratio = 0.2\nucs = 30e6\n')
             r = run(["calibrate", str(case.dir / "calib.toml")])
             self.assertEqual(r.returncode, 0, r.stderr)
@@ -781,6 +784,13 @@ class LabTests(unittest.TestCase):
             m = tomllib.loads((case.dir / "cal" / "material.toml").read_text())["material"]
             self.assertEqual(m["bond"]["effective_modulus"], j["micro_parameters"]["bond.effective_modulus"])
             self.assertTrue((case.dir / "cal" / "final" / "uniaxial_s1.csv").exists())
+            # the direct tensile strength of the fitted material, reported, not fitted: the peak of
+            # its own record
+            direct = j["targets"]["direct_tensile_strength"]
+            self.assertFalse(direct["fitted"])
+            rows = read_csv(case.dir / "cal" / "final" / "tension_s1.csv")
+            self.assertEqual(direct["per_seed"][0], max(row["stress"] for row in rows))
+            self.assertAlmostEqual(direct["ucs_ratio"], j["targets"]["ucs"]["achieved"] / direct["achieved"], places=12)
             # the fitted material runs as a [material] file
             r2 = case.run("--set", f"material.file={case.dir / 'cal' / 'material.toml'}", "--set", "test.max_strain=1e-3")
             self.assertEqual(r2.returncode, 0, r2.stderr)

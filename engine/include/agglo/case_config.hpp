@@ -116,6 +116,7 @@ struct CalibrationConfig {
   std::string source;
   std::string uniaxial;              // resolved path of the uniaxial case (its material is the start)
   std::string brazilian;             // resolved path of a Brazilian case, or empty
+  std::string tension;               // resolved path of a direct tension case, or empty
   std::string out;                   // calibration folder
   std::vector<std::int64_t> seeds = {1, 2, 3};
   std::int64_t iterations = 8;       // most uniaxial evaluations after the first
