@@ -1,7 +1,5 @@
 #include "agglo/lab_test.hpp"
 
-#include <array>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -141,7 +139,6 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
                        " leaves a grip without particles");
     r.grip_particles = grip_bottom.size() + grip_top.size();
   }
-  const std::array<Vec3, 2> grip_velocity = {-walls[0].velocity, -walls[1].velocity};
   if (tension) walls.clear();
 
   SimulationOptions so;
@@ -195,8 +192,8 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
 
   Simulation sim(std::move(p), std::move(bonds), std::move(walls), material, so);
   if (tension) {
-    sim.drive(grip_bottom, grip_velocity[0]);
-    sim.drive(grip_top, grip_velocity[1]);
+    sim.drive(grip_bottom, -r.platen_speed * Vec3::UnitZ());
+    sim.drive(grip_top, r.platen_speed * Vec3::UnitZ());
   }
   // the load each end carries, compressive (platens) or tensile (grips) positive
   auto end_load = [&](std::size_t end) {
@@ -224,11 +221,9 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
     s.strain = t.strain_rate * s.time;
     s.force_bottom = summed ? sum_bottom / static_cast<double>(summed) : end_load(0);
     s.force_top = summed ? sum_top / static_cast<double>(summed) : end_load(1);
-    if (tension) {
+    if (t.kind != TestKind::brazilian) {  // uniaxial: platens; tension: grips
       s.stress = platen_stress(s.force_bottom, s.force_top, r.area);
-    } else if (t.kind == TestKind::uniaxial) {
-      s.stress = platen_stress(s.force_bottom, s.force_top, r.area);
-      s.lateral_strain = radial0 > 0.0 ? mean_radial(sim.particles()) / radial0 - 1.0 : 0.0;
+      if (!tension) s.lateral_strain = radial0 > 0.0 ? mean_radial(sim.particles()) / radial0 - 1.0 : 0.0;
     } else {
       s.stress = brazilian_tensile_strength(0.5 * (s.force_bottom + s.force_top), r.diameter, r.thickness);
     }
