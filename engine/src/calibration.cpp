@@ -373,8 +373,6 @@ int run_calibration(const std::string& path, const std::string& out_override, st
     log << "calibrate: direct tensile strength " << direct.mean / 1e6 << " MPa (seed std " << direct.std / 1e6
         << " MPa), UCS / sigma_t = " << fin.mean.ucs / direct.mean << "\n";
   }
-  const std::vector<double>& tensile = brazilian.per_seed;
-  const double tensile_mean = brazilian.mean, tensile_std = brazilian.std;
 
   const std::string status = result.converged ? (result.poisson_reachable ? "converged" : "converged_without_poisson_ratio")
                                               : "not_converged";
@@ -388,7 +386,8 @@ int run_calibration(const std::string& path, const std::string& out_override, st
       << " MPa. Achieved (seed mean +- std): E " << fin.mean.youngs_modulus / 1e9 << " +- " << fin.std.youngs_modulus / 1e9
       << " GPa, nu " << fin.mean.poisson_ratio << " +- " << fin.std.poisson_ratio << ", UCS " << fin.mean.ucs / 1e6
       << " +- " << fin.std.ucs / 1e6 << " MPa";
-    if (!tensile.empty()) m << ", Brazilian sigma_t " << tensile_mean / 1e6 << " +- " << tensile_std / 1e6 << " MPa";
+    if (!brazilian.per_seed.empty())
+      m << ", Brazilian sigma_t " << brazilian.mean / 1e6 << " +- " << brazilian.std / 1e6 << " MPa";
     if (!direct.per_seed.empty()) m << ", direct sigma_t " << direct.mean / 1e6 << " +- " << direct.std / 1e6 << " MPa";
     m << ".\n# Fitted: moduli (bond and contact scaled together), stiffness ratios, bond strengths (tensile and\n"
       << "# cohesion scaled together); everything else from the start material.\n\n"
@@ -423,11 +422,11 @@ int run_calibration(const std::string& path, const std::string& out_override, st
     targets.set("poisson_ratio", target_json(cfg.poisson_ratio, fin.mean.poisson_ratio, fin.std.poisson_ratio,
                                              column([](const MacroProperties& m) { return m.poisson_ratio; }), false));
     targets.set("ucs", target_json(cfg.ucs, fin.mean.ucs, fin.std.ucs, column([](const MacroProperties& m) { return m.ucs; }), true));
-    if (!tensile.empty()) {
+    if (!brazilian.per_seed.empty()) {
       JsonObject t;
       if (cfg.tensile_strength > 0.0) t.set("measured", cfg.tensile_strength);
-      t.set("achieved", tensile_mean).set("seed_std", tensile_std).set("per_seed", tensile);
-      t.set("ratio_to_ucs", tensile_mean / fin.mean.ucs).set("fitted", false);
+      t.set("achieved", brazilian.mean).set("seed_std", brazilian.std).set("per_seed", brazilian.per_seed);
+      t.set("ratio_to_ucs", brazilian.mean / fin.mean.ucs).set("fitted", false);
       targets.set("tensile_strength", t);
     }
     if (!direct.per_seed.empty()) {

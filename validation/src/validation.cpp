@@ -589,7 +589,6 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
     }
     tests.push_back(t);
   }
-  (void)groups;
   return tests;
 }
 
