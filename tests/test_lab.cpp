@@ -287,7 +287,7 @@ TEST(Calibration, RecoversHiddenMicroParameters) {
   s.seeds = {1};
   s.particles = {small_specimen(1)};
   const Material base = c.material;
-  const MicroParameters hidden{1.6e9, 3.0, 20e6};
+  const MicroParameters hidden{1.6e9, 3.0, 20e6, std::nullopt};
   const std::vector<LabResult> truth = run_on_specimens(s, with_micro(base, hidden), 0);
   CalibrationOptions o;
   o.target = {truth[0].youngs_modulus, truth[0].poisson_ratio, truth[0].peak_stress};
@@ -295,7 +295,7 @@ TEST(Calibration, RecoversHiddenMicroParameters) {
   o.tolerance_poisson_ratio = 0.003;
   o.tolerance_ucs = 0.005;
   o.iterations = 10;
-  const Material start = with_micro(base, {2.4e9, 2.0, 10e6});
+  const Material start = with_micro(base, {2.4e9, 2.0, 10e6, std::nullopt});
   const CalibrationResult r = calibrate(s, start, o);
   EXPECT_TRUE(r.converged) << r.history.size() << " evaluations";
   const MicroParameters fit = micro_of(r.material);
@@ -307,6 +307,49 @@ TEST(Calibration, RecoversHiddenMicroParameters) {
               base.contact.effective_modulus / base.bond.effective_modulus, 1e-12);
   EXPECT_NEAR(r.material.bond.cohesion / r.material.bond.tensile_strength, base.bond.cohesion / base.bond.tensile_strength,
               1e-12);
+}
+
+TEST(Calibration, RecoversAHiddenBondFrictionAngleFromTheDirectTensileStrength) {
+  // Four targets (E, nu, UCS and the direct tensile strength) made by hidden micro-parameters
+  // with a bond friction angle of 55 degrees on the small cylinder, in compression and pulled
+  // apart (one seed), then fitted from a start off by factors 1.5-2 and at the material's 28
+  // degrees. The friction angle is what moves sigma_t against the UCS (d ln(sigma_t/UCS) /
+  // d ln tan(phi-bar) ~ -0.4), so the 0.5 % tolerances on both allow ~2.5 % on tan(phi-bar),
+  // about 1 degree at 55: 2 degrees allowed; the others as in the test above.
+  CaseConfig c = small_uniaxial(false);
+  LabSpecimens s;
+  s.config = c;
+  s.seeds = {1};
+  s.particles = {small_specimen(1)};
+  LabSpecimens t = s;
+  t.config.test.kind = TestKind::tension;
+  const Material base = c.material;
+  const MicroParameters hidden{1.6e9, 3.0, 20e6, 55.0};
+  const std::vector<LabResult> truth = run_on_specimens(s, with_micro(base, hidden), 0);
+  const std::vector<LabResult> pulled = run_on_specimens(t, with_micro(base, hidden), 0);
+  ASSERT_GT(pulled[0].tensile_strength, 0.0);
+  CalibrationOptions o;
+  o.target = {truth[0].youngs_modulus, truth[0].poisson_ratio, truth[0].peak_stress, pulled[0].tensile_strength};
+  o.tolerance_youngs_modulus = 0.005;
+  o.tolerance_poisson_ratio = 0.003;
+  o.tolerance_ucs = 0.005;
+  o.tolerance_direct_tensile_strength = 0.005;
+  o.iterations = 14;
+  const Material start = with_micro(base, {2.4e9, 2.0, 10e6, std::nullopt});
+  ASSERT_EQ(start.bond.friction_angle, 28.0);
+  // a direct tensile target without the tension specimens is refused
+  EXPECT_THROW(calibrate(s, start, o), InputError);
+  const CalibrationResult r = calibrate(s, start, o, &t);
+  EXPECT_TRUE(r.converged) << r.history.size() << " evaluations";
+  EXPECT_TRUE(r.tension_reachable);
+  const MicroParameters fit = micro_of(r.material);
+  EXPECT_NEAR(*fit.friction_angle, 55.0, 2.0);
+  EXPECT_NEAR(fit.modulus / hidden.modulus, 1.0, 0.03);
+  EXPECT_NEAR(fit.stiffness_ratio / hidden.stiffness_ratio, 1.0, 0.08);
+  EXPECT_NEAR(fit.strength / hidden.strength, 1.0, 0.03);
+  ASSERT_EQ(r.tension_runs.size(), 1u);
+  EXPECT_NEAR(r.final().mean.direct_tensile_strength / pulled[0].tensile_strength, 1.0, 0.005);
+  EXPECT_EQ(r.final().mean.direct_tensile_strength, r.tension_runs[0].tensile_strength);
 }
 
 TEST(LabConfig, NewKeysAreReadCheckedAndResolved) {
@@ -369,6 +412,25 @@ TEST(LabConfig, ErrorsNameFileLineAndKey) {
               "[specimen]\nshape = \"disc\"\ndiameter = 0.01\n[test]\nkind = \"brazilian\"\njaw_radius_ratio = 0.8\n");
   EXPECT_NE(m.find("agglo_lab_jawr.toml:6:"), std::string::npos) << m;
   EXPECT_NE(m.find("test.jaw_radius_ratio"), std::string::npos) << m;
+  // a direct tensile target for the calibration without a tension case: file, line and key
+  {
+    const std::string dir = std::filesystem::path(write_temp("agglo_cal_case.toml", "[specimen]\nshape = \"cylinder\"\n"
+                                                                                   "diameter = 0.006\n[test]\nkind = \"uniaxial\"\n"))
+                                .parent_path()
+                                .string();
+    const std::string cal = write_temp("agglo_cal_direct.toml",
+                                       "[calibration]\nuniaxial = \"" + dir + "/agglo_cal_case.toml\"\n[calibration.targets]\n"
+                                       "youngs_modulus = 2e9\npoisson_ratio = 0.3\nucs = 8e6\ndirect_tensile_strength = 6e5\n");
+    try {
+      read_calibration_config(cal);
+      m = "no error";
+    } catch (const InputError& e) {
+      m = e.what();
+    }
+    EXPECT_NE(m.find("agglo_cal_direct.toml:7:"), std::string::npos) << m;
+    EXPECT_NE(m.find("calibration.targets.direct_tensile_strength"), std::string::npos) << m;
+    EXPECT_NE(m.find("tension"), std::string::npos) << m;
+  }
   // a uniaxial test of a sphere
   m = message("agglo_lab_shape.toml", "[specimen]\nshape = \"sphere\"\n[test]\nkind = \"uniaxial\"\n");
   EXPECT_NE(m.find("agglo_lab_shape.toml:4:"), std::string::npos) << m;

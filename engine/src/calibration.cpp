@@ -2,6 +2,8 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
+#include <limits>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -32,11 +34,12 @@ Material with_micro(const Material& start, const MicroParameters& p) {
   m.bond.tensile_strength_std = start.bond.tensile_strength_std * ss;
   m.bond.cohesion = start.bond.cohesion * ss;
   m.bond.cohesion_std = start.bond.cohesion_std * ss;
+  if (p.friction_angle) m.bond.friction_angle = *p.friction_angle;
   return m;
 }
 
 MicroParameters micro_of(const Material& m) {
-  return {m.bond.effective_modulus, m.bond.stiffness_ratio, m.bond.tensile_strength};
+  return {m.bond.effective_modulus, m.bond.stiffness_ratio, m.bond.tensile_strength, m.bond.friction_angle};
 }
 
 namespace {
@@ -107,36 +110,41 @@ namespace {
 
 struct Evaluated {
   Evaluation e;
-  std::vector<LabResult> runs;
+  std::vector<LabResult> runs, tension_runs;
 };
 
-Evaluated evaluate(const LabSpecimens& s, const Material& start, const MicroParameters& p, int parallel) {
+
+Evaluated evaluate(const LabSpecimens& s, const LabSpecimens* tension, const Material& start, const MicroParameters& p,
+                   int parallel) {
   const auto t0 = std::chrono::steady_clock::now();
   Evaluated out;
   out.e.micro = p;
-  out.runs = run_on_specimens(s, with_micro(start, p), parallel);
+  const Material material = with_micro(start, p);
+  out.runs = run_on_specimens(s, material, parallel);
+  if (tension) out.tension_runs = run_on_specimens(*tension, material, parallel);
   const double n = static_cast<double>(out.runs.size());
-  for (const auto& r : out.runs) {
-    out.e.per_seed.push_back({r.youngs_modulus, r.poisson_ratio, r.peak_stress});
-    out.e.mean.youngs_modulus += r.youngs_modulus / n;
-    out.e.mean.poisson_ratio += r.poisson_ratio / n;
-    out.e.mean.ucs += r.peak_stress / n;
+  for (std::size_t i = 0; i < out.runs.size(); ++i) {
+    const LabResult& r = out.runs[i];
+    out.e.per_seed.push_back(
+        {r.youngs_modulus, r.poisson_ratio, r.peak_stress, tension ? out.tension_runs.at(i).tensile_strength : 0.0});
   }
+  auto fields = [](MacroProperties& m) {
+    return std::array<double*, 4>{&m.youngs_modulus, &m.poisson_ratio, &m.ucs, &m.direct_tensile_strength};
+  };
+  for (auto& m : out.e.per_seed)
+    for (int k = 0; k < 4; ++k) *fields(out.e.mean)[k] += *fields(m)[k] / n;
   if (out.runs.size() > 1) {
-    for (const auto& m : out.e.per_seed) {
-      out.e.std.youngs_modulus += std::pow(m.youngs_modulus - out.e.mean.youngs_modulus, 2) / (n - 1);
-      out.e.std.poisson_ratio += std::pow(m.poisson_ratio - out.e.mean.poisson_ratio, 2) / (n - 1);
-      out.e.std.ucs += std::pow(m.ucs - out.e.mean.ucs, 2) / (n - 1);
-    }
-    out.e.std.youngs_modulus = std::sqrt(out.e.std.youngs_modulus);
-    out.e.std.poisson_ratio = std::sqrt(out.e.std.poisson_ratio);
-    out.e.std.ucs = std::sqrt(out.e.std.ucs);
+    for (auto& m : out.e.per_seed)
+      for (int k = 0; k < 4; ++k) *fields(out.e.std)[k] += std::pow(*fields(m)[k] - *fields(out.e.mean)[k], 2) / (n - 1);
+    for (int k = 0; k < 4; ++k) *fields(out.e.std)[k] = std::sqrt(*fields(out.e.std)[k]);
   }
   out.e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!(out.e.mean.youngs_modulus > 0.0) || !(out.e.mean.ucs > 0.0) || !std::isfinite(out.e.mean.poisson_ratio))
     throw SimulationError("calibration: a uniaxial test gave no modulus or strength (E = " +
                           format_double(out.e.mean.youngs_modulus) + " Pa, UCS = " + format_double(out.e.mean.ucs) +
                           " Pa); check the specimen and [test] settings");
+  if (tension && !(out.e.mean.direct_tensile_strength > 0.0))
+    throw SimulationError("calibration: the direct tension tests gave no strength; check the tension case's [test] settings");
   return out;
 }
 
@@ -145,101 +153,181 @@ void log_evaluation(std::ostream* log, const std::string& what, const Evaluation
   std::ostringstream s;
   s.precision(4);
   s << "calibrate: " << what << ": E-bar " << e.micro.modulus / 1e9 << " GPa, kappa " << e.micro.stiffness_ratio
-    << ", sigma-bar_c " << e.micro.strength / 1e6 << " MPa -> E " << e.mean.youngs_modulus / 1e9 << " GPa, nu "
-    << e.mean.poisson_ratio << ", UCS " << e.mean.ucs / 1e6 << " MPa (" << e.seconds << " s)\n";
+    << ", sigma-bar_c " << e.micro.strength / 1e6 << " MPa";
+  if (e.mean.direct_tensile_strength > 0.0 && e.micro.friction_angle) s << ", phi-bar " << *e.micro.friction_angle << " deg";
+  s << " -> E " << e.mean.youngs_modulus / 1e9 << " GPa, nu " << e.mean.poisson_ratio << ", UCS " << e.mean.ucs / 1e6
+    << " MPa";
+  if (e.mean.direct_tensile_strength > 0.0) s << ", direct sigma_t " << e.mean.direct_tensile_strength / 1e6 << " MPa";
+  s << " (" << e.seconds << " s)\n";
   *log << s.str() << std::flush;
 }
 
 }  // namespace
 
-CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start, const CalibrationOptions& o) {
+CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start, const CalibrationOptions& o,
+                            const LabSpecimens* tension) {
   const MacroProperties& target = o.target;
+  const bool fit_tension = target.direct_tensile_strength > 0.0;
+  if (fit_tension && (!tension || tension->particles.size() != uniaxial.particles.size()))
+    throw InputError("calibration: a direct tensile strength target needs direct tension specimens of the uniaxial seeds");
+  if (!fit_tension) tension = nullptr;
+  if (fit_tension && !(o.friction_angle_min > 0.0 && o.friction_angle_min < o.friction_angle_max && o.friction_angle_max < 90.0))
+    throw InputError("calibration: friction-angle bounds must satisfy 0 < min < max < 90 degrees (got " +
+                     format_double(o.friction_angle_min) + ", " + format_double(o.friction_angle_max) + ")");
+  const int n = fit_tension ? 4 : 3;
   CalibrationResult result;
-  const double kmin = std::log(o.stiffness_ratio_min), kmax = std::log(o.stiffness_ratio_max);
-  auto y_of = [](const MacroProperties& m) {
-    return Eigen::Vector3d(std::log(m.youngs_modulus), m.poisson_ratio, std::log(m.ucs));
+  // unknowns x = (ln E-bar, ln kappa, ln sigma-bar_c[, ln tan phi-bar]), residuals y = (ln E, nu,
+  // ln UCS[, ln sigma_t]); kappa and phi-bar are bounded, each pairs with one residual
+  constexpr double deg = pi / 180.0;
+  Eigen::VectorXd lo = Eigen::VectorXd::Constant(n, -std::numeric_limits<double>::infinity());
+  Eigen::VectorXd hi = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::infinity());
+  lo[1] = std::log(o.stiffness_ratio_min);
+  hi[1] = std::log(o.stiffness_ratio_max);
+  if (fit_tension) {
+    lo[3] = std::log(std::tan(o.friction_angle_min * deg));
+    hi[3] = std::log(std::tan(o.friction_angle_max * deg));
+  }
+  auto y_of = [&](const MacroProperties& m) {
+    Eigen::VectorXd y(n);
+    y[0] = std::log(m.youngs_modulus);
+    y[1] = m.poisson_ratio;
+    y[2] = std::log(m.ucs);
+    if (fit_tension) y[3] = std::log(m.direct_tensile_strength);
+    return y;
   };
-  const Eigen::Vector3d y_target = y_of(target);
-  // error in units of the tolerances; nu left out once it is out of reach
-  auto error = [&](const MacroProperties& m, bool with_nu) {
+  const Eigen::VectorXd y_target = y_of(target);
+  // the bounded pairs: unknown index, tolerance in y, the sign of dy/dx (nu rises with kappa,
+  // sigma_t falls with phi-bar)
+  struct Bounded {
+    int index;
+    double tolerance, sign;
+    bool* reachable;
+  };
+  std::vector<Bounded> bounded = {{1, o.tolerance_poisson_ratio, 1.0, &result.poisson_reachable}};
+  if (fit_tension) bounded.push_back({3, std::log1p(o.tolerance_direct_tensile_strength), -1.0, &result.tension_reachable});
+  // error in units of the tolerances; nu and sigma_t left out once out of reach
+  auto error = [&](const MacroProperties& m) {
     double e = std::max(std::abs(m.youngs_modulus / target.youngs_modulus - 1.0) / o.tolerance_youngs_modulus,
                         std::abs(m.ucs / target.ucs - 1.0) / o.tolerance_ucs);
-    if (with_nu) e = std::max(e, std::abs(m.poisson_ratio - target.poisson_ratio) / o.tolerance_poisson_ratio);
+    if (result.poisson_reachable)
+      e = std::max(e, std::abs(m.poisson_ratio - target.poisson_ratio) / o.tolerance_poisson_ratio);
+    if (fit_tension && result.tension_reachable)
+      e = std::max(e, std::abs(m.direct_tensile_strength / target.direct_tensile_strength - 1.0) /
+                          o.tolerance_direct_tensile_strength);
     return e;
   };
+  auto micro_at = [&](const Eigen::VectorXd& x) {
+    MicroParameters p{std::exp(x[0]), std::exp(x[1]), std::exp(x[2]), start.bond.friction_angle};
+    if (fit_tension) p.friction_angle = std::atan(std::exp(x[3])) / deg;
+    return p;
+  };
+  // a bounded unknown at a bound with its residual still on the far side: out of reach
+  auto update_reach = [&](const Eigen::VectorXd& x, const Eigen::VectorXd& y, bool final_state) {
+    for (const Bounded& b : bounded) {
+      const int i = b.index;
+      const bool at_max = x[i] >= hi[i] - 1e-12, at_min = x[i] <= lo[i] + 1e-12;
+      const double want = b.sign * (y_target[i] - y[i]);  // > 0: x must rise
+      if ((at_max && want > b.tolerance) || (at_min && want < -b.tolerance))
+        *b.reachable = false;
+      else if (!final_state && !at_max && !at_min)
+        *b.reachable = true;
+    }
+  };
 
-  MicroParameters p = micro_of(start);
-  Eigen::Vector3d x(std::log(p.modulus), std::clamp(std::log(p.stiffness_ratio), kmin, kmax), std::log(p.strength));
-  p.stiffness_ratio = std::exp(x[1]);
-  Evaluated current = evaluate(uniaxial, start, p, o.parallel);
+  const MicroParameters p0 = micro_of(start);
+  Eigen::VectorXd x(n);
+  x[0] = std::log(p0.modulus);
+  x[1] = std::log(p0.stiffness_ratio);
+  x[2] = std::log(p0.strength);
+  if (fit_tension) x[3] = std::log(std::tan(std::clamp(start.bond.friction_angle, 0.5, 89.5) * deg));
+  x = x.cwiseMax(lo).cwiseMin(hi);
+  Evaluated current = evaluate(uniaxial, tension, start, micro_at(x), o.parallel);
   log_evaluation(o.log, "start", current.e);
   result.history.push_back(current.e);
-  std::vector<std::vector<LabResult>> runs = {current.runs};
-  Eigen::Vector3d y = y_of(current.e.mean);
-  Eigen::Matrix3d J = Eigen::Vector3d(1.0, 0.1, 1.0).asDiagonal();
-  const double tol_nu = o.tolerance_poisson_ratio;
+  std::vector<Evaluated> evaluated;
+  Eigen::VectorXd y = y_of(current.e.mean);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(n, n);
+  J(0, 0) = 1.0;
+  J(1, 1) = 0.1;
+  J(2, 2) = 1.0;
+  if (fit_tension) {
+    J(2, 3) = -0.4;
+    J(3, 2) = 1.0;
+    J(3, 3) = -0.8;
+  }
 
   for (int it = 1; it <= o.iterations; ++it) {
-    // nu out of reach: kappa at a bound with nu still on the wrong side of the target
-    const bool at_max = x[1] >= kmax - 1e-12, at_min = x[1] <= kmin + 1e-12;
-    if ((at_max && y[1] < target.poisson_ratio - tol_nu) || (at_min && y[1] > target.poisson_ratio + tol_nu))
-      result.poisson_reachable = false;
-    else if (!at_max && !at_min)
-      result.poisson_reachable = true;
-    if (error(current.e.mean, result.poisson_reachable) <= 1.0) break;
+    update_reach(x, y, false);
+    if (error(current.e.mean) <= 1.0) break;
 
-    const Eigen::Vector3d r = y_target - y;
-    Eigen::Vector3d dx = J.fullPivLu().solve(r);
-    dx[1] = std::clamp(dx[1], -std::log(2.0), std::log(2.0));
-    const double k_new = std::clamp(x[1] + dx[1], kmin, kmax);
-    if (k_new != x[1] + dx[1] || !result.poisson_reachable) {
-      // kappa pinned: the other two from the 2x2 system with its step fixed
-      dx[1] = result.poisson_reachable ? k_new - x[1] : 0.0;
-      Eigen::Matrix2d Js;
-      Js << J(0, 0), J(0, 2), J(2, 0), J(2, 2);
-      const Eigen::Vector2d rs(r[0] - J(0, 1) * dx[1], r[2] - J(2, 1) * dx[1]);
-      const Eigen::Vector2d d = Js.fullPivLu().solve(rs);
-      dx[0] = d[0];
-      dx[2] = d[1];
+    const Eigen::VectorXd r = y_target - y;
+    Eigen::VectorXd dx = J.fullPivLu().solve(r);
+    // bounded unknowns: a step of at most a factor 2; pinned at a bound or when out of reach
+    std::vector<bool> pinned(n, false);
+    for (const Bounded& b : bounded) {
+      const int i = b.index;
+      dx[i] = std::clamp(dx[i], -std::log(2.0), std::log(2.0));
+      const double to = std::clamp(x[i] + dx[i], lo[i], hi[i]);
+      if (!*b.reachable) {
+        dx[i] = 0.0;
+        pinned[i] = true;
+      } else if (to != x[i] + dx[i]) {
+        dx[i] = to - x[i];
+        pinned[i] = true;
+      }
+    }
+    if (std::find(pinned.begin(), pinned.end(), true) != pinned.end()) {
+      // the free unknowns from their own rows, the pinned steps fixed
+      std::vector<int> free;
+      for (int i = 0; i < n; ++i)
+        if (!pinned[i]) free.push_back(i);
+      const int m = static_cast<int>(free.size());
+      Eigen::MatrixXd Js(m, m);
+      Eigen::VectorXd rs(m);
+      for (int a = 0; a < m; ++a) {
+        rs[a] = r[free[a]];
+        for (int i = 0; i < n; ++i)
+          if (pinned[i]) rs[a] -= J(free[a], i) * dx[i];
+        for (int b = 0; b < m; ++b) Js(a, b) = J(free[a], free[b]);
+      }
+      const Eigen::VectorXd d = Js.fullPivLu().solve(rs);
+      for (int a = 0; a < m; ++a) dx[free[a]] = d[a];
     }
     dx[0] = std::clamp(dx[0], -std::log(3.0), std::log(3.0));
     dx[2] = std::clamp(dx[2], -std::log(3.0), std::log(3.0));
-    const Eigen::Vector3d x_new = x + dx;
-    p = {std::exp(x_new[0]), std::exp(x_new[1]), std::exp(x_new[2])};
-    Evaluated next = evaluate(uniaxial, start, p, o.parallel);
+    const Eigen::VectorXd x_new = x + dx;
+    Evaluated next = evaluate(uniaxial, tension, start, micro_at(x_new), o.parallel);
     log_evaluation(o.log, "iteration " + std::to_string(it), next.e);
-    const Eigen::Vector3d y_new = y_of(next.e.mean);
+    const Eigen::VectorXd y_new = y_of(next.e.mean);
     // Broyden's good update, then keep the diagonal of the physics' sign and size
-    const Eigen::Vector3d step = x_new - x;
+    const Eigen::VectorXd step = x_new - x;
     if (step.squaredNorm() > 0.0) J += ((y_new - y) - J * step) * step.transpose() / step.squaredNorm();
     if (!(J(0, 0) > 0.2 && J(0, 0) < 5.0)) J(0, 0) = 1.0;
     if (!(J(1, 1) > 0.005 && J(1, 1) < 1.0)) J(1, 1) = 0.1;
     if (!(J(2, 2) > 0.2 && J(2, 2) < 5.0)) J(2, 2) = 1.0;
+    if (fit_tension && !(J(3, 3) < -0.1 && J(3, 3) > -5.0)) J(3, 3) = -0.8;
     x = x_new;
     y = y_new;
+    evaluated.push_back(std::move(current));
     current = std::move(next);
     result.history.push_back(current.e);
-    runs.push_back(current.runs);
   }
-  // the last state decides whether nu is within reach
-  {
-    const bool at_max = x[1] >= kmax - 1e-12, at_min = x[1] <= kmin + 1e-12;
-    if ((at_max && y[1] < target.poisson_ratio - tol_nu) || (at_min && y[1] > target.poisson_ratio + tol_nu))
-      result.poisson_reachable = false;
-  }
+  evaluated.push_back(std::move(current));
+  // the last state decides whether nu and sigma_t are within reach
+  update_reach(x, y, true);
   result.best = 0;
   for (std::size_t k = 1; k < result.history.size(); ++k)
-    if (error(result.history[k].mean, result.poisson_reachable) <= error(result.history[result.best].mean, result.poisson_reachable))
-      result.best = k;
-  result.converged = error(result.final().mean, result.poisson_reachable) <= 1.0;
+    if (error(result.history[k].mean) <= error(result.history[result.best].mean)) result.best = k;
+  result.converged = error(result.final().mean) <= 1.0;
   result.material = with_micro(start, result.final().micro);
-  result.runs = std::move(runs[result.best]);
+  result.runs = std::move(evaluated[result.best].runs);
+  result.tension_runs = std::move(evaluated[result.best].tension_runs);
 
   if (!result.poisson_reachable && !o.poisson_sweep.empty()) {
     for (double kappa : o.poisson_sweep) {
       MicroParameters q = result.final().micro;
       q.stiffness_ratio = kappa;
-      const Evaluated e = evaluate(uniaxial, start, q, o.parallel);
+      const Evaluated e = evaluate(uniaxial, nullptr, start, q, o.parallel);
       log_evaluation(o.log, "nu ceiling, kappa " + format_double(kappa), e.e);
       result.poisson_ceiling.emplace_back(kappa, e.e.mean.poisson_ratio);
     }
@@ -252,6 +340,7 @@ namespace {
 JsonObject macro_json(const MacroProperties& m) {
   JsonObject j;
   j.set("youngs_modulus", m.youngs_modulus).set("poisson_ratio", m.poisson_ratio).set("ucs", m.ucs);
+  if (m.direct_tensile_strength > 0.0) j.set("direct_tensile_strength", m.direct_tensile_strength);
   return j;
 }
 
@@ -264,7 +353,8 @@ JsonObject micro_json(const Material& m) {
       .set("bond.tensile_strength", m.bond.tensile_strength)
       .set("bond.cohesion", m.bond.cohesion)
       .set("bond.tensile_strength_std", m.bond.tensile_strength_std)
-      .set("bond.cohesion_std", m.bond.cohesion_std);
+      .set("bond.cohesion_std", m.bond.cohesion_std)
+      .set("bond.friction_angle", m.bond.friction_angle);
   return j;
 }
 
@@ -322,6 +412,10 @@ int run_calibration(const std::string& path, const std::string& out_override, st
   o.iterations = static_cast<int>(cfg.iterations);
   o.stiffness_ratio_min = cfg.stiffness_ratio_min;
   o.stiffness_ratio_max = cfg.stiffness_ratio_max;
+  o.target.direct_tensile_strength = cfg.direct_tensile_strength;
+  o.tolerance_direct_tensile_strength = cfg.tolerance_direct_tensile_strength;
+  o.friction_angle_min = cfg.friction_angle_min;
+  o.friction_angle_max = cfg.friction_angle_max;
   o.parallel = static_cast<int>(cfg.parallel);
   o.poisson_sweep = cfg.poisson_sweep;
   o.log = &log;
@@ -331,7 +425,13 @@ int run_calibration(const std::string& path, const std::string& out_override, st
   const LabSpecimens specimens = prepare_specimens(u, cfg.seeds, o.parallel);
   log << "calibrate: " << specimens.particles.size() << " uniaxial specimens ready ("
       << (specimens.particles.empty() ? 0 : specimens.particles[0].size()) << " particles in the first)\n";
-  const CalibrationResult result = calibrate(specimens, start, o);
+  const bool fit_tension = cfg.direct_tensile_strength > 0.0;
+  LabSpecimens tension_specimens;
+  if (fit_tension) {
+    tension_specimens = prepare_specimens(d, cfg.seeds, o.parallel);
+    log << "calibrate: fitting the bond friction angle to the direct tensile strength on " << cfg.tension << "\n";
+  }
+  const CalibrationResult result = calibrate(specimens, start, o, fit_tension ? &tension_specimens : nullptr);
   const Evaluation& fin = result.final();
 
   const std::vector<LabResult>& final_runs = result.runs;
@@ -339,17 +439,15 @@ int run_calibration(const std::string& path, const std::string& out_override, st
     write_stress_strain_csv((fs::path(out) / "final" / ("uniaxial_s" + std::to_string(cfg.seeds[i]) + ".csv")).string(),
                             final_runs[i]);
 
-  // tensile strengths with the fitted material, reported against, not fitted: the Brazilian
-  // disc's and the direct one (the model's disc crushes under its platens: docs/validation.md)
+  // tensile strengths with the fitted material: the Brazilian disc's, reported against, not
+  // fitted (the model's disc crushes under its platens: docs/validation.md), and the direct one,
+  // fitted or reported
   struct Tensile {
     std::vector<double> per_seed;
     double mean = 0.0, std = 0.0;
   };
-  auto tensile_runs = [&](CaseConfig& c, const char* name) {
+  auto tensile_of = [&](const std::vector<LabResult>& runs, const char* name) {
     Tensile t;
-    c.material = result.material;
-    const LabSpecimens specimens_t = prepare_specimens(c, cfg.seeds, o.parallel);
-    const std::vector<LabResult> runs = run_on_specimens(specimens_t, result.material, o.parallel);
     for (std::size_t i = 0; i < runs.size(); ++i) {
       t.per_seed.push_back(runs[i].tensile_strength);
       t.mean += runs[i].tensile_strength / static_cast<double>(runs.size());
@@ -361,6 +459,11 @@ int run_calibration(const std::string& path, const std::string& out_override, st
     t.std = std::sqrt(t.std);
     return t;
   };
+  auto tensile_runs = [&](CaseConfig& c, const char* name) {
+    c.material = result.material;
+    const LabSpecimens specimens_t = prepare_specimens(c, cfg.seeds, o.parallel);
+    return tensile_of(run_on_specimens(specimens_t, result.material, o.parallel), name);
+  };
   Tensile brazilian, direct;
   log.precision(4);
   if (!cfg.brazilian.empty()) {
@@ -369,13 +472,15 @@ int run_calibration(const std::string& path, const std::string& out_override, st
         << " MPa), sigma_t / UCS = " << brazilian.mean / fin.mean.ucs << "\n";
   }
   if (!cfg.tension.empty()) {
-    direct = tensile_runs(d, "tension");
+    direct = fit_tension ? tensile_of(result.tension_runs, "tension") : tensile_runs(d, "tension");
     log << "calibrate: direct tensile strength " << direct.mean / 1e6 << " MPa (seed std " << direct.std / 1e6
         << " MPa), UCS / sigma_t = " << fin.mean.ucs / direct.mean << "\n";
   }
 
-  const std::string status = result.converged ? (result.poisson_reachable ? "converged" : "converged_without_poisson_ratio")
-                                              : "not_converged";
+  const std::string status = !result.converged           ? "not_converged"
+                             : !result.poisson_reachable ? "converged_without_poisson_ratio"
+                             : !result.tension_reachable ? "converged_without_direct_tensile_strength"
+                                                         : "converged";
   // material.toml: usable as [material] file
   {
     std::ostringstream m;
@@ -389,23 +494,28 @@ int run_calibration(const std::string& path, const std::string& out_override, st
     if (!brazilian.per_seed.empty())
       m << ", Brazilian sigma_t " << brazilian.mean / 1e6 << " +- " << brazilian.std / 1e6 << " MPa";
     if (!direct.per_seed.empty()) m << ", direct sigma_t " << direct.mean / 1e6 << " +- " << direct.std / 1e6 << " MPa";
+    if (fit_tension) m << " (target " << cfg.direct_tensile_strength / 1e6 << " MPa)";
     m << ".\n# Fitted: moduli (bond and contact scaled together), stiffness ratios, bond strengths (tensile and\n"
-      << "# cohesion scaled together); everything else from the start material.\n\n"
+      << "# cohesion scaled together)" << (fit_tension ? ", the bond friction angle (to the direct tensile strength)" : "")
+      << "; everything else from the start material.\n\n"
       << material_toml(result.material);
     write_file_atomically((fs::path(out) / "material.toml").string(), m.str());
   }
   // iterations.csv
   {
     std::ostringstream c;
-    c << "evaluation,bond_effective_modulus,stiffness_ratio,bond_tensile_strength,youngs_modulus,poisson_ratio,ucs,"
-         "youngs_modulus_std,poisson_ratio_std,ucs_std,seconds\n";
+    c << "evaluation,bond_effective_modulus,stiffness_ratio,bond_tensile_strength,bond_friction_angle,youngs_modulus,"
+         "poisson_ratio,ucs,direct_tensile_strength,youngs_modulus_std,poisson_ratio_std,ucs_std,"
+         "direct_tensile_strength_std,seconds\n";
     for (std::size_t k = 0; k < result.history.size(); ++k) {
       const Evaluation& e = result.history[k];
       c << k << ',' << format_double(e.micro.modulus) << ',' << format_double(e.micro.stiffness_ratio) << ','
-        << format_double(e.micro.strength) << ',' << format_double(e.mean.youngs_modulus) << ','
-        << format_double(e.mean.poisson_ratio) << ',' << format_double(e.mean.ucs) << ','
+        << format_double(e.micro.strength) << ',' << format_double(e.micro.friction_angle.value_or(0.0)) << ','
+        << format_double(e.mean.youngs_modulus) << ',' << format_double(e.mean.poisson_ratio) << ','
+        << format_double(e.mean.ucs) << ',' << format_double(e.mean.direct_tensile_strength) << ','
         << format_double(e.std.youngs_modulus) << ',' << format_double(e.std.poisson_ratio) << ','
-        << format_double(e.std.ucs) << ',' << format_double(e.seconds) << '\n';
+        << format_double(e.std.ucs) << ',' << format_double(e.std.direct_tensile_strength) << ','
+        << format_double(e.seconds) << '\n';
     }
     write_file_atomically((fs::path(out) / "iterations.csv").string(), c.str());
   }
@@ -431,8 +541,12 @@ int run_calibration(const std::string& path, const std::string& out_override, st
     }
     if (!direct.per_seed.empty()) {
       JsonObject t;
-      t.set("achieved", direct.mean).set("seed_std", direct.std).set("per_seed", direct.per_seed);
-      t.set("ucs_ratio", fin.mean.ucs / direct.mean).set("fitted", false);
+      if (fit_tension)
+        t = target_json(cfg.direct_tensile_strength, direct.mean, direct.std, direct.per_seed, true);
+      else
+        t.set("achieved", direct.mean).set("seed_std", direct.std).set("per_seed", direct.per_seed);
+      t.set("ucs_ratio", fin.mean.ucs / direct.mean).set("fitted", fit_tension);
+      if (fit_tension) t.set("reachable", result.tension_reachable);
       targets.set("direct_tensile_strength", t);
     }
     std::vector<JsonObject> history;
@@ -441,6 +555,7 @@ int run_calibration(const std::string& path, const std::string& out_override, st
       h.set("bond_effective_modulus", e.micro.modulus)
           .set("stiffness_ratio", e.micro.stiffness_ratio)
           .set("bond_tensile_strength", e.micro.strength)
+          .set("bond_friction_angle", e.micro.friction_angle.value_or(0.0))
           .set("mean", macro_json(e.mean))
           .set("seed_std", macro_json(e.std))
           .set("seconds", e.seconds);
@@ -461,7 +576,8 @@ int run_calibration(const std::string& path, const std::string& out_override, st
         .set("tolerance", JsonObject()
                               .set("youngs_modulus_relative", cfg.tolerance_youngs_modulus)
                               .set("poisson_ratio_absolute", cfg.tolerance_poisson_ratio)
-                              .set("ucs_relative", cfg.tolerance_ucs))
+                              .set("ucs_relative", cfg.tolerance_ucs)
+                              .set("direct_tensile_strength_relative", cfg.tolerance_direct_tensile_strength))
         .set("history", history);
     if (!result.poisson_ceiling.empty()) {
       std::vector<double> k, nu;
@@ -479,7 +595,15 @@ int run_calibration(const std::string& path, const std::string& out_override, st
   log.precision(4);
   log << "calibrate: " << status << "; E " << fin.mean.youngs_modulus / 1e9 << " GPa (target " << cfg.youngs_modulus / 1e9
       << "), nu " << fin.mean.poisson_ratio << " (" << cfg.poisson_ratio << "), UCS " << fin.mean.ucs / 1e6 << " MPa ("
-      << cfg.ucs / 1e6 << "); wrote " << out << "/material.toml, calibration.json\n";
+      << cfg.ucs / 1e6 << ")";
+  if (fit_tension)
+    log << ", direct sigma_t " << fin.mean.direct_tensile_strength / 1e6 << " MPa (" << cfg.direct_tensile_strength / 1e6
+        << ") at phi-bar " << result.material.bond.friction_angle << " deg";
+  log << "; wrote " << out << "/material.toml, calibration.json\n";
+  if (fit_tension && !result.tension_reachable)
+    log << "calibrate: the direct tensile strength " << cfg.direct_tensile_strength / 1e6
+        << " MPa is out of reach within friction angles [" << cfg.friction_angle_min << ", " << cfg.friction_angle_max
+        << "] degrees\n";
   if (!result.poisson_reachable) {
     log << "calibrate: Poisson's ratio " << cfg.poisson_ratio << " is out of reach within stiffness ratio ["
         << cfg.stiffness_ratio_min << ", " << cfg.stiffness_ratio_max << "]";

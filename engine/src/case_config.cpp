@@ -564,12 +564,18 @@ CalibrationConfig read_calibration_config(const std::string& path) {
   required("calibration.targets.poisson_ratio", c.poisson_ratio);
   required("calibration.targets.ucs", c.ucs);
   r.number("calibration.targets.tensile_strength", c.tensile_strength, Range::positive);
+  r.number("calibration.targets.direct_tensile_strength", c.direct_tensile_strength, Range::positive);
+  if (c.direct_tensile_strength > 0.0 && c.tension.empty())
+    throw InputError(r.location(*r.node("calibration.targets.direct_tensile_strength"),
+                                "calibration.targets.direct_tensile_strength") +
+                     ": a direct tensile strength target needs [calibration] tension = \"CASE.toml\" (a direct tension case)");
   if (c.poisson_ratio >= 0.5)
     throw InputError(r.location(*r.node("calibration.targets.poisson_ratio"), "calibration.targets.poisson_ratio") +
                      " must be below 0.5");
   r.number("calibration.tolerance.youngs_modulus", c.tolerance_youngs_modulus, Range::positive);
   r.number("calibration.tolerance.poisson_ratio", c.tolerance_poisson_ratio, Range::positive);
   r.number("calibration.tolerance.ucs", c.tolerance_ucs, Range::positive);
+  r.number("calibration.tolerance.direct_tensile_strength", c.tolerance_direct_tensile_strength, Range::positive);
   r.number("calibration.start.effective_modulus", c.start_modulus, Range::positive);
   r.number("calibration.start.stiffness_ratio", c.start_stiffness_ratio, Range::positive);
   r.number("calibration.start.tensile_strength", c.start_strength, Range::positive);
@@ -577,6 +583,11 @@ CalibrationConfig read_calibration_config(const std::string& path) {
   r.number("calibration.bounds.stiffness_ratio_max", c.stiffness_ratio_max, Range::positive);
   if (!(c.stiffness_ratio_min < c.stiffness_ratio_max))
     throw InputError(path + ": [calibration.bounds] stiffness_ratio_min must be below stiffness_ratio_max");
+  r.number("calibration.bounds.friction_angle_min", c.friction_angle_min, Range::positive);
+  r.number("calibration.bounds.friction_angle_max", c.friction_angle_max, Range::positive);
+  if (!(c.friction_angle_min < c.friction_angle_max && c.friction_angle_max < 90.0))
+    throw InputError(path + ": [calibration.bounds] friction_angle_min (" + format_double(c.friction_angle_min) +
+                     ") must be below friction_angle_max (" + format_double(c.friction_angle_max) + "), and that below 90 degrees");
   r.mark_known("calibration.poisson_sweep");
   if (const toml::node* n = r.node("calibration.poisson_sweep")) {
     c.poisson_sweep.clear();

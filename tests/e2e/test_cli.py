@@ -797,6 +797,48 @@ class LabTests(unittest.TestCase):
         finally:
             case.close()
 
+    def test_calibrate_fits_the_bond_friction_angle_to_a_direct_tensile_target(self):
+        case = self.case("cylinder", "uniaxial")
+        try:
+            (case.dir / "tension.toml").write_text(
+                case.case.read_text().replace('kind = "uniaxial"', 'kind = "tension"'))
+            (case.dir / "calib.toml").write_text(
+                '[calibration]\nuniaxial = "case.toml"\ntension = "tension.toml"\nseeds = [1]\niterations = 1\n'
+                'out = "cal"\n'
+                '[calibration.targets]\nyoungs_modulus = 2.0e9\npoisson_ratio = 0.2\nucs = 30e6\n'
+                'direct_tensile_strength = 3e6\n'
+                '[calibration.bounds]\nfriction_angle_max = 70\n')
+            r = run(["calibrate", str(case.dir / "calib.toml")])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            j = json.loads((case.dir / "cal" / "calibration.json").read_text())
+            direct = j["targets"]["direct_tensile_strength"]
+            self.assertTrue(direct["fitted"])
+            self.assertEqual(direct["measured"], 3e6)
+            # the achieved value is the fitted evaluation's, the peak of its own record
+            rows = read_csv(case.dir / "cal" / "final" / "tension_s1.csv")
+            self.assertEqual(direct["per_seed"][0], max(row["stress"] for row in rows))
+            best = j["history"][j["best_evaluation"]]
+            self.assertEqual(best["mean"]["direct_tensile_strength"], direct["achieved"])
+            # the step moved the friction angle from the material's 28 degrees, within its bounds
+            phi = j["micro_parameters"]["bond.friction_angle"]
+            self.assertEqual(j["history"][0]["bond_friction_angle"], 28.0)
+            self.assertNotEqual(j["history"][1]["bond_friction_angle"], 28.0)
+            self.assertLessEqual(j["history"][1]["bond_friction_angle"], 70.0)
+            self.assertEqual(best["bond_friction_angle"], phi)
+            m = tomllib.loads((case.dir / "cal" / "material.toml").read_text())["material"]
+            self.assertEqual(m["bond"]["friction_angle"], phi)
+            header = (case.dir / "cal" / "iterations.csv").read_text().splitlines()[0].split(",")
+            self.assertIn("bond_friction_angle", header)
+            self.assertIn("direct_tensile_strength", header)
+            # without a tension case the target is refused, naming the key
+            (case.dir / "bad.toml").write_text(
+                (case.dir / "calib.toml").read_text().replace('tension = "tension.toml"\n', ''))
+            r = run(["calibrate", str(case.dir / "bad.toml")])
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("calibration.targets.direct_tensile_strength", r.stderr)
+        finally:
+            case.close()
+
     def test_bad_lab_keys_name_file_line_and_key(self):
         case = self.case("cylinder", "triaxial")
         try:

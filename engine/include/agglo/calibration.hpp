@@ -14,8 +14,20 @@
 // (stiffness ratio) per iteration, kappa kept within its bounds. When kappa sits at a bound
 // and nu is still on the wrong side of its target, nu is out of reach: the other two are fitted
 // with kappa fixed and the nu ceiling is tabulated over a sweep of kappa.
+//
+// With a direct tensile strength target (and a direct tension case) a fourth unknown is fitted:
+// the bond friction angle phi-bar of the Mohr-Coulomb shear strength tau-bar_c = c-bar -
+// sigma-bar tan(phi-bar) (PFC5's linear parallel bond and flat joint). It is the micro-parameter
+// that moves the model's UCS / direct-tensile ratio most (docs/validation.md): a bond pulled
+// apart fails in shear once tan(phi-bar) erodes its cohesion, a compressed one gains shear
+// strength. Unknown ln tan(phi-bar), residual ln sigma_t; the start Jacobian's new row and
+// column (d ln UCS / d ln tan = -0.4, d ln sigma_t / d ln tan = -0.8, d ln sigma_t / d ln
+// sigma-bar_c = 1) are the slopes measured on the 10 x 20 mm cylinder between 28 and 70 degrees;
+// phi-bar kept within its bounds, and when it sits at one with sigma_t still on the wrong side,
+// sigma_t is out of reach and the others are fitted with phi-bar fixed.
 #include <cstdint>
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,15 +41,18 @@ struct MicroParameters {
   double modulus = 0.0;          // Pa, bond effective modulus E-bar
   double stiffness_ratio = 0.0;  // bond k-bar_n / k-bar_s
   double strength = 0.0;         // Pa, bond tensile strength sigma-bar_c
+  std::optional<double> friction_angle;  // degrees, bond phi-bar; empty: the start material's
 };
 
 // `start` with the micro-parameters of p: E_c scaled with E-bar, the contact stiffness ratio
-// with the bond's, cohesion and the standard deviations with the tensile strength.
+// with the bond's, cohesion and the standard deviations with the tensile strength; the bond
+// friction angle when p has one.
 Material with_micro(const Material& start, const MicroParameters& p);
 MicroParameters micro_of(const Material& m);
 
 struct MacroProperties {
   double youngs_modulus = 0.0, poisson_ratio = 0.0, ucs = 0.0;
+  double direct_tensile_strength = 0.0;  // Pa; 0 when not measured or not simulated
 };
 
 struct Evaluation {
@@ -65,8 +80,10 @@ struct CalibrationOptions {
   double tolerance_youngs_modulus = 0.02;  // relative
   double tolerance_poisson_ratio = 0.01;   // absolute
   double tolerance_ucs = 0.02;             // relative
+  double tolerance_direct_tensile_strength = 0.03;  // relative
   int iterations = 8;
   double stiffness_ratio_min = 1.0, stiffness_ratio_max = 10.0;
+  double friction_angle_min = 5.0, friction_angle_max = 80.0;  // degrees, bounds of phi-bar when fitted
   int parallel = 0;
   std::vector<double> poisson_sweep;       // kappa values of the ceiling table (empty: none)
   std::ostream* log = nullptr;
@@ -78,13 +95,17 @@ struct CalibrationResult {
   Material material;                // start with the best micro-parameters
   bool converged = false;
   bool poisson_reachable = true;
+  bool tension_reachable = true;    // the direct tensile target within the friction-angle bounds
   std::vector<std::pair<double, double>> poisson_ceiling;  // (kappa, mean nu) when out of reach
   std::vector<LabResult> runs;      // the tests of the returned evaluation, one per seed
+  std::vector<LabResult> tension_runs;  // its direct tension tests (when fitted), one per seed
   [[nodiscard]] const Evaluation& final() const { return history.at(best); }
 };
 
-// Fits `start`'s micro-parameters on the uniaxial specimens.
-CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start, const CalibrationOptions& o);
+// Fits `start`'s micro-parameters on the uniaxial specimens, and its bond friction angle on the
+// direct tension specimens when o.target.direct_tensile_strength > 0 (`tension` then required).
+CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start, const CalibrationOptions& o,
+                            const LabSpecimens* tension = nullptr);
 
 // `agglo calibrate`: reads the cases, calibrates, runs the Brazilian case with the result and
 // writes material.toml, calibration.json, iterations.csv and the final stress-strain records

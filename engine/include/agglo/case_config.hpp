@@ -123,9 +123,12 @@ struct CalibrationConfig {
   std::int64_t parallel = 0;         // tests at once; 0 = one per core
   double youngs_modulus = 0.0, poisson_ratio = 0.0, ucs = 0.0;  // targets (Pa, -, Pa), required
   double tensile_strength = 0.0;     // Pa, reported against, not fitted; 0 = none
+  double direct_tensile_strength = 0.0;  // Pa, fitted by the bond friction angle (needs `tension`); 0 = none
   double tolerance_youngs_modulus = 0.02, tolerance_poisson_ratio = 0.01, tolerance_ucs = 0.02;
+  double tolerance_direct_tensile_strength = 0.03;
   double start_modulus = 0.0, start_stiffness_ratio = 0.0, start_strength = 0.0;  // 0 = the case's
   double stiffness_ratio_min = 1.0, stiffness_ratio_max = 10.0;
+  double friction_angle_min = 5.0, friction_angle_max = 80.0;  // degrees
   std::vector<double> poisson_sweep = {1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0};  // ceiling table when nu is out of reach
   std::vector<std::pair<std::string, std::string>> set;  // overrides for both cases
 };
