@@ -315,8 +315,8 @@ int main(int argc, char** argv) {
   validate_cmd->add_option("--bases", vc.bases, "folder of the base cases uniaxial.toml, brazilian.toml, impact.toml (default configs/validation)");
   validate_cmd->add_option("--seeds", vc.seeds, "seeds per condition (default 1 2 3)");
   validate_cmd->add_option("--fit", vc.fit, "all | significant: which extensions to fit")->check(CLI::IsMember({"all", "significant"}));
-  validate_cmd->add_option("--extensions", vc.extensions, "candidate extensions (default weibull rate rolling)")
-      ->check(CLI::IsMember({"weibull", "rate", "rolling"}));
+  validate_cmd->add_option("--extensions", vc.extensions, "candidate extensions (default weibull rate rolling; also bond_friction)")
+      ->check(CLI::IsMember({"weibull", "rate", "rolling", "bond_friction"}));
   validate_cmd->add_option("--grid", vc.grids, "replace a scan grid: --grid rate=0.3,1,2.5 (1/m for weibull; repeatable)");
   validate_cmd->add_option("--noise", vc.noise, "relative standard deviation of the measurement error, if known (default 0)");
   validate_cmd->add_option("--set", vc.sets, "override a key of every simulation (repeatable)");

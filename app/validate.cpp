@@ -12,6 +12,7 @@
 #include <sstream>
 #include <thread>
 
+#include "agglo/case_config.hpp"
 #include "agglo/json.hpp"
 #include "agglo/render.hpp"
 #include "agglo/types.hpp"
@@ -166,8 +167,10 @@ std::vector<std::string> write_figures(const ValidationResult& r, const fs::path
     if (!f.fitted || f.scan.size() < 2) continue;
     render::Chart c;
     c.title = f.name + ": objective (-2 ln L) on all the data against the scan variable";
-    c.x_label = f.name == "weibull" ? "1 / weibull_modulus (0 = uniform strengths)"
-                                    : (f.name == "rate" ? "rate_coefficient C" : "rolling_friction mu_r");
+    c.x_label = f.name == "weibull"         ? "1 / weibull_modulus (0 = uniform strengths)"
+                : f.name == "rate"          ? "rate_coefficient C"
+                : f.name == "bond_friction" ? "rise of tan(bond friction_angle) over the base's"
+                                            : "rolling_friction mu_r";
     c.y_label = "objective";
     c.lines = {render::Line{"objective", f.scan, f.scan_objective, true}};
     const std::string name = "figures/scan_" + f.name + ".png";
@@ -258,6 +261,9 @@ int run_validate(const ValidateCommand& cmd, const std::string& self_exe) {
   };
 
   ValidationOptions o;
+  // the base material's bond friction angle: the origin of the bond_friction extension
+  o.base_bond_friction_angle =
+      read_case_config((bases / (data.rows.front().conditions.test + ".toml")).string(), common).material.bond.friction_angle;
   o.seeds = cmd.seeds;
   o.fit = cmd.fit;
   o.extensions = cmd.extensions;
@@ -265,8 +271,10 @@ int run_validate(const ValidateCommand& cmd, const std::string& self_exe) {
   for (const auto& g : cmd.grids) {
     const auto eq = g.find('=');
     const std::string name = eq == std::string::npos ? "" : g.substr(0, eq);
-    if (name != "weibull" && name != "rate" && name != "rolling")
-      throw InputError("--grid " + g + ": expected weibull|rate|rolling=v1,v2,... (scan values, 1/m for weibull)");
+    if (name != "weibull" && name != "rate" && name != "rolling" && name != "bond_friction")
+      throw InputError("--grid " + g +
+                       ": expected weibull|rate|rolling|bond_friction=v1,v2,... (scan values: 1/m for weibull, the rise of "
+                       "tan(phi-bar) for bond_friction)");
     std::vector<double> v;
     std::stringstream in(g.substr(eq + 1));
     for (std::string t; std::getline(in, t, ',');) {

@@ -431,6 +431,10 @@ TEST(LabConfig, ErrorsNameFileLineAndKey) {
     EXPECT_NE(m.find("calibration.targets.direct_tensile_strength"), std::string::npos) << m;
     EXPECT_NE(m.find("tension"), std::string::npos) << m;
   }
+  // a locked-in overlap above the packing's own
+  m = message("agglo_lab_locked.toml", "[specimen]\nshape = \"cylinder\"\ndiameter = 0.01\nlocked_in_overlap = 0.05\n");
+  EXPECT_NE(m.find("agglo_lab_locked.toml:4:"), std::string::npos) << m;
+  EXPECT_NE(m.find("specimen.locked_in_overlap"), std::string::npos) << m;
   // a uniaxial test of a sphere
   m = message("agglo_lab_shape.toml", "[specimen]\nshape = \"sphere\"\n[test]\nkind = \"uniaxial\"\n");
   EXPECT_NE(m.find("agglo_lab_shape.toml:4:"), std::string::npos) << m;

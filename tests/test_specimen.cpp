@@ -6,7 +6,10 @@
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <set>
 
+#include "agglo/bonds.hpp"
+#include "agglo/material.hpp"
 #include "agglo/packing.hpp"
 #include "agglo/specimen.hpp"
 #include "helpers.hpp"
@@ -129,6 +132,55 @@ TEST(Specimen, FloatersAreRemoved) {
   const auto counts = neighbour_counts(s.particles, o.installation_gap);
   for (int c : counts) EXPECT_GE(c, 3);
   EXPECT_EQ(s.report.carved, s.report.particles + s.report.floaters_removed);
+}
+
+TEST(Specimen, LockedInOverlapShrinksTheRadiiUniformlyAndKeepsTheBondNetwork) {
+  // The same packing without and with specimen.locked_in_overlap = 2e-5: the centres are the
+  // same bit for bit, every radius is scaled by one factor (to 1e-12), the mean overlap of the
+  // pairs that touched, recounted here by brute force over all pairs, is the target (within the
+  // bisection's 1e-9), and the bonds (pairs within the 1e-4 m installation gap, 0.2 R) are the
+  // same pairs but those whose gap was within the shrink (~0.2 % of a radius, ~2e-6 m on a gap)
+  // of the installation gap: under 1 % of them.
+  const Shape shape = make_shape("cube", 8e-3);
+  const Specimen a = build_specimen(shape, small_options(5));
+  SpecimenOptions o = small_options(5);
+  o.locked_in_overlap = 2e-5;
+  const Specimen b = build_specimen(shape, o);
+  ASSERT_EQ(a.particles.size(), b.particles.size());
+  EXPECT_EQ(0, std::memcmp(a.particles.position.data(), b.particles.position.data(), a.particles.size() * sizeof(Vec3)));
+  const double f = b.report.locked_in_radius_factor;
+  EXPECT_LT(f, 1.0);
+  EXPECT_GT(f, 0.99);
+  auto pair_overlaps = [](const Particles& p, double factor_of_a) {
+    double sum = 0.0;
+    int touching = 0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      for (std::size_t j = i + 1; j < p.size(); ++j) {
+        const double d = (p.position[j] - p.position[i]).norm();
+        if (d >= p.radius[i] + p.radius[j]) continue;  // pairs that touch in the unshrunk packing
+        ++touching;
+        const double r = factor_of_a * std::min(p.radius[i], p.radius[j]);
+        sum += std::max(0.0, factor_of_a * (p.radius[i] + p.radius[j]) - d) / r;
+      }
+    return std::make_pair(sum / touching, touching);
+  };
+  const auto [mean_before, touching] = pair_overlaps(a.particles, 1.0);
+  ASSERT_GT(touching, 100);
+  EXPECT_GT(mean_before, 1e-4);  // the packing's own, about 1e-3
+  EXPECT_NEAR(a.report.mean_overlap, mean_before, 1e-12);
+  EXPECT_NEAR(pair_overlaps(a.particles, f).first, 2e-5, 1e-9);
+  EXPECT_NEAR(b.report.mean_overlap, 2e-5, 1e-9);
+  for (std::size_t i = 0; i < a.particles.size(); ++i) {
+    EXPECT_NEAR(b.particles.radius[i] / a.particles.radius[i], f, 1e-12);
+    EXPECT_NEAR(b.particles.mass[i] / a.particles.mass[i], f * f * f, 1e-12);
+  }
+  BondParameters bp;
+  const Bonds ba = install_bonds(a.particles, bp, 5), bb = install_bonds(b.particles, bp, 5);
+  EXPECT_LE(bb.size(), ba.size());
+  EXPECT_GE(static_cast<double>(bb.size()), 0.99 * static_cast<double>(ba.size()));
+  std::set<std::pair<Index, Index>> before;
+  for (std::size_t k = 0; k < ba.size(); ++k) before.emplace(ba.a[k], ba.b[k]);
+  for (std::size_t k = 0; k < bb.size(); ++k) EXPECT_TRUE(before.count({bb.a[k], bb.b[k]})) << bb.a[k] << "-" << bb.b[k];
 }
 
 namespace {

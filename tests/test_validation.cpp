@@ -96,9 +96,10 @@ std::string make_data(const std::vector<Planned>& plan, const Overrides& hidden,
 }
 
 ValidationResult validate_text(const std::string& csv, double noise, const char* name,
-                               const std::string& fit = "significant") {
+                               const std::string& fit = "significant", const std::vector<std::string>& extensions = {}) {
   const MeasurementSet data = parse_measurements(csv, name);
   ValidationOptions o;
+  if (!extensions.empty()) o.extensions = extensions;
   o.seeds = heavy() ? std::vector<std::int64_t>{1, 2, 3, 4} : std::vector<std::int64_t>{1, 2};
   o.fit = fit;
   o.measurement_noise = noise;
@@ -290,6 +291,31 @@ TEST(HiddenEffect, RollingResistanceIsNamedAndRecovered) {
   ASSERT_NE(f, nullptr);
   EXPECT_GT(f->estimate, 1.0);
   EXPECT_LT(f->estimate, 4.0);
+  EXPECT_GT(f->gain, 2 * f->gain_std);
+}
+
+TEST(HiddenEffect, BondFrictionAngleIsNamedAndRecovered) {
+  // Hidden: the bonds' friction angle 50 degrees instead of the base's 28 (tan 1.19 against
+  // 0.53). Conditions: 6 mm cylinders in compression at 100 and 300 /s and pulled apart at
+  // 100 /s, 2 repeats each; noise 1 %. Effect size (seeds 1, 2): UCS -22 % and -21 % (ln -0.25,
+  // -0.23), direct sigma_t -47 % (ln -0.64): the ratio UCS / sigma_t rises by 1.5. All four
+  // extensions compete (bond_friction is not in the default set and is asked for here); rolling
+  // resistance and the rate, which strengthen, and Weibull strengths, which weaken compression
+  // and tension alike, cannot lower the ratio. Tolerance: phi-bar within 40-60 degrees (+-0.35 in
+  // tan around 1.19, between the grid's nodes at 42 and 57 degrees), held-out gain > 2 sigma.
+  const double noise = 0.01;
+  std::vector<Planned> plan = {{{"uniaxial", "", "", 0.0, 0.006, 100.0}, 2},
+                               {{"uniaxial", "", "", 0.0, 0.006, 300.0}, 2},
+                               {{"tension", "", "", 0.0, 0.006, 100.0}, 2}};
+  const std::string csv = make_data(plan, {{"material.bond.friction_angle", "50"}}, noise, {"ucs", "tensile_strength"});
+  std::printf("%s", csv.c_str());
+  const ValidationResult r =
+      validate_text(csv, noise, "hidden_bond_friction.csv", "all", {"weibull", "rate", "rolling", "bond_friction"});
+  EXPECT_EQ(r.named_cause, "bond_friction");
+  const ExtensionFit* f = fit_of(r, "bond_friction");
+  ASSERT_NE(f, nullptr);
+  EXPECT_GT(f->estimate, 40.0);
+  EXPECT_LT(f->estimate, 60.0);
   EXPECT_GT(f->gain, 2 * f->gain_std);
 }
 

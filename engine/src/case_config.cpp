@@ -353,6 +353,10 @@ CaseConfig read_case_config(const std::string& path,
     throw InputError(r.location(*n, "specimen.porosity") + " = " + std::to_string(s.porosity) +
                      " is out of range (a random packing reaches 0.3 < porosity < 0.9)");
   r.integer("specimen.min_neighbours", s.min_neighbours);
+  r.number("specimen.locked_in_overlap", s.locked_in_overlap, Range::non_negative);
+  if (const toml::node* n = r.node("specimen.locked_in_overlap"); n && s.locked_in_overlap >= 0.01)
+    throw InputError(r.location(*n, "specimen.locked_in_overlap") + " = " + format_double(s.locked_in_overlap) +
+                     " is above the packing's own overlaps (about 2e-3): use a value below 0.01, or 0 for the packing as it is");
   if (s.min_neighbours < 0) throw InputError(path + ": [specimen] min_neighbours must be >= 0");
   std::string cache;
   if (r.string("specimen.cache", cache)) s.cache = cache.empty() ? std::string() : resolve(cache);  // "" = no cache
@@ -669,7 +673,8 @@ std::string resolved_rest(const CaseConfig& c, const std::string& head) {
     << "seed = " << sp.seed << "\n"
     << "overlap_tolerance = " << fmt(sp.overlap_tolerance) << "\n"
     << "porosity = " << fmt(sp.porosity) << "\n"
-    << "min_neighbours = " << sp.min_neighbours << "\n";
+    << "min_neighbours = " << sp.min_neighbours << "\n"
+    << "locked_in_overlap = " << fmt(sp.locked_in_overlap) << "\n";
   if (!sp.cache.empty()) s << "cache = " << quoted(fs::absolute(sp.cache).lexically_normal().string()) << "\n";
   const auto& im = c.impact;
   s << "\n[impact]\n"

@@ -28,6 +28,7 @@ SpecimenOptions specimen_options(const CaseConfig& c) {
                                                                : c.material.contact.youngs_modulus;
   o.installation_gap = c.material.bond.installation_gap;
   o.min_neighbours = static_cast<int>(c.specimen.min_neighbours);
+  o.locked_in_overlap = c.specimen.locked_in_overlap;
   o.seed = static_cast<std::uint64_t>(c.specimen.seed);
   return o;
 }
@@ -46,6 +47,8 @@ std::string describe(const Shape& shape, const SpecimenOptions& o) {
     << "; porosity " << format_double(o.porosity) << "; density " << format_double(o.density) << "; modulus "
     << format_double(o.modulus) << "; installation_gap " << format_double(o.installation_gap)
     << "; min_neighbours " << o.min_neighbours << "; seed " << o.seed;
+  // only when set, so the caches of earlier specimens stay valid
+  if (o.locked_in_overlap > 0.0) s << "; locked_in_overlap " << format_double(o.locked_in_overlap);
   return s.str();
 }
 }  // namespace
@@ -153,7 +156,9 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
       log << "agglo: " << sr.shape << " reloaded from " << c.specimen.cache << "\n";
     else
       log << "agglo: packed " << sr.packed << " particles (porosity " << sr.packing_porosity << "), carved a "
-          << sr.shape << " of " << sr.carved << ", removed " << sr.floaters_removed << " floaters\n";
+          << sr.shape << " of " << sr.carved << ", removed " << sr.floaters_removed << " floaters; mean overlap "
+          << sr.mean_overlap << (sr.locked_in_radius_factor < 1.0 ? " after shrinking the radii by a factor " : "")
+          << (sr.locked_in_radius_factor < 1.0 ? format_double(sr.locked_in_radius_factor) : std::string()) << "\n";
     log << "agglo: specimen porosity " << sr.porosity << ", mean bonded coordination "
         << mean_coordination(setup.bonds, setup.particles.size()) << "\n";
   }

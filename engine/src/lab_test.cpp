@@ -337,7 +337,9 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
     log << "agglo: " << sr.shape << " reloaded from " << c.specimen.cache << "\n";
   else
     log << "agglo: packed " << sr.packed << " particles (porosity " << sr.packing_porosity << "), carved a "
-        << sr.shape << " of " << sr.carved << ", removed " << sr.floaters_removed << " floaters\n";
+        << sr.shape << " of " << sr.carved << ", removed " << sr.floaters_removed << " floaters; mean overlap "
+        << sr.mean_overlap << (sr.locked_in_radius_factor < 1.0 ? " after shrinking the radii by a factor " : "")
+        << (sr.locked_in_radius_factor < 1.0 ? format_double(sr.locked_in_radius_factor) : std::string()) << "\n";
   LabRunHooks hooks;
   hooks.log = &log;
   hooks.sinks = sinks;
@@ -435,6 +437,8 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
       .set("packing_porosity", sr.packing_porosity)
       .set("carved_particles", static_cast<std::uint64_t>(sr.carved))
       .set("floaters_removed", static_cast<std::uint64_t>(sr.floaters_removed))
+      .set("mean_overlap", sr.mean_overlap)
+      .set("locked_in_radius_factor", sr.locked_in_radius_factor)
       .set("porosity", sr.porosity)
       .set("from_cache", from_cache);
   s.set("specimen", spj);

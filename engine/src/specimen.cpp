@@ -15,6 +15,42 @@
 
 namespace agglo {
 
+namespace {
+
+// The pairs that overlap, and the mean of their overlaps / smaller radius after scaling every
+// radius by f about its centre (a pair that separates counts as 0).
+struct TouchingPairs {
+  std::vector<double> sum_radii, distance, min_radius;
+  [[nodiscard]] double mean_overlap(double f) const {
+    if (distance.empty()) return 0.0;
+    double s = 0.0;
+    for (std::size_t k = 0; k < distance.size(); ++k) s += std::max(0.0, f * sum_radii[k] - distance[k]) / (f * min_radius[k]);
+    return s / static_cast<double>(distance.size());
+  }
+};
+
+TouchingPairs touching_pairs(const Particles& p) {
+  double max_radius = 0.0;
+  for (double r : p.radius) max_radius = std::max(max_radius, r);
+  detail::CellGrid grid;
+  grid.build(p.position, 2.0 * max_radius);
+  TouchingPairs t;
+  for (std::size_t ii = 0; ii < p.size(); ++ii) {
+    const auto i = static_cast<Index>(ii);
+    grid.for_each_candidate(i, [&](Index j) {
+      const double d = (p.position[j] - p.position[i]).norm();
+      if (d < p.radius[i] + p.radius[j]) {
+        t.sum_radii.push_back(p.radius[i] + p.radius[j]);
+        t.distance.push_back(d);
+        t.min_radius.push_back(std::min(p.radius[i], p.radius[j]));
+      }
+    });
+  }
+  return t;
+}
+
+}  // namespace
+
 std::vector<int> neighbour_counts(const Particles& p, double gap) {
   double max_radius = 0.0;
   for (double r : p.radius) max_radius = std::max(max_radius, r);
@@ -145,6 +181,30 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
   if (carved.size() == 0)
     throw InputError("specimen: no particle is left after carving " + shape.name +
                      "; the equivalent diameter is too small for the particle radii");
+  // The packing's overlaps press the specimen apart once it is carved; the bonds then carry that
+  // locked-in stress from the start. Potyondy & Cundall (2004, sec. 3.1) keep it small against the
+  // strength by shrinking the radii before bonding; a weak material needs it smaller than the
+  // packing leaves (~2e-3 of the radius: E_c x 1e-3 per contact). The shrink is uniform, about
+  // each centre, so the bond network (pairs within the installation gap) keeps all but the pairs
+  // whose gap was within the shrink (~2e-6 m) of the installation gap (under 1 %).
+  const TouchingPairs touching = touching_pairs(carved);
+  if (o.locked_in_overlap > 0.0 && touching.mean_overlap(1.0) > o.locked_in_overlap) {
+    double lo = 0.9, hi = 1.0;  // mean_overlap rises with f; at 0.9 every packed overlap (< 10 %) is gone
+    for (int k = 0; k < 60; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (touching.mean_overlap(mid) > o.locked_in_overlap ? hi : lo) = mid;
+    }
+    for (std::size_t i = 0; i < carved.size(); ++i) {
+      const double r = carved.radius[i] * lo;
+      carved.radius[i] = r;
+      carved.mass[i] = 4.0 / 3.0 * pi * o.density * r * r * r;
+      carved.inertia[i] = 0.4 * carved.mass[i] * r * r;
+    }
+    s.report.locked_in_radius_factor = lo;
+    s.report.mean_overlap = touching.mean_overlap(lo);
+  } else {
+    s.report.mean_overlap = touching.mean_overlap(1.0);
+  }
   double volume = 0.0;
   for (double r : carved.radius) volume += 4.0 / 3.0 * pi * r * r * r;
   s.report.particles = carved.size();

@@ -66,7 +66,7 @@ double f_upper_p(double f, double d1, double d2) {
 
 // ---------------------------------------------------------------- extensions
 
-std::vector<Extension> standard_extensions() {
+std::vector<Extension> standard_extensions(double base_bond_friction_angle) {
   std::vector<Extension> e;
   {
     Extension x;
@@ -105,6 +105,25 @@ std::vector<Extension> standard_extensions() {
     x.sets = [](double mu) { return Overrides{{"material.contact.rolling_friction", format_double(mu)}}; };
     x.physical = [](double mu) { return mu; };
     x.grid = {0.3, 1.0, 3.0};
+    x.linked_tests = {"compression_tension"};
+    e.push_back(x);
+  }
+  {
+    // The Mohr-Coulomb shear strength of the bonds, c-bar - sigma-bar tan(phi-bar) (PFC5's
+    // parallel bond and flat joint): a steeper envelope weakens bonds pulled apart and
+    // strengthens compressed ones, so it lowers the tensile strength more than the UCS
+    // (docs/validation.md). Scan variable: the rise of tan(phi-bar) over the base material's.
+    Extension x;
+    x.name = "bond_friction";
+    x.cause = "compressive-to-tensile strength ratio too low: the bonds' Mohr-Coulomb shear strength c - sigma tan(phi) "
+              "too flat (a higher bond friction angle; PFC5 parallel bond)";
+    x.parameter = "bond friction_angle phi-bar (degrees)";
+    x.unit = "degree";
+    const double base_tan = std::tan(base_bond_friction_angle * pi / 180.0);
+    auto angle = [base_tan](double dt) { return std::atan(base_tan + dt) * 180.0 / pi; };
+    x.sets = [angle](double dt) { return Overrides{{"material.bond.friction_angle", format_double(angle(dt))}}; };
+    x.physical = angle;
+    x.grid = {0.4, 1.0, 2.0};  // from 28 degrees: 42, 57, 68 degrees
     x.linked_tests = {"compression_tension"};
     e.push_back(x);
   }
@@ -546,7 +565,7 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
     t.description =
         "bias between compression (UCS) and tension (Brazilian or direct): the measured UCS / tensile-strength ratio "
         "against the model's";
-    t.extension = "rolling";
+    t.extension = "rolling, bond_friction";
     std::vector<double> rc, uc, rt, ut;
     for (const auto& p : pts) {
       if (!std::isfinite(p.residual)) continue;
@@ -665,12 +684,15 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
     const PointPrediction pr = interpolate(nodes, preds, m.condition, m.quantity, x);
     return pr.scatter * pr.scatter;
   };
-  for (const Extension& ext : standard_extensions()) {
+  for (const Extension& ext : standard_extensions(o.base_bond_friction_angle)) {
     if (std::find(o.extensions.begin(), o.extensions.end(), ext.name) == o.extensions.end()) continue;
     ExtensionFit F;
     F.name = ext.name;
+    bool linked_significant = false;
+    for (const auto& t : R.tests)
+      linked_significant |= t.significant && std::find(ext.linked_tests.begin(), ext.linked_tests.end(), t.name) != ext.linked_tests.end();
     // a significant level is what any strengthening (or weakening) extension produces: fit them all then
-    const bool wanted = o.fit == "all" || pointed.count(ext.name) || level_significant;
+    const bool wanted = o.fit == "all" || pointed.count(ext.name) || linked_significant || level_significant;
     if (!wanted) {
       F.skipped = "no significant cause test points at it (fit = \"significant\")";
       R.fits.push_back(F);
@@ -779,7 +801,7 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
   if (best) {
     R.named_cause = best->name;
     std::string cause;
-    for (const auto& e : standard_extensions())
+    for (const auto& e : standard_extensions(o.base_bond_friction_angle))
       if (e.name == best->name) cause = e.cause;
     c << "The cause named is " << best->name << ": " << cause << ". Fitted " << best->name << " parameter "
       << fmt(best->estimate) << " (range " << fmt(best->estimate_low) << " to " << fmt(best->estimate_high)
@@ -934,7 +956,7 @@ std::string validation_markdown(const ValidationResult& r, const ValidationOptio
       continue;
     }
     std::string par;
-    for (const auto& e : standard_extensions())
+    for (const auto& e : standard_extensions(o.base_bond_friction_angle))
       if (e.name == f.name) par = e.parameter;
     s << "| " << f.name << " | " << par << " = " << fmt(f.estimate) << " | " << fmt(f.estimate_low) << " – "
       << fmt(f.estimate_high) << " | " << fmt(f.train_objective_base) << " → " << fmt(f.train_objective) << " | "
@@ -958,7 +980,7 @@ std::string validation_markdown(const ValidationResult& r, const ValidationOptio
     int k = 0;
     for (const ExtensionFit* f : ranked) {
       std::string cause, evidence;
-      for (const auto& e : standard_extensions())
+      for (const auto& e : standard_extensions(o.base_bond_friction_angle))
         if (e.name == f->name) {
           cause = e.cause;
           for (const auto& t : r.tests)

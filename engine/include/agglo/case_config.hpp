@@ -21,6 +21,7 @@ struct SpecimenConfig {
   double overlap_tolerance = 0.01;  // largest accepted CSV overlap, fraction of the smaller radius
   double porosity = 0.38;          // packing target before carving
   std::int64_t min_neighbours = 3; // fewer neighbours within the installation gap: a floater
+  double locked_in_overlap = 0.0;  // mean overlap / smaller radius left before bonding; 0 = as packed
   std::string cache;               // agglomerate file reused if built alike, else written
   // cylinder and disc (laboratory specimens); resolved: height = 2 diameter and thickness =
   // diameter / 2 when not given

@@ -20,6 +20,9 @@ struct SpecimenOptions {
   double modulus = 2.3e9;        // Pa, contact modulus of the packing run
   double installation_gap = 1e-4;  // m, neighbours closer than this count (floaters, bonds)
   int min_neighbours = 3;        // fewer neighbours within the gap: a floater, removed
+  // mean overlap / smaller radius of the packed pairs the specimen keeps: the radii are shrunk
+  // uniformly to reach it (0: as packed, about 2e-3)
+  double locked_in_overlap = 0.0;
   std::uint64_t seed = 1;
 };
 
@@ -32,6 +35,8 @@ struct SpecimenReport {
   std::size_t floaters_removed = 0;
   std::size_t particles = 0;          // final
   double porosity = 0.0;              // 1 - particle volume / shape volume, after floaters
+  double locked_in_radius_factor = 1.0;  // the uniform shrink of specimen.locked_in_overlap
+  double mean_overlap = 0.0;          // of the pairs touching after packing, as the specimen is
 };
 
 struct Specimen {

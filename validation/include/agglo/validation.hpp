@@ -34,7 +34,7 @@ using Simulator = std::function<std::vector<SimOutcome>(const std::vector<SimJob
 
 // A candidate extension: one parameter, swept over a grid; its value 0 is the base model.
 struct Extension {
-  std::string name;        // weibull | rate | rolling
+  std::string name;        // weibull | rate | rolling | bond_friction
   std::string cause;       // what it explains, in words
   std::string parameter;   // printed name of the fitted parameter
   std::string unit;
@@ -45,11 +45,14 @@ struct Extension {
   std::vector<double> grid;  // scan values > 0, increasing
   std::vector<std::string> linked_tests;  // cause tests whose significance points at it
 };
-std::vector<Extension> standard_extensions();
+// base_bond_friction_angle: the base material's phi-bar (degrees), the origin of bond_friction
+std::vector<Extension> standard_extensions(double base_bond_friction_angle = 28.0);
 
 struct ValidationOptions {
   std::vector<std::int64_t> seeds = {1, 2, 3};
+  // bond_friction is not in the default set: it is fitted when named (--extensions)
   std::vector<std::string> extensions = {"weibull", "rate", "rolling"};
+  double base_bond_friction_angle = 28.0;  // degrees, the base material's (the origin of bond_friction)
   // "all": fit every extension; "significant": only those a significant cause test points at
   std::string fit = "all";
   double alpha = 0.05;              // family-wise, Bonferroni over the cause tests applied
