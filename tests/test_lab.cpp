@@ -43,6 +43,15 @@ const Particles& small_specimen(std::int64_t seed) {
   return it->second;
 }
 
+// The small specimen of seed 1 as a calibration's one-seed specimen set.
+LabSpecimens small_specimens() {
+  LabSpecimens s;
+  s.config = small_uniaxial(false);
+  s.seeds = {1};
+  s.particles = {small_specimen(1)};
+  return s;
+}
+
 std::string write_temp(const std::string& name, const std::string& text) {
   const auto path = std::filesystem::temp_directory_path() / name;
   std::ofstream(path) << text;
@@ -281,12 +290,8 @@ TEST(Calibration, RecoversHiddenMicroParameters) {
   // converges to the tolerances below and the micro-parameters come back within 3 % (moduli,
   // strengths: E and UCS scale about linearly with them, 0.5 % tolerances) and 8 % (kappa:
   // dnu/dln(kappa) ~ 0.08, so the 0.003 tolerance on nu allows ~4 %, doubled for the coupling).
-  CaseConfig c = small_uniaxial(false);
-  LabSpecimens s;
-  s.config = c;
-  s.seeds = {1};
-  s.particles = {small_specimen(1)};
-  const Material base = c.material;
+  const LabSpecimens s = small_specimens();
+  const Material base = s.config.material;
   const MicroParameters hidden{1.6e9, 3.0, 20e6, std::nullopt};
   const std::vector<LabResult> truth = run_on_specimens(s, with_micro(base, hidden), 0);
   CalibrationOptions o;
@@ -316,14 +321,10 @@ TEST(Calibration, RecoversAHiddenBondFrictionAngleFromTheDirectTensileStrength) 
   // degrees. The friction angle is what moves sigma_t against the UCS (d ln(sigma_t/UCS) /
   // d ln tan(phi-bar) ~ -0.4), so the 0.5 % tolerances on both allow ~2.5 % on tan(phi-bar),
   // about 1 degree at 55: 2 degrees allowed; the others as in the test above.
-  CaseConfig c = small_uniaxial(false);
-  LabSpecimens s;
-  s.config = c;
-  s.seeds = {1};
-  s.particles = {small_specimen(1)};
+  const LabSpecimens s = small_specimens();
   LabSpecimens t = s;
   t.config.test.kind = TestKind::tension;
-  const Material base = c.material;
+  const Material base = s.config.material;
   const MicroParameters hidden{1.6e9, 3.0, 20e6, 55.0};
   const std::vector<LabResult> truth = run_on_specimens(s, with_micro(base, hidden), 0);
   const std::vector<LabResult> pulled = run_on_specimens(t, with_micro(base, hidden), 0);

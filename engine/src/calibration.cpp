@@ -241,11 +241,18 @@ CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start,
   x[2] = std::log(p0.strength);
   if (fit_tension) x[3] = std::log(std::tan(std::clamp(start.bond.friction_angle, 0.5, 89.5) * deg));
   x = x.cwiseMax(lo).cwiseMin(hi);
-  Evaluated current = evaluate(uniaxial, tension, start, micro_at(x), o.parallel);
-  log_evaluation(o.log, "start", current.e);
-  result.history.push_back(current.e);
+  // every evaluation, in the order of result.history; `current` the one the steps start from
   std::vector<Evaluated> evaluated;
-  Eigen::VectorXd y = y_of(current.e.mean);
+  std::vector<bool> elastic;  // its nu within (0, 0.5): an elastic response, usable
+  auto record = [&](Evaluated e, const std::string& what) {
+    log_evaluation(o.log, what, e.e);
+    result.history.push_back(e.e);
+    elastic.push_back(e.e.mean.poisson_ratio > 0.0 && e.e.mean.poisson_ratio < 0.5);
+    evaluated.push_back(std::move(e));
+  };
+  record(evaluate(uniaxial, tension, start, micro_at(x), o.parallel), "start");
+  std::size_t current = 0;
+  Eigen::VectorXd y = y_of(evaluated[current].e.mean);
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(n, n);
   J(0, 0) = 1.0;
   J(1, 1) = 0.1;
@@ -256,9 +263,10 @@ CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start,
     J(3, 3) = -0.8;
   }
 
+  double damping = 1.0;  // halved after a step that left the elastic response
   for (int it = 1; it <= o.iterations; ++it) {
     update_reach(x, y, false);
-    if (error(current.e.mean) <= 1.0) break;
+    if (error(evaluated[current].e.mean) <= 1.0) break;
 
     const Eigen::VectorXd r = y_target - y;
     Eigen::VectorXd dx = J.fullPivLu().solve(r);
@@ -295,10 +303,18 @@ CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start,
     }
     dx[0] = std::clamp(dx[0], -std::log(3.0), std::log(3.0));
     dx[2] = std::clamp(dx[2], -std::log(3.0), std::log(3.0));
-    const Eigen::VectorXd x_new = x + dx;
-    Evaluated next = evaluate(uniaxial, tension, start, micro_at(x_new), o.parallel);
-    log_evaluation(o.log, "iteration " + std::to_string(it), next.e);
-    const Eigen::VectorXd y_new = y_of(next.e.mean);
+    const Eigen::VectorXd x_new = x + damping * dx;
+    record(evaluate(uniaxial, tension, start, micro_at(x_new), o.parallel), "iteration " + std::to_string(it));
+    if (!elastic.back()) {
+      // nu outside (0, 0.5): the specimen dilated by its own cracks before mid-peak, so its
+      // "elastic" response is none; a Broyden update from it would wreck the Jacobian. Back to
+      // the last point, half the step.
+      if (o.log) *o.log << "calibrate: nu out of (0, 0.5): not an elastic response; step halved\n";
+      damping *= 0.5;
+      continue;
+    }
+    damping = 1.0;
+    const Eigen::VectorXd y_new = y_of(evaluated.back().e.mean);
     // Broyden's good update, then keep the diagonal of the physics' sign and size
     const Eigen::VectorXd step = x_new - x;
     if (step.squaredNorm() > 0.0) J += ((y_new - y) - J * step) * step.transpose() / step.squaredNorm();
@@ -308,16 +324,14 @@ CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start,
     if (fit_tension && !(J(3, 3) < -0.1 && J(3, 3) > -5.0)) J(3, 3) = -0.8;
     x = x_new;
     y = y_new;
-    evaluated.push_back(std::move(current));
-    current = std::move(next);
-    result.history.push_back(current.e);
+    current = evaluated.size() - 1;
   }
-  evaluated.push_back(std::move(current));
   // the last state decides whether nu and sigma_t are within reach
   update_reach(x, y, true);
   result.best = 0;
   for (std::size_t k = 1; k < result.history.size(); ++k)
-    if (error(result.history[k].mean) <= error(result.history[result.best].mean)) result.best = k;
+    if (elastic[k] && (!elastic[result.best] || error(result.history[k].mean) <= error(result.history[result.best].mean)))
+      result.best = k;
   result.converged = error(result.final().mean) <= 1.0;
   result.material = with_micro(start, result.final().micro);
   result.runs = std::move(evaluated[result.best].runs);

@@ -765,15 +765,19 @@ class LabTests(unittest.TestCase):
         finally:
             case.close()
 
+    @staticmethod
+    def write_calibration(case, more_targets=""):
+        """A one-seed, one-iteration calibration of the case beside its direct tension twin."""
+        (case.dir / "tension.toml").write_text(case.case.read_text().replace('kind = "uniaxial"', 'kind = "tension"'))
+        (case.dir / "calib.toml").write_text(
+            '[calibration]\nuniaxial = "case.toml"\ntension = "tension.toml"\nseeds = [1]\niterations = 1\n'
+            'out = "cal"\n'
+            '[calibration.targets]\nyoungs_modulus = 2.0e9\npoisson_ratio = 0.2\nucs = 30e6\n' + more_targets)
+
     def test_calibrate_writes_a_runnable_material(self):
         case = self.case("cylinder", "uniaxial")
         try:
-            (case.dir / "tension.toml").write_text(
-                case.case.read_text().replace('kind = "uniaxial"', 'kind = "tension"'))
-            (case.dir / "calib.toml").write_text(
-                '[calibration]\nuniaxial = "case.toml"\ntension = "tension.toml"\nseeds = [1]\niterations = 1\n'
-                'out = "cal"\n'
-                '[calibration.targets]\nyoungs_modulus = 2.0e9\npoisson_ratio = 0.2\nucs = 30e6\n')
+            self.write_calibration(case)
             r = run(["calibrate", str(case.dir / "calib.toml")])
             self.assertEqual(r.returncode, 0, r.stderr)
             j = json.loads((case.dir / "cal" / "calibration.json").read_text())
@@ -800,14 +804,7 @@ class LabTests(unittest.TestCase):
     def test_calibrate_fits_the_bond_friction_angle_to_a_direct_tensile_target(self):
         case = self.case("cylinder", "uniaxial")
         try:
-            (case.dir / "tension.toml").write_text(
-                case.case.read_text().replace('kind = "uniaxial"', 'kind = "tension"'))
-            (case.dir / "calib.toml").write_text(
-                '[calibration]\nuniaxial = "case.toml"\ntension = "tension.toml"\nseeds = [1]\niterations = 1\n'
-                'out = "cal"\n'
-                '[calibration.targets]\nyoungs_modulus = 2.0e9\npoisson_ratio = 0.2\nucs = 30e6\n'
-                'direct_tensile_strength = 3e6\n'
-                '[calibration.bounds]\nfriction_angle_max = 70\n')
+            self.write_calibration(case, 'direct_tensile_strength = 3e6\n[calibration.bounds]\nfriction_angle_max = 70\n')
             r = run(["calibrate", str(case.dir / "calib.toml")])
             self.assertEqual(r.returncode, 0, r.stderr)
             j = json.loads((case.dir / "cal" / "calibration.json").read_text())

@@ -25,6 +25,11 @@
 // sigma-bar_c = 1) are the slopes measured on the 10 x 20 mm cylinder between 28 and 70 degrees;
 // phi-bar kept within its bounds, and when it sits at one with sigma_t still on the wrong side,
 // sigma_t is out of reach and the others are fitted with phi-bar fixed.
+//
+// An evaluation whose nu is outside (0, 0.5) is no elastic response (a weak specimen dilating by
+// its own cracks before mid-peak, as at a friction angle near 80 degrees): it is kept in the
+// history but neither updates the Jacobian nor is returned, and the next step, from the last
+// point, is halved.
 #include <cstdint>
 #include <iosfwd>
 #include <optional>
