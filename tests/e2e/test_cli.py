@@ -893,6 +893,31 @@ class Validate(unittest.TestCase):
             self.assertEqual(json.loads((out / "validation.json").read_text())["points"], v["points"])
 
 
+    def test_impact_measurements_run_impact_cases_with_their_conditions(self):
+        # impact rows map shape, mode, velocity and size onto the impact base case; the report's
+        # simulated means are the child runs' own summaries
+        with tempfile.TemporaryDirectory() as d:
+            data = Path(d) / "impact.csv"
+            data.write_text("test,shape,mode,velocity,size,damage_ratio,max_wall_force,broken\n"
+                            "impact,cube,face,10,0.006,0.02,150,0\nimpact,cube,vertex,20,0.006,0.05,200,0\n")
+            out = Path(d) / "out"
+            r = run(["validate", str(data), "--out", str(out), "--seeds", "1", "--extensions", "rate",
+                     "--bases", str(ROOT / "configs" / "validation")])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            v = json.loads((out / "validation.json").read_text())
+            self.assertEqual(v["failed_simulations"], 0)
+            self.assertEqual(len(v["points"]), 6)  # two conditions x three quantities
+            for cond, mode, velocity in [("impact_cube_face_d0.006_v10", "face", 10),
+                                         ("impact_cube_vertex_d0.006_v20", "vertex", 20)]:
+                s = json.loads((out / "runs" / f"{cond}_base_s1" / "summary.json").read_text())
+                self.assertEqual((s["shape"], s["mode"], s["velocity"]), ("cube", mode, velocity))
+                points = {p["quantity"]: p for p in v["points"] if p["condition"] == cond}
+                for q in ("damage_ratio", "max_wall_force"):  # the one seed's value (a log-mean of one: to round-off)
+                    self.assertAlmostEqual(points[q]["simulated"], s[q], delta=1e-12 * abs(s[q]) + 1e-15)
+                self.assertAlmostEqual(points["damage_ratio"]["residual"], points["damage_ratio"]["measured"] - s["damage_ratio"],
+                                       places=12)
+
+
 class BadInput(unittest.TestCase):
     def expect_error(self, case_text, fragments, csv_rows=None, code=2, extra=()):
         case = CaseDir(case_text, csv_rows=csv_rows)
