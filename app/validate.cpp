@@ -271,10 +271,15 @@ int run_validate(const ValidateCommand& cmd, const std::string& self_exe) {
   for (const auto& g : cmd.grids) {
     const auto eq = g.find('=');
     const std::string name = eq == std::string::npos ? "" : g.substr(0, eq);
-    if (name != "weibull" && name != "rate" && name != "rolling" && name != "bond_friction")
-      throw InputError("--grid " + g +
-                       ": expected weibull|rate|rolling|bond_friction=v1,v2,... (scan values: 1/m for weibull, the rise of "
-                       "tan(phi-bar) for bond_friction)");
+    std::string names;
+    bool known = false;
+    for (const auto& e : standard_extensions()) {
+      names += (names.empty() ? "" : "|") + e.name;
+      known |= e.name == name;
+    }
+    if (!known)
+      throw InputError("--grid " + g + ": expected " + names +
+                       "=v1,v2,... (scan values: 1/m for weibull, the rise of tan(phi-bar) for bond_friction)");
     std::vector<double> v;
     std::stringstream in(g.substr(eq + 1));
     for (std::string t; std::getline(in, t, ',');) {

@@ -666,11 +666,9 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
   int applicable = 0;
   for (const auto& t : R.tests) applicable += t.applicable;
   const double threshold = o.alpha / std::max(1, applicable);
-  std::set<std::string> pointed;
   bool level_significant = false;
   for (auto& t : R.tests) {
     t.significant = t.applicable && t.p_value < threshold;
-    if (t.significant && !t.extension.empty()) pointed.insert(t.extension);
     if (t.significant && t.name == "level") level_significant = true;
   }
   std::stable_sort(R.tests.begin(), R.tests.end(), [](const CauseTest& a, const CauseTest& b) {
@@ -688,11 +686,12 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
     if (std::find(o.extensions.begin(), o.extensions.end(), ext.name) == o.extensions.end()) continue;
     ExtensionFit F;
     F.name = ext.name;
+    // pointed at: a significant cause test among the extension's linked ones
     bool linked_significant = false;
     for (const auto& t : R.tests)
       linked_significant |= t.significant && std::find(ext.linked_tests.begin(), ext.linked_tests.end(), t.name) != ext.linked_tests.end();
     // a significant level is what any strengthening (or weakening) extension produces: fit them all then
-    const bool wanted = o.fit == "all" || pointed.count(ext.name) || linked_significant || level_significant;
+    const bool wanted = o.fit == "all" || linked_significant || level_significant;
     if (!wanted) {
       F.skipped = "no significant cause test points at it (fit = \"significant\")";
       R.fits.push_back(F);
