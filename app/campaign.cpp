@@ -12,8 +12,10 @@
 
 #include "agglo/case_config.hpp"
 #include "agglo/json.hpp"
+#include "agglo/provenance.hpp"
 #include "agglo/process.hpp"
 #include "figures.hpp"
+#include "output_folder.hpp"
 
 namespace agglo {
 
@@ -89,11 +91,25 @@ bool completed(const fs::path& case_dir) {
   return fs::exists(s) && json_value(read_text(s), "status") == "completed";
 }
 
+// Completed with the config it would have now: a case completed before the campaign's [set] or
+// base case changed is stale, and is run again (the hash is of the resolved config, see
+// config_hash).
+bool completed_as(const fs::path& case_dir, const std::string& hash, const std::string& name) {
+  if (!completed(case_dir)) return false;
+  const std::string was = json_value(read_text(case_dir / "summary.json"), "config_hash");
+  if (was == hash) return true;
+  std::fprintf(stderr, "campaign: %s was completed with another config (hash %s, now %s): run again\n", name.c_str(),
+               was.empty() ? "none" : was.c_str(), hash.c_str());
+  return false;
+}
+
 }  // namespace
 
 int run_campaign(const std::string& campaign_path, const std::string& self_exe) {
   const CampaignConfig c = read_campaign_config(campaign_path);
   const fs::path out = c.out;
+  // one campaign at a time in a folder; it resumes what an earlier one left
+  const OutputFolder folder(out.string(), {}, false, "[campaign] out");
   fs::create_directories(out / "cases");
   fs::create_directories(out / "cache");
   fs::create_directories(out / "logs");
@@ -128,11 +144,32 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe) 
     return a;
   };
 
+  // what each case's summary must record to count as done: the hash of the config it runs
+  auto run_args = [&](const Case& k) {
+    std::vector<std::string> a = common(k);
+    a.insert(a.end(), {"--set", "impact.mode=" + k.mode, "--set", "impact.velocity=" + format_double(k.velocity)});
+    return a;
+  };
+  std::vector<bool> done(cases.size());
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const std::vector<std::string> a = run_args(cases[i]);
+    std::vector<std::pair<std::string, std::string>> sets;
+    for (std::size_t q = 1; q < a.size(); q += 2) {
+      const auto eq = a[q].find('=');
+      sets.emplace_back(a[q].substr(0, eq), a[q].substr(eq + 1));
+    }
+    CaseConfig cc = read_case_config(c.base, sets);
+    const fs::path dir = out / "cases" / cases[i].name;
+    cc.output.dir = dir.string();
+    done[i] = completed_as(dir, config_hash(cc), cases[i].name);
+  }
+
   // 1. pack each (shape, seed) once; a case reuses the cached agglomerate
   std::vector<Job> packs;
   std::map<std::string, bool> queued;
-  for (const auto& k : cases) {
-    if (completed(out / "cases" / k.name)) continue;
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const Case& k = cases[i];
+    if (done[i]) continue;
     const std::string key = k.shape + "_s" + std::to_string(k.seed);
     if (queued[key]) continue;
     queued[key] = true;
@@ -147,16 +184,17 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe) 
   // 2. the impacts, skipping completed cases
   std::vector<Job> runs;
   std::size_t skipped = 0;
-  for (const auto& k : cases) {
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const Case& k = cases[i];
     const fs::path dir = out / "cases" / k.name;
-    if (completed(dir)) {
+    if (done[i]) {
       ++skipped;
       continue;
     }
-    Job j{k.name, {"run", c.base, "--out", dir.string()}, (out / "logs" / (k.name + ".log")).string()};
-    const auto extra = common(k);
+    // the campaign owns its case folders: what a killed or stale run left is cleared first
+    Job j{k.name, {"run", c.base, "--out", dir.string(), "--overwrite"}, (out / "logs" / (k.name + ".log")).string()};
+    const auto extra = run_args(k);
     j.args.insert(j.args.end(), extra.begin(), extra.end());
-    j.args.insert(j.args.end(), {"--set", "impact.mode=" + k.mode, "--set", "impact.velocity=" + format_double(k.velocity)});
     runs.push_back(j);
   }
   if (skipped) std::fprintf(stderr, "campaign: %zu cases already completed, not run again\n", skipped);
@@ -181,6 +219,14 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe) 
     csv << "\n";
   }
   write_file_atomically((out / "campaign.csv").string(), csv.str());
+  // provenance beside the table, not in its rows: two campaigns' tables compare line by line
+  write_file_atomically((out / "campaign.json").string(), JsonObject()
+                                                              .set("campaign", fs::absolute(campaign_path).string())
+                                                              .set("cases", static_cast<std::uint64_t>(cases.size()))
+                                                              .set("failed", failures)
+                                                              .set("provenance", provenance_json())
+                                                              .str() +
+                                                              "\n");
 
   // 4. the study's figures, from the completed cases
   std::vector<CampaignCase> records;

@@ -19,7 +19,11 @@
 #include "agglo/vtk_frames.hpp"
 #include "agglo/case_images.hpp"
 #include "campaign.hpp"
+#include "agglo/output_error.hpp"
+#include "agglo/provenance.hpp"
+#include "agglo/series_h5.hpp"
 #include "figures.hpp"
+#include "output_folder.hpp"
 #include "validate.hpp"
 
 #ifdef _OPENMP
@@ -82,13 +86,23 @@ int render_command(const std::string& dir, const std::vector<std::string>& sets,
   return 0;
 }
 
-int run_case(const std::string& case_path, const std::string& out_override, const std::vector<std::string>& sets) {
+int run_case(const std::string& case_path, const std::string& out_override, const std::vector<std::string>& sets,
+             bool overwrite) {
   const auto start = std::chrono::steady_clock::now();
   agglo::CaseConfig c = agglo::read_case_config(case_path, parse_sets(sets));
   if (!out_override.empty()) c.output.dir = out_override;
   const std::string out = c.output.dir;
-  std::filesystem::create_directories(out);
+  // the config is valid before the folder is touched; from here the run owns the folder
+  const agglo::OutputFolder folder(out, agglo::run_outputs(), overwrite, out_override.empty() ? "[output] dir" : "--out");
   const std::string summary_path = (std::filesystem::path(out) / "summary.json").string();
+  const std::string hash = agglo::config_hash(c);
+  // a killed run leaves this: never "completed", so a campaign runs the case again
+  agglo::write_file_atomically(summary_path, agglo::JsonObject()
+                                                 .set("status", "running")
+                                                 .set("config_hash", hash)
+                                                 .set("provenance", agglo::provenance_json())
+                                                 .str() +
+                                                 "\n");
   std::cerr << "agglo: case " << case_path << " -> " << out << " (" << threads() << " threads)\n";
 
   const bool tty = isatty(STDERR_FILENO) != 0;
@@ -144,6 +158,8 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
       timers.set(std::string(agglo::phase_names[k]), r.timers.seconds(static_cast<agglo::Phase>(k)));
     agglo::JsonObject s;
     s.set("status", "completed")
+        .set("config_hash", hash)
+        .set("provenance", agglo::provenance_json())
         .set("particles", static_cast<std::uint64_t>(r.particles))
         .set("bonds_initial", static_cast<std::uint64_t>(r.bonds_initial))
         .set("bonds_broken", static_cast<std::uint64_t>(r.bonds_broken))
@@ -180,6 +196,11 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
         .set("render_seconds", images ? images->seconds() : 0.0)
         .set("render_wait_seconds", images ? images->wait_seconds() : 0.0)
         .set("energy_balance_error", r.energy_balance_error);
+    if (!r.warnings.empty()) {
+      std::string w;
+      for (const auto& x : r.warnings) w += (w.empty() ? "" : "; ") + x;
+      s.set("warnings", w);
+    }
     if (r.packed) {
       agglo::JsonObject sp;
       sp.set("packed_particles", static_cast<std::uint64_t>(r.specimen.packed))
@@ -189,18 +210,47 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
           .set("porosity", r.specimen.porosity);
       s.set("specimen", sp);
     }
+    s.set("units", agglo::summary_units());  // last: readers that take a key's first occurrence see the value
     agglo::write_file_atomically(summary_path, s.str() + "\n");
     std::cerr << "agglo: " << r.steps << " steps in " << r.loop_seconds << " s; damage ratio " << r.damage_ratio
               << ", max wall force " << r.max_wall_force << " N; wrote " << out << "\n";
     return 0;
   } catch (const std::exception& e) {
     if (tty) std::fputs("\n", stderr);
-    // a failed run still leaves a valid summary that says so; series.h5 is closed cleanly
-    agglo::JsonObject s;
-    s.set("status", "failed").set("error", e.what());
-    agglo::write_file_atomically(summary_path, s.str() + "\n");
+    // a failed run still leaves a valid summary that says so; series.h5 is closed cleanly. When
+    // the disk is full that write fails too: the first error is the one to report.
+    try {
+      agglo::JsonObject s;
+      s.set("status", "failed").set("config_hash", hash).set("error", e.what()).set("provenance", agglo::provenance_json());
+      agglo::write_file_atomically(summary_path, s.str() + "\n");
+    } catch (const std::exception& second) {
+      std::cerr << "agglo: the failed run's summary could not be written either: " << second.what() << "\n";
+    }
     throw;
   }
+}
+
+// agglo check: the config resolved and checked, and what the run will cost, in milliseconds.
+int check_case(const std::string& case_path, const std::vector<std::string>& sets) {
+  const agglo::CaseConfig c = agglo::read_case_config(case_path, parse_sets(sets));
+  const agglo::CostEstimate e = agglo::check_run_cost(c);
+  std::printf("%s: valid (config hash %s)\n", case_path.c_str(), agglo::config_hash(c).c_str());
+  std::printf("test %s, shape %s\n", agglo::to_string(c.test.kind).c_str(), c.specimen.shape.c_str());
+  if (e.particles > 0) std::printf("particles      about %.0f (packed specimen, from its volume and radii)\n", e.particles);
+  else std::printf("particles      the rows of %s\n", c.specimen.file.c_str());
+  std::printf("simulated time %.4g s\n", e.duration);
+  if (e.time_step > 0)
+    std::printf("time step      %.4g s%s\nsteps          about %.0f%s\n", e.time_step,
+                e.auto_step ? " (auto: estimated from radius_min; the packed specimen's is about a third of it)" : "",
+                e.steps, e.auto_step ? " (about 3 times more with the packed specimen's step)" : "");
+  std::printf("frames         %.0f\n", e.frames);
+  if (e.particles > 0 && e.steps > 0) {
+    // a particle-step costs about 0.2-0.3 us on one core (README, Performance); 3x the steps for auto
+    const double work = e.particles * e.steps * (e.auto_step ? 3.0 : 1.0);
+    std::printf("run time       about %.2g s on one core (%.3g particle-steps at ~4 M/s), packing aside\n", work / 4e6,
+                work);
+  }
+  return 0;
 }
 
 int print_shapes(double diameter) {
@@ -261,8 +311,11 @@ int fragments_command(const std::string& dir) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  agglo::keep_hdf5_out_of_exit();
+  agglo::set_command_line(argc, argv);
   CLI::App app{"agglo: breakage of bonded agglomerates striking a wall (DEM, parallel bonds)"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", agglo::version_line());
 
   auto* run = app.add_subcommand("run", "Run one case: a specimen striking the wall");
   std::string case_path, out_dir;
@@ -270,6 +323,14 @@ int main(int argc, char** argv) {
   run->add_option("case", case_path, "case TOML file")->required()->check(CLI::ExistingFile);
   run->add_option("--out", out_dir, "output folder (overrides [output] dir)");
   run->add_option("--set", sets, "override a config key: --set impact.velocity=5 (repeatable)");
+  bool overwrite = false;
+  run->add_flag("--overwrite", overwrite, "remove an earlier run's files from the output folder first (else refused)");
+
+  auto* check_cmd = app.add_subcommand("check", "Resolve and check a case; print its time step, particles, steps and run time (no packing)");
+  std::string check_path;
+  std::vector<std::string> check_sets;
+  check_cmd->add_option("case", check_path, "case TOML file")->required()->check(CLI::ExistingFile);
+  check_cmd->add_option("--set", check_sets, "override a config key (repeatable)");
 
   auto* shapes = app.add_subcommand("shapes", "Print the six shapes: faces, edges, vertices, sphericity");
   double diameter = 0.01;
@@ -322,10 +383,16 @@ int main(int argc, char** argv) {
   validate_cmd->add_option("--set", vc.sets, "override a key of every simulation (repeatable)");
   validate_cmd->add_option("--parallel", vc.parallel, "simulations at once (default one per core)");
 
-  CLI11_PARSE(app, argc, argv);
   try {
-    if (run->parsed()) return run_case(case_path, out_dir, sets);
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help prints and exits 0; every usage error is bad input, exit 2 like the rest
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  try {
+    if (run->parsed()) return run_case(case_path, out_dir, sets, overwrite);
     if (shapes->parsed()) return print_shapes(diameter);
+    if (check_cmd->parsed()) return check_case(check_path, check_sets);
     if (pack_cmd->parsed()) return pack(pack_case, pack_out, pack_sets);
     if (fragments_cmd->parsed()) return fragments_command(fragments_dir);
     if (render_cmd->parsed()) return render_command(render_dir, render_sets, render_images, render_movie);
@@ -338,6 +405,12 @@ int main(int argc, char** argv) {
   } catch (const agglo::SimulationError& e) {
     std::cerr << "agglo: error: " << e.what() << "\n";
     return 3;
+  } catch (const agglo::OutputError& e) {
+    std::cerr << "agglo: error: an output could not be written: " << e.what() << "\n";
+    return 5;
+  } catch (const std::filesystem::filesystem_error& e) {
+    std::cerr << "agglo: error: an output could not be written: " << e.what() << "\n";
+    return 5;
   } catch (const std::exception& e) {
     std::cerr << "agglo: error: " << e.what() << "\n";
     return 1;

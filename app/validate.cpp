@@ -14,6 +14,7 @@
 
 #include "agglo/case_config.hpp"
 #include "agglo/json.hpp"
+#include "agglo/provenance.hpp"
 #include "agglo/render.hpp"
 #include "agglo/types.hpp"
 #include "agglo/validation.hpp"
@@ -245,7 +246,7 @@ int run_validate(const ValidateCommand& cmd, const std::string& self_exe) {
       const fs::path dir = out / "runs" / safe(j.tag);
       if (read_summary(dir / "summary.json").ok) continue;
       auto [a, cache] = args_of(j, "run");
-      a.insert(a.begin() + 2, {"--out", dir.string()});
+      a.insert(a.begin() + 2, {"--out", dir.string(), "--overwrite"});
       runs.push_back({j.tag, a, (out / "logs" / (safe(j.tag) + ".log")).string()});
     }
     if (runs.size() < jobs.size())
@@ -306,7 +307,7 @@ int run_validate(const ValidateCommand& cmd, const std::string& self_exe) {
     x.set("file", f);
     figs.push_back(x);
   }
-  j.set("figures", figs);
+  j.set("figures", figs).set("provenance", provenance_json());
   write_file_atomically((out / "validation.json").string(), j.str(2) + "\n");
   write_file_atomically((out / "report.md").string(), validation_markdown(r, o, figures));
   std::fprintf(stderr, "validate: %s\nvalidate: wrote %s/report.md, validation.json, figures/\n", r.conclusion.c_str(),

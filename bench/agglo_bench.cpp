@@ -11,6 +11,8 @@
 //                               each shape (R 0.4-0.6 mm)
 //   agglo_bench --render        frames per second of off-screen images (1280x720, oblique
 //                               camera, fragment colours) at 5,000 and 50,000 particles
+//   agglo_bench --frames        bytes and seconds per ParaView frame (particles + bonds .vtu and
+//                               the .pvd rewrites) of a ~5,000-sphere ball, best of 5 batches
 //   --threads 1,2  --steps N  --energy (with the energy budget's accumulation, as impact runs)
 #include <omp.h>
 
@@ -18,12 +20,14 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "agglo/fragments.hpp"
+#include "agglo/vtk_frames.hpp"
 #include "agglo/lattice.hpp"
 #include "agglo/particles_csv.hpp"
 #include "agglo/render.hpp"
@@ -163,7 +167,7 @@ std::vector<int> parse_threads(const std::string& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool scaling = false, packing = false, fragments = false, rendering = false;
+  bool scaling = false, packing = false, fragments = false, rendering = false, frame_output = false;
   std::string peer_file;
   std::vector<int> threads = {1, 2};
   std::uint64_t steps = 2000;
@@ -173,6 +177,7 @@ int main(int argc, char** argv) {
     else if (arg == "--pack") packing = true;
     else if (arg == "--fragments") fragments = true;
     else if (arg == "--render") rendering = true;
+    else if (arg == "--frames") frame_output = true;
     else if (arg == "--peer" && a + 1 < argc) peer_file = argv[++a];
     else if (arg == "--threads" && a + 1 < argc) threads = parse_threads(argv[++a]);
     else if (arg == "--steps" && a + 1 < argc) steps = std::stoull(argv[++a]);
@@ -181,6 +186,33 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "usage: agglo_bench [--scaling | --pack | --peer FILE.csv] [--threads 1,2] [--steps N] [--energy]\n");
       return 2;
     }
+  }
+  if (frame_output) {
+    // what one saved frame costs a run: both .vtu files and both .pvd rewrites
+    const Material m = coal_material();
+    Particles p = fcc_ball(0.5e-3, 9.4e-3, m.density);
+    Bonds b = install_bonds(p, m.bond, 1);
+    SimulationOptions o;
+    o.time_step = 1e-8;
+    Simulation sim(std::move(p), std::move(b), {}, m, o);
+    const std::string dir = "/tmp/agglo_bench_frames";
+    std::filesystem::remove_all(dir);
+    VtkFrameWriter writer(dir);
+    const int batches = 5, per_batch = 10;
+    double best = 1e300;
+    std::size_t frame = 0;
+    for (int k = 0; k < batches; ++k) {
+      const auto t0 = std::chrono::steady_clock::now();
+      for (int f = 0; f < per_batch; ++f) writer.on_frame(sim, frame++);
+      best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / per_batch);
+    }
+    const auto bytes = std::filesystem::file_size(dir + "/frames/particles_000000.vtu") +
+                       std::filesystem::file_size(dir + "/frames/bonds_000000.vtu");
+    std::printf("%zu particles, %zu bonds: %.0f bytes a frame (%.1f per particle), %.2f ms a frame (best of %d x %d)\n",
+                sim.particles().size(), sim.bonds().size(), static_cast<double>(bytes),
+                static_cast<double>(bytes) / static_cast<double>(sim.particles().size()), 1e3 * best, batches,
+                per_batch);
+    return 0;
   }
   if (rendering) {
     // FCC balls of about 5,000 and 50,000 spheres split into eight fragments by octant

@@ -38,3 +38,12 @@ add_executable(agglo_render_tests test_render.cpp)
 target_link_libraries(agglo_render_tests PRIVATE agglo_render agglo_engine GTest::gtest)
 gtest_discover_tests(agglo_render_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES
   PROPERTIES ENVIRONMENT_MODIFICATION "DISPLAY=unset:")
+
+# meshio, VTK's reader and Debian's ParaView read the frames (the ParaView tests skip without it)
+add_test(NAME cli_readers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_readers.py -v)
+set_tests_properties(cli_readers PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 300)
+
+# Bad input, a full disk, SIGKILL and busy folders: every run either works or exits 2/5, never hangs
+add_test(NAME cli_robustness COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_robustness.py -v)
+set_tests_properties(cli_robustness PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 600)
+

@@ -180,6 +180,33 @@ TEST(Measurements, RejectsBadFilesWithLineAndColumn) {
   EXPECT_EQ(error_of("test,ucs\n"), "m.csv:1:1: no measurement rows");
 }
 
+// The robustness issue's measurement files: each was accepted before, and misled (a measured 0 of
+// a log-ratio quantity read as "the model agrees", RMS 0 +- 0).
+TEST(Measurements, RejectsValuesOutsideWhatTheyCanBe) {
+  EXPECT_EQ(error_of("test,ucs\nuniaxial,0\n"),
+            "m.csv:2:10: column 'ucs' = 0 must be > 0: it is compared by ln(measured / simulated), which a 0 leaves "
+            "undefined");
+  EXPECT_EQ(error_of("test,max_wall_force\nimpact,0\n").rfind("m.csv:2:8: column 'max_wall_force' = 0 must be > 0", 0), 0u);
+  EXPECT_EQ(error_of("test,shape,damage_ratio\nimpact,banana,0.1\n"),
+            "m.csv:2:8: shape 'banana' is not one of sphere, tetrahedron, cube, octahedron, dodecahedron, icosahedron, "
+            "cylinder, disc");
+  EXPECT_EQ(error_of("test,mode,damage_ratio\nimpact,sideways,0.1\n"),
+            "m.csv:2:8: mode 'sideways' is not one of face, edge, vertex");
+  EXPECT_EQ(error_of("test,damage_ratio\nimpact,2\n"), "m.csv:2:8: column 'damage_ratio' = 2 is above 1 (a fraction)");
+  EXPECT_EQ(error_of("test,poisson_ratio\nuniaxial,0.7\n"),
+            "m.csv:2:10: column 'poisson_ratio' = 0.7 is above 0.5 (not physical)");
+  EXPECT_EQ(error_of("test,repeat,ucs\nuniaxial,1e300,1\n"),
+            "m.csv:2:10: column 'repeat': '1e300' is not a whole number from 0 to 1e9");
+  // a fraction compared by its difference may be 0: nothing broke
+  EXPECT_EQ(error_of("test,damage_ratio\nimpact,0\n"), "");
+}
+
+TEST(Measurements, ReadsTheByteOrderMarkOfAnExcelCsv) {
+  const MeasurementSet m = parse_measurements("\xEF\xBB\xBFtest,ucs\nuniaxial,30e6\n", "m.csv");
+  ASSERT_EQ(m.rows.size(), 1u);
+  EXPECT_EQ(m.rows[0].conditions.test, "uniaxial");
+}
+
 TEST(ValidationStatistics, TailProbabilitiesByHand) {
   // Student t, 10 dof: two-sided p(2.228) = 0.05; F(3, 10): upper p(3.708) = 0.05 (tables)
   EXPECT_NEAR(student_t_two_sided_p(2.228, 10), 0.05, 5e-4);

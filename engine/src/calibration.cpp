@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "agglo/json.hpp"
+#include "agglo/provenance.hpp"
 
 namespace agglo {
 
@@ -603,7 +604,8 @@ int run_calibration(const std::string& path, const std::string& out_override, st
     }
     j.set("particles", static_cast<std::uint64_t>(specimens.particles.empty() ? 0 : specimens.particles[0].size()))
         .set("strain_rate", u.test.strain_rate)
-        .set("wall_clock_seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        .set("wall_clock_seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count())
+        .set("provenance", provenance_json());
     write_file_atomically((fs::path(out) / "calibration.json").string(), j.str() + "\n");
   }
   log.precision(4);

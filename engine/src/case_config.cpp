@@ -6,11 +6,14 @@
 #include <filesystem>
 #include <algorithm>
 #include <set>
+#include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include <toml++/toml.h>
 
 #include "agglo/json.hpp"
+#include "agglo/material.hpp"
 #include "agglo/types.hpp"
 
 namespace agglo {
@@ -161,6 +164,9 @@ class Reader {
       const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
       if (known_.count(key)) continue;
       if (const auto* sub = v.as_table()) {
+        // a table no reader knows is unknown too, empty or not ([bogus] alone is a typo)
+        if (sub->empty() && !known_prefix(key))
+          throw InputError(where(file_, v, key) + " is not a known table (see docs/config.md)");
         walk(*sub, key);
         continue;
       }
@@ -168,14 +174,89 @@ class Reader {
     }
   }
 
+  // Whether some known key lies in table `prefix`.
+  [[nodiscard]] bool known_prefix(const std::string& prefix) const {
+    const std::string p = prefix + ".";
+    const auto it = known_.lower_bound(p);
+    return it != known_.end() && it->compare(0, p.size(), p) == 0;
+  }
+
   const toml::table& root_;
   std::string file_;
   std::set<std::string> known_;
 };
 
+void require_regular_file(const std::string& path, const std::string& where_it_is_named) {
+  std::error_code ec;
+  const auto status = fs::status(path, ec);
+  if (!fs::exists(status)) throw InputError(where_it_is_named + ": file " + path + " does not exist");
+  if (!fs::is_regular_file(status))
+    throw InputError(where_it_is_named + ": " + path + " is not a regular file (a folder or a device)");
+}
+
+// toml++ parses dotted keys and nested arrays recursively: tens of thousands of parts overflow
+// the stack. Keys and nesting are capped before parsing (nothing in agglo nests past 4).
+constexpr std::size_t max_key_parts = 32, max_nesting = 32, max_key_length = 1024;
+
+void check_depth(const std::string& text, const std::string& path) {
+  std::size_t line = 1, column = 0, dots = 0, depth = 0, key_chars = 0;
+  bool in_value = false, in_string = false, in_comment = false, escaped = false;
+  char quote = 0;
+  auto fail = [&](const std::string& what) {
+    throw InputError(path + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + what);
+  };
+  for (char ch : text) {
+    ++column;
+    if (ch == '\n') {
+      ++line;
+      column = 0;
+      in_comment = false;
+      if (!in_string && depth == 0) in_value = false, dots = 0, key_chars = 0;
+      continue;
+    }
+    if (in_comment) continue;
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (ch == '\\' && quote == '"') escaped = true;
+      else if (ch == quote) in_string = false;
+      continue;
+    }
+    if (ch == '"' || ch == '\'') {
+      in_string = true;
+      quote = ch;
+      continue;
+    }
+    if (ch == '#') {
+      in_comment = true;
+      continue;
+    }
+    if (!in_value) {
+      if (ch == '=') {
+        in_value = true;
+        continue;
+      }
+      if (ch == '.' && ++dots > max_key_parts)
+        fail("a key with more than " + std::to_string(max_key_parts) + " dotted parts");
+      if (++key_chars > max_key_length) fail("a key longer than " + std::to_string(max_key_length) + " characters");
+      continue;
+    }
+    if (ch == '[' || ch == '{') {
+      if (++depth > max_nesting) fail("arrays or tables nested deeper than " + std::to_string(max_nesting));
+    } else if ((ch == ']' || ch == '}') && depth > 0) {
+      --depth;
+    }
+  }
+}
+
 toml::table parse_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot be opened");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Excel and Notepad write a UTF-8 byte-order mark; TOML allows it, the key reader need not see it
+  if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);
+  check_depth(text, path);
   try {
-    return toml::parse_file(path);
+    return toml::parse(text, path);
   } catch (const toml::parse_error& e) {
     std::ostringstream s;
     s << path << ":" << e.source().begin.line << ":" << e.source().begin.column << ": " << e.description();
@@ -185,6 +266,15 @@ toml::table parse_file(const std::string& path) {
 
 void read_material(Reader& r, Material& m) {
   r.number("material.density", m.density, Range::positive);
+  if (const toml::node* n = r.node("material.density");
+      n && !(m.density >= min_solid_density && m.density <= max_solid_density)) {
+    std::ostringstream s;
+    s.precision(17);
+    s << r.location(*n, "material.density") << " = " << m.density << " kg/m^3 is outside the range of real solids ("
+      << min_solid_density << " to " << max_solid_density
+      << " kg/m^3): the density is in kg/m^3, 1000 times the value in g/cm^3";
+    throw InputError(s.str());
+  }
   auto& c = m.contact;
   std::string model;
   if (r.string("material.contact.model", model, {"linear", "hertz_mindlin"}))
@@ -225,6 +315,10 @@ void read_material(Reader& r, Material& m) {
 
 // Inserts `key = value` (value in TOML syntax, or a bare string) into the tree.
 void apply_override(toml::table& root, const std::string& key, const std::string& value) {
+  if (key.size() > max_key_length || static_cast<std::size_t>(std::count(key.begin(), key.end(), '.')) >= max_key_parts)
+    throw InputError("--set " + key.substr(0, 64) + "...: a key of at most " + std::to_string(max_key_parts) +
+                     " dotted parts and " + std::to_string(max_key_length) + " characters");
+  check_depth("v = " + value, "--set " + key);
   toml::table parsed;
   try {
     parsed = toml::parse("v = " + value);
@@ -291,6 +385,25 @@ namespace {
 std::string resolved_rest(const CaseConfig& c, const std::string& head);
 }  // namespace
 
+std::string config_hash(const CaseConfig& c) {
+  // the parameters only: comment lines (the source path, provenance) and the output folder do
+  // not change the run
+  std::uint64_t h = 14695981039346656037ull;
+  std::istringstream text(resolved_toml(c));
+  std::string line;
+  while (std::getline(text, line)) {
+    if (!line.empty() && line[0] == '#') continue;
+    if (line.rfind("dir = ", 0) == 0) continue;  // where the outputs go does not change them
+    for (const char ch : line + "\n") {
+      h ^= static_cast<unsigned char>(ch);
+      h *= 1099511628211ull;
+    }
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
 CaseConfig read_case_config(const std::string& path,
                             const std::vector<std::pair<std::string, std::string>>& overrides) {
   CaseConfig c;
@@ -304,8 +417,7 @@ CaseConfig read_case_config(const std::string& path,
   std::string material_file;
   if (r.string("material.file", material_file)) {
     c.material_file = resolve(material_file);
-    if (!fs::exists(c.material_file))
-      throw InputError(r.location(*r.node("material.file"), "material.file") + ": file " + c.material_file + " does not exist");
+    require_regular_file(c.material_file, r.location(*r.node("material.file"), "material.file"));
     toml::table mroot = parse_file(c.material_file);
     Reader mr(mroot, c.material_file);
     read_material(mr, c.material);
@@ -340,7 +452,10 @@ CaseConfig read_case_config(const std::string& path,
     if (s.shape == "disc" && s.thickness <= 0.0) s.thickness = 0.5 * s.diameter;
   }
   std::string file;
-  if (r.string("specimen.file", file)) s.file = resolve(file);
+  if (r.string("specimen.file", file)) {
+    s.file = resolve(file);
+    require_regular_file(s.file, r.location(*r.node("specimen.file"), "specimen.file"));
+  }
   if (s.shape == "particles" && s.file.empty())
     throw InputError(path + ": [specimen] shape = \"particles\" needs file = \"PATH.csv\"");
   r.number("specimen.equivalent_diameter", s.equivalent_diameter, Range::positive);
@@ -352,7 +467,8 @@ CaseConfig read_case_config(const std::string& path,
   if (const toml::node* n = r.node("specimen.porosity"); n && !(s.porosity > 0.3 && s.porosity < 0.9))
     throw InputError(r.location(*n, "specimen.porosity") + " = " + std::to_string(s.porosity) +
                      " is out of range (a random packing reaches 0.3 < porosity < 0.9)");
-  r.integer("specimen.min_neighbours", s.min_neighbours);
+  // a sphere among equal spheres touches at most 12; polydisperse ones a few more
+  r.integer("specimen.min_neighbours", s.min_neighbours, 0, 20);
   r.number("specimen.locked_in_overlap", s.locked_in_overlap, Range::non_negative);
   if (const toml::node* n = r.node("specimen.locked_in_overlap"); n && s.locked_in_overlap >= 0.01)
     throw InputError(r.location(*n, "specimen.locked_in_overlap") + " = " + format_double(s.locked_in_overlap) +
@@ -377,6 +493,9 @@ CaseConfig read_case_config(const std::string& path,
   if (std::hypot(im.rotation_axis[0], im.rotation_axis[1], im.rotation_axis[2]) == 0.0)
     throw InputError(path + ": [impact] rotation_axis must not be zero");
   r.number("impact.rotation_angle", im.rotation_angle);
+  if (const toml::node* n = r.node("impact.rotation_angle"); n && !(std::abs(im.rotation_angle) <= 360.0))
+    throw InputError(r.location(*n, "impact.rotation_angle") + " = " + format_double(im.rotation_angle) +
+                     " degrees is out of range (must be in [-360, 360])");
   r.boolean("impact.random_orientation", im.random_orientation);
 
   auto& t = c.test;
@@ -438,6 +557,12 @@ CaseConfig read_case_config(const std::string& path,
   r.integer("output.image_width", o.image_width, 16, 16384);
   r.integer("output.image_height", o.image_height, 16, 16384);
   r.boolean("output.movie", o.movie);
+  r.number("limits.particles", c.limits.particles, Range::positive);
+  r.number("limits.steps", c.limits.steps, Range::positive);
+  if (const toml::node* n = r.node("limits.steps"); n && c.limits.steps > 9007199254740992.0)
+    throw InputError(r.location(*n, "limits.steps") + " = " + format_double(c.limits.steps) +
+                     " is above 2^53, where a step count stops being exact");
+  r.number("limits.frames", c.limits.frames, Range::positive);
   r.reject_unknown();
   validate(c.material);
   return c;
@@ -474,7 +599,7 @@ CampaignConfig read_campaign_config(const std::string& path) {
   std::string base;
   if (!r.string("campaign.base", base)) throw InputError(path + ": [campaign] base (the case to sweep) is required");
   c.base = resolve(base);
-  if (!fs::exists(c.base)) throw InputError(r.location(*r.node("campaign.base"), "campaign.base") + ": " + c.base + " does not exist");
+  require_regular_file(c.base, r.location(*r.node("campaign.base"), "campaign.base"));
   c.out = "outputs/" + fs::path(path).stem().string();
   std::string out;
   if (r.string("campaign.out", out)) c.out = resolve(out);
@@ -531,17 +656,14 @@ CalibrationConfig read_calibration_config(const std::string& path) {
   if (!r.string("calibration.uniaxial", file))
     throw InputError(path + ": [calibration] uniaxial (the uniaxial case to fit) is required");
   c.uniaxial = resolve(file);
-  if (!fs::exists(c.uniaxial))
-    throw InputError(r.location(*r.node("calibration.uniaxial"), "calibration.uniaxial") + ": " + c.uniaxial + " does not exist");
+  require_regular_file(c.uniaxial, r.location(*r.node("calibration.uniaxial"), "calibration.uniaxial"));
   if (r.string("calibration.brazilian", file)) {
     c.brazilian = resolve(file);
-    if (!fs::exists(c.brazilian))
-      throw InputError(r.location(*r.node("calibration.brazilian"), "calibration.brazilian") + ": " + c.brazilian + " does not exist");
+    require_regular_file(c.brazilian, r.location(*r.node("calibration.brazilian"), "calibration.brazilian"));
   }
   if (r.string("calibration.tension", file)) {
     c.tension = resolve(file);
-    if (!fs::exists(c.tension))
-      throw InputError(r.location(*r.node("calibration.tension"), "calibration.tension") + ": " + c.tension + " does not exist");
+    require_regular_file(c.tension, r.location(*r.node("calibration.tension"), "calibration.tension"));
   }
   c.out = "outputs/" + fs::path(path).stem().string();
   std::string out;
@@ -724,6 +846,10 @@ std::string resolved_rest(const CaseConfig& c, const std::string& head) {
     << "image_width = " << o.image_width << "\n"
     << "image_height = " << o.image_height << "\n"
     << "movie = " << (o.movie ? "true" : "false") << "\n";
+  s << "\n[limits]\n"
+    << "particles = " << fmt(c.limits.particles) << "\n"
+    << "steps = " << fmt(c.limits.steps) << "\n"
+    << "frames = " << fmt(c.limits.frames) << "\n";
   return s.str();
 }
 }  // namespace

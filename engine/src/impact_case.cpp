@@ -13,6 +13,7 @@
 
 #include "agglo/json.hpp"
 #include "agglo/particles_csv.hpp"
+#include "agglo/provenance.hpp"
 #include "agglo/series_h5.hpp"
 
 namespace agglo {
@@ -96,6 +97,85 @@ Specimen case_specimen(const CaseConfig& c, bool* from_cache) {
   return sp;
 }
 
+CostEstimate check_run_cost(const CaseConfig& c) {
+  CostEstimate e;
+  const bool lab = c.test.kind != TestKind::impact;
+  const double duration = lab ? c.test.max_strain / c.test.strain_rate : c.impact.duration;
+  e.duration = duration;
+  const std::string duration_key = lab ? "test.max_strain / test.strain_rate" : "impact.duration";
+  auto refuse = [](const std::string& what, double estimate, const char* limit_key, double limit) {
+    std::ostringstream s;
+    s.precision(4);
+    s << what << " gives about " << estimate << ", beyond " << limit_key << " = " << limit
+      << " (set " << limit_key << " higher to run it anyway)";
+    throw InputError(s.str());
+  };
+  if (c.specimen.shape != "particles") {
+    const Shape shape = case_shape(c);
+    const double r = 0.5 * (c.specimen.radius_min + c.specimen.radius_max);
+    const double particles = shape.volume * (1.0 - c.specimen.porosity) / (4.0 / 3.0 * pi * r * r * r);
+    e.particles = particles;
+    if (!(particles <= c.limits.particles))
+      refuse("specimen.radius_min = " + format_double(c.specimen.radius_min) + " m and radius_max = " +
+                 format_double(c.specimen.radius_max) + " m in a " + shape.name + " of " +
+                 format_double(shape.volume) + " m^3: the particle count",
+             particles, "limits.particles", c.limits.particles);
+  }
+  const double frames = duration / c.output.frame_interval + 1.0;
+  e.frames = frames;
+  if (!(frames <= c.limits.frames))
+    refuse("output.frame_interval = " + format_double(c.output.frame_interval) + " s over " + duration_key + " = " +
+               format_double(duration) + " s: the frame count",
+           frames, "limits.frames", c.limits.frames);
+  if (c.output.render && c.output.image_interval > 0.0) {
+    const double images = duration / c.output.image_interval + 1.0;
+    if (!(images <= c.limits.frames))
+      refuse("output.image_interval = " + format_double(c.output.image_interval) + " s over " + duration_key +
+                 " = " + format_double(duration) + " s: the image count",
+             images, "limits.frames", c.limits.frames);
+  }
+  if (c.time.step > 0.0) {
+    e.time_step = c.time.step;
+    e.steps = static_cast<double>(checked_step_count(duration, c.time.step, duration_key, c.limits));
+  } else if (c.specimen.shape != "particles") {
+    // the auto step before packing: the smallest sphere's sqrt(m / k), k ~ E r (about 3 times the
+    // critical step the packed specimen gets, so only an absurd case is refused here)
+    const double modulus = c.material.contact.model == ContactModel::linear ? c.material.contact.effective_modulus
+                                                                            : c.material.contact.youngs_modulus;
+    const double step = c.time.safety * c.specimen.radius_min * std::sqrt(c.material.density / modulus);
+    const double steps = duration / step;
+    e.time_step = step;
+    e.steps = steps;
+    e.auto_step = true;
+    if (!(steps <= c.limits.steps))
+      refuse("specimen.radius_min = " + format_double(c.specimen.radius_min) + " m gives a time step near " +
+                 format_double(step) + " s: " + duration_key + " = " + format_double(duration) + " s, the step count",
+             steps, "limits.steps", c.limits.steps);
+  }
+  return e;
+}
+
+std::uint64_t checked_step_count(double duration, double dt, const std::string& duration_key,
+                                 const LimitsConfig& limits) {
+  std::ostringstream s;
+  s.precision(6);
+  if (!(std::isfinite(dt) && dt > 0.0)) {
+    s << "time step " << dt << " s is not a positive finite step (a stiffness or density parameter out of scale?)";
+    throw InputError(s.str());
+  }
+  const double steps = std::ceil(duration / dt - 1e-9);
+  if (!(steps >= 1.0)) {
+    s << duration_key << " = " << duration << " s is shorter than one time step (" << dt << " s)";
+    throw InputError(s.str());
+  }
+  if (!(steps <= limits.steps)) {
+    s << duration_key << " = " << duration << " s at a time step of " << dt << " s is " << steps
+      << " steps, beyond limits.steps = " << limits.steps << " (set limits.steps higher to run it anyway)";
+    throw InputError(s.str());
+  }
+  return static_cast<std::uint64_t>(steps);
+}
+
 ImpactSetup prepare_impact(const CaseConfig& c) {
   ImpactSetup s;
   Specimen sp = case_specimen(c, &s.from_cache);
@@ -109,6 +189,7 @@ ImpactSetup prepare_impact(const CaseConfig& c) {
     const Vec3 axis(im.rotation_axis[0], im.rotation_axis[1], im.rotation_axis[2]);
     rotation = Eigen::AngleAxisd(im.rotation_angle * pi / 180.0, axis.normalized()).toRotationMatrix() * rotation;
     rotate_particles(sp.particles, rotation);
+    check_particles_in_bounds(sp.particles, c.source + ": the oriented specimen");
   } else if (c.impact.mode != "face" || c.impact.random_orientation || c.impact.rotation_angle != 0.0) {
     throw InputError(c.source + ": [impact] mode, rotation and random_orientation apply to packed shapes; a "
                      "particle file is taken as it is");
@@ -142,7 +223,8 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
                            const std::vector<SeriesColumn>& extra_series) {
   namespace fs = std::filesystem;
   fs::create_directories(out_dir);
-  write_file_atomically((fs::path(out_dir) / "case.resolved.toml").string(), resolved_toml(c));
+  check_run_cost(c);
+  write_file_atomically((fs::path(out_dir) / "case.resolved.toml").string(), provenance_comment() + resolved_toml(c));
 
   ImpactSetup setup = prepare_impact(c);
   const TimeStepEstimate est = Simulation::estimate_critical_step(setup.particles, setup.bonds, setup.walls,
@@ -172,7 +254,7 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   Simulation sim(std::move(setup.particles), std::move(setup.bonds), std::move(setup.walls), c.material,
                  setup.options);
   const double dt = sim.time_step();
-  const auto steps = static_cast<std::uint64_t>(std::ceil(c.impact.duration / dt - 1e-9));
+  const std::uint64_t steps = checked_step_count(c.impact.duration, dt, "impact.duration", c.limits);
   const auto series_every = c.output.series_interval > 0.0
                                 ? std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(c.output.series_interval / dt)))
                                 : 1;
@@ -227,8 +309,11 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
     series.set_attribute(name, "units", "J");
     series.set_attribute(name, "description", description);
   }
+  for (const auto& [key, value] : provenance_attributes()) series.set_root_attribute(key, value);
+  series.set_root_attribute("config_hash", config_hash(c));
   series.set_group_attribute("particles", static_cast<std::int64_t>(sim.particles().size()));
   series.set_group_attribute("bonds_initial", static_cast<std::int64_t>(sim.bonds().initial_count));
+  series.flush();  // the attributes on disk before the first step: a kill then leaves them readable
   const bool has_wall = !sim.walls().empty();
   double interval_peak = 0.0;  // wall force peak since the last sample
   std::vector<double> row(columns.size());
@@ -251,6 +336,13 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
     row[10] = budget.wall_work + budget.external_work;
     row[11] = budget.input();
     row[12] = budget.error(kinetic);
+    for (std::size_t k = 1; k < first_extra; ++k)
+      if (!std::isfinite(row[k])) {
+        std::ostringstream m;
+        m << "non-finite " << columns[k] << " at t = " << row[0] << " s (step " << sim.step_count()
+          << "): the run blew up (a time step too large for the stiffest spring, or a law out of its range)";
+        throw SimulationError(m.str());
+      }
     max_energy_error = std::max(max_energy_error, std::abs(row[12]));
     max_input_energy = std::max(max_input_energy, std::abs(row[11]));
     for (std::size_t k = 0; k < extra_series.size(); ++k) row[first_extra + k] = extra_series[k].value(sim);
@@ -304,6 +396,13 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   r.specimen = setup.specimen;
   r.coordination = mean_coordination(sim.bonds(), sim.particles().size());
   r.energy_balance_error = max_input_energy > 0.0 ? max_energy_error / max_input_energy : 0.0;
+  if (r.energy_balance_error > energy_balance_bound) {
+    std::ostringstream m;
+    m << "the energy balance error " << r.energy_balance_error << " of the input energy exceeds "
+      << energy_balance_bound << ": the time step may be too large (lower [time] safety) or a law leaks energy";
+    r.warnings.push_back(m.str());
+    log << "agglo: warning: " << m.str() << "\n";
+  }
   return r;
 }
 

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "agglo/json.hpp"
+#include "agglo/provenance.hpp"
 #include "agglo/series_h5.hpp"
 
 #ifdef _OPENMP
@@ -205,7 +206,16 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
   r.time_step = dt;
   r.critical_time_step = sim.critical_step().critical;
   const double strain_per_step = t.strain_rate * dt;
-  const auto max_steps = static_cast<std::uint64_t>(std::ceil(t.max_strain / strain_per_step - 1e-9));
+  const std::uint64_t max_steps =
+      checked_step_count(t.max_strain / t.strain_rate, dt, "test.max_strain / test.strain_rate", c.limits);
+  // a test is quasi-static only when the platens creep: a curve needs many steps to max_strain
+  if (max_steps < min_lab_steps || strain_per_step > max_lab_strain_per_step) {
+    std::ostringstream m;
+    m << c.source << ": [test] strain_rate = " << t.strain_rate << " /s strains the specimen by " << strain_per_step
+      << " a step, reaching max_strain = " << t.max_strain << " in " << max_steps << " steps (a quasi-static test strains it by at most "
+      << max_lab_strain_per_step << " a step, in at least " << min_lab_steps << " steps): lower test.strain_rate";
+    throw InputError(m.str());
+  }
   const auto every = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(t.strain_interval / strain_per_step)));
   const auto frame_every = hooks.frame_interval > 0.0
                                ? std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(hooks.frame_interval / dt)))
@@ -328,8 +338,9 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
                        const std::vector<FrameSink*>& sinks,
                        const std::function<void(double, const Simulation&)>& progress) {
   const auto start = std::chrono::steady_clock::now();
+  check_run_cost(c);
   fs::create_directories(out_dir);
-  write_file_atomically((fs::path(out_dir) / "case.resolved.toml").string(), resolved_toml(c));
+  write_file_atomically((fs::path(out_dir) / "case.resolved.toml").string(), provenance_comment() + resolved_toml(c));
   bool from_cache = false;
   Specimen sp = lab_specimen(c, &from_cache);
   const SpecimenReport& sr = sp.report;
@@ -352,6 +363,8 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
     const std::vector<std::string> columns = {"time", "strain", "stress", "lateral_strain", "force_bottom", "force_top",
                                               "cracks_tensile", "cracks_shear"};
     SeriesWriter series((fs::path(out_dir) / "series.h5").string(), columns);
+    for (const auto& [key, value] : provenance_attributes()) series.set_root_attribute(key, value);
+    series.set_root_attribute("config_hash", config_hash(c));
     series.set_attribute("time", "units", "s");
     series.set_attribute("strain", "units", "1");
     series.set_attribute("strain", "description",
@@ -388,7 +401,7 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
   for (std::size_t k = 0; k < phase_names.size(); ++k)
     timers.set(std::string(phase_names[k]), r.timers.seconds(static_cast<Phase>(k)));
   JsonObject s;
-  s.set("status", "completed").set("test", to_string(r.kind)).set("shape", c.specimen.shape);
+  s.set("status", "completed").set("config_hash", config_hash(c)).set("provenance", provenance_json()).set("test", to_string(r.kind)).set("shape", c.specimen.shape);
   if (r.kind == TestKind::uniaxial)
     s.set("ucs", r.peak_stress)
         .set("youngs_modulus", r.youngs_modulus)
@@ -442,6 +455,7 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
       .set("porosity", sr.porosity)
       .set("from_cache", from_cache);
   s.set("specimen", spj);
+  s.set("units", summary_units());  // last: readers that take a key's first occurrence see the value
   write_file_atomically((fs::path(out_dir) / "summary.json").string(), s.str() + "\n");
   log.precision(4);
   if (r.kind == TestKind::uniaxial)

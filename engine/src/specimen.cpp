@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "agglo/cell_grid.hpp"
+#include "agglo/json.hpp"
 #include "agglo/packing.hpp"
 #include "agglo/particles_csv.hpp"
 #include "agglo/strength.hpp"
@@ -164,6 +165,9 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
   for (std::size_t i = 0; i < keep.size(); ++i) keep[i] = shape.contains(packed.particles.position[i]) ? 1 : 0;
   Particles carved = subset(packed.particles, keep);
   s.report.carved = carved.size();
+  if (carved.size() == 0)
+    throw InputError("specimen: no particle is left after carving " + shape.name +
+                     "; the equivalent diameter is too small for the particle radii");
 
   // Floaters: removing one can leave a neighbour short, so repeat until none is left.
   for (;;) {
@@ -178,9 +182,15 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
     s.report.floaters_removed += removed;
     carved = subset(carved, stay);
   }
-  if (carved.size() == 0)
-    throw InputError("specimen: no particle is left after carving " + shape.name +
-                     "; the equivalent diameter is too small for the particle radii");
+  if (carved.size() == 0) {
+    std::ostringstream m;
+    m << "specimen: floater removal left no particle of the " << s.report.carved << " carved in the " << shape.name
+      << ": every one had fewer than specimen.min_neighbours = " << o.min_neighbours
+      << " neighbours within material.bond.installation_gap = " << format_double(o.installation_gap)
+      << " m (the packing's porosity is " << format_double(packed.interior_porosity)
+      << "; lower min_neighbours or porosity, or raise the installation gap)";
+    throw InputError(m.str());
+  }
   // The packing's overlaps press the specimen apart once it is carved; the bonds then carry that
   // locked-in stress from the start. Potyondy & Cundall (2004, sec. 3.1) keep it small against the
   // strength by shrinking the radii before bonding; a weak material needs it smaller than the
@@ -320,8 +330,34 @@ void save_agglomerate(const std::string& path, const Particles& p, const std::st
   std::filesystem::rename(tmp, path);
 }
 
+namespace {
+Particles load_agglomerate_h5(const std::string& path, double density);
+}  // namespace
+
 Particles load_agglomerate(const std::string& path, double density) {
-  if (!is_h5(path)) return read_particles_csv(path, density);
+  Particles p = is_h5(path) ? load_agglomerate_h5(path, density) : read_particles_csv(path, density);
+  check_particles_in_bounds(p, "agglomerate file " + path);
+  return p;
+}
+
+void check_particles_in_bounds(const Particles& p, const std::string& source) {
+  if (p.size() == 0) throw InputError(source + ": no particles");
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const bool finite = p.position[i].allFinite() && p.velocity[i].allFinite() && p.angular_velocity[i].allFinite();
+    if (!finite || p.position[i].cwiseAbs().maxCoeff() > max_coordinate) {
+      std::ostringstream s;
+      s.precision(17);
+      s << source << ": particle " << i + 1 << " at (" << p.position[i].x() << ", " << p.position[i].y() << ", "
+        << p.position[i].z() << ") m"
+        << (finite ? " lies farther than " + format_double(max_coordinate) + " m from the origin"
+                   : " has a non-finite position or velocity");
+      throw InputError(s.str());
+    }
+  }
+}
+
+namespace {
+Particles load_agglomerate_h5(const std::string& path, double density) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (file < 0) throw InputError("agglomerate file " + path + ": cannot be opened as HDF5");
@@ -351,6 +387,7 @@ Particles load_agglomerate(const std::string& path, double density) {
   }
   return p;
 }
+}  // namespace
 
 std::string agglomerate_description(const std::string& path) {
   if (!is_h5(path) || !std::filesystem::exists(path)) return "";

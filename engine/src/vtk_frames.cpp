@@ -1,5 +1,6 @@
 #include "agglo/vtk_frames.hpp"
 
+#include <array>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -7,6 +8,7 @@
 #include <sstream>
 
 #include "agglo/json.hpp"
+#include "agglo/output_error.hpp"
 
 namespace agglo {
 
@@ -14,31 +16,56 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// One VTK XML file in appended raw format: arrays are declared in the XML with their offset
-// into the appended block; each block is a UInt64 byte count followed by the bytes.
+// Standard base64 (RFC 4648) of `bytes`, padded, appended to `out`. Three bytes are two 12-bit
+// halves, each looked up as two characters at once: the encoding is most of a frame's cost.
+void append_base64(std::string& out, const unsigned char* bytes, std::size_t n) {
+  static constexpr char alphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  static const std::array<std::array<char, 2>, 4096> pairs = [] {
+    std::array<std::array<char, 2>, 4096> t{};
+    for (int v = 0; v < 4096; ++v) t[static_cast<std::size_t>(v)] = {alphabet[v >> 6], alphabet[v & 63]};
+    return t;
+  }();
+  const std::size_t start = out.size();
+  out.resize(start + 4 * ((n + 2) / 3));
+  char* o = out.data() + start;
+  std::size_t i = 0;
+  for (; i + 3 <= n; i += 3, o += 4) {
+    const std::uint32_t v = (std::uint32_t{bytes[i]} << 16) | (std::uint32_t{bytes[i + 1]} << 8) | bytes[i + 2];
+    std::memcpy(o, pairs[v >> 12].data(), 2);
+    std::memcpy(o + 2, pairs[v & 4095].data(), 2);
+  }
+  if (i < n) {
+    const std::uint32_t v = (std::uint32_t{bytes[i]} << 16) | (i + 1 < n ? std::uint32_t{bytes[i + 1]} << 8 : 0u);
+    o[0] = alphabet[v >> 18];
+    o[1] = alphabet[(v >> 12) & 63];
+    o[2] = i + 1 < n ? alphabet[(v >> 6) & 63] : '=';
+    o[3] = '=';
+  }
+}
+
+// One VTK XML file with its arrays inline, base64-encoded (format="binary"). Why not an appended
+// block of raw bytes (smaller, faster): ParaView 5.11 as Debian 12 ships it (VTK with Debian's
+// patched expat) refuses any appended block, raw or base64, as "not well-formed (invalid
+// token)"; inline arrays are plain XML character data that every reader parses. Each array is
+// stored as VTK's own writer stores uncompressed base64 data: the UInt64 byte count encoded on
+// its own (padded), then the bytes encoded on their own, so VTK, ParaView and meshio read it.
 class VtuFile {
  public:
   void add_point_array(const std::string& name, const char* type, int components, const void* data, std::size_t count,
                        std::size_t element_size) {
-    point_arrays_ += declare(name, type, components);
-    append(data, count * static_cast<std::size_t>(components) * element_size);
+    add(point_arrays_, name, type, components, data, count * static_cast<std::size_t>(components) * element_size);
   }
   void add_cell_array(const std::string& name, const char* type, int components, const void* data, std::size_t count,
                       std::size_t element_size) {
-    cell_arrays_ += declare(name, type, components);
-    append(data, count * static_cast<std::size_t>(components) * element_size);
+    add(cell_arrays_, name, type, components, data, count * static_cast<std::size_t>(components) * element_size);
   }
   // Points, then cells: connectivity, offsets, types.
   void set_geometry(const std::vector<Vec3>& points, const std::vector<std::int64_t>& connectivity,
                     const std::vector<std::int64_t>& offsets, const std::vector<std::uint8_t>& types) {
-    points_ = declare("Points", "Float64", 3);
-    append(points.empty() ? nullptr : points[0].data(), points.size() * 3 * sizeof(double));
-    cells_ = declare("connectivity", "Int64", 1);
-    append(connectivity.data(), connectivity.size() * sizeof(std::int64_t));
-    cells_ += declare("offsets", "Int64", 1);
-    append(offsets.data(), offsets.size() * sizeof(std::int64_t));
-    cells_ += declare("types", "UInt8", 1);
-    append(types.data(), types.size());
+    add(points_, "Points", "Float64", 3, points.empty() ? nullptr : points[0].data(), points.size() * 3 * sizeof(double));
+    add(cells_, "connectivity", "Int64", 1, connectivity.data(), connectivity.size() * sizeof(std::int64_t));
+    add(cells_, "offsets", "Int64", 1, offsets.data(), offsets.size() * sizeof(std::int64_t));
+    add(cells_, "types", "UInt8", 1, types.data(), types.size());
     n_points_ = points.size();
     n_cells_ = types.size();
   }
@@ -46,39 +73,36 @@ class VtuFile {
     std::ostringstream head;
     head << "<?xml version=\"1.0\"?>\n"
          << "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
-         << "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" << n_points_ << "\" NumberOfCells=\"" << n_cells_ << "\">\n"
-         << "<PointData>\n" << point_arrays_ << "</PointData>\n<CellData>\n" << cell_arrays_ << "</CellData>\n"
-         << "<Points>\n" << points_ << "</Points>\n<Cells>\n" << cells_ << "</Cells>\n"
-         << "</Piece>\n</UnstructuredGrid>\n<AppendedData encoding=\"raw\">\n_";
+         << "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" << n_points_ << "\" NumberOfCells=\"" << n_cells_ << "\">\n";
     const std::string tmp = path + ".tmp";
     {
+      errno = 0;
       std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      if (!out) throw InputError("cannot write " + tmp);
-      const std::string h = head.str();
-      out.write(h.data(), static_cast<std::streamsize>(h.size()));
-      out.write(blob_.data(), static_cast<std::streamsize>(blob_.size()));
-      out << "\n</AppendedData>\n</VTKFile>\n";
-      if (!out) throw InputError("cannot write " + tmp);
+      if (!out) throw_io_error("cannot create", tmp);
+      out << head.str() << "<PointData>\n" << point_arrays_ << "</PointData>\n<CellData>\n" << cell_arrays_
+          << "</CellData>\n<Points>\n" << points_ << "</Points>\n<Cells>\n" << cells_ << "</Cells>\n"
+          << "</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";
+      out.flush();
+      if (!out) throw_io_error("cannot write", tmp);
     }
-    fs::rename(tmp, path);
+    std::error_code ec;
+    fs::rename(tmp, path, ec);
+    if (ec) throw OutputError("cannot rename " + tmp + " to " + path + ": " + ec.message());
   }
 
  private:
-  std::string declare(const std::string& name, const char* type, int components) const {
-    std::ostringstream s;
-    s << "<DataArray type=\"" << type << "\" Name=\"" << name << "\" NumberOfComponents=\"" << components
-      << "\" format=\"appended\" offset=\"" << blob_.size() << "\"/>\n";
-    return s.str();
-  }
-  void append(const void* data, std::size_t bytes) {
+  static void add(std::string& section, const std::string& name, const char* type, int components, const void* data,
+                  std::size_t bytes) {
+    section += "<DataArray type=\"";
+    section += type;
+    section += "\" Name=\"" + name + "\" NumberOfComponents=\"" + std::to_string(components) + "\" format=\"binary\">\n";
     const std::uint64_t n = bytes;
-    const char* size = reinterpret_cast<const char*>(&n);
-    blob_.insert(blob_.end(), size, size + sizeof n);
-    if (bytes) blob_.insert(blob_.end(), static_cast<const char*>(data), static_cast<const char*>(data) + bytes);
+    append_base64(section, reinterpret_cast<const unsigned char*>(&n), sizeof n);
+    if (bytes) append_base64(section, static_cast<const unsigned char*>(data), bytes);
+    section += "\n</DataArray>\n";
   }
 
   std::string point_arrays_, cell_arrays_, points_, cells_;
-  std::vector<char> blob_;
   std::size_t n_points_ = 0, n_cells_ = 0;
 };
 

@@ -91,20 +91,21 @@ def read_csv(path):
 
 
 def read_vtu_arrays(path):
-    """The named arrays of a VTU file as written by the engine (appended raw, UInt64 headers)."""
-    import re
-    import numpy as np
-    raw = Path(path).read_bytes()
-    at = raw.index(b'<AppendedData encoding="raw">')
-    data = raw[raw.index(b"_", at) + 1:]
-    kinds = {"Float64": np.float64, "Int64": np.int64, "UInt8": np.uint8}
+    """The named point and cell arrays of a VTU file, read by VTK's own reader (python3-vtk9)."""
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    reader = vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    grid = reader.GetOutput()
     arrays = {}
-    for m in re.finditer(r'<DataArray type="(\w+)" Name="(\w+)" NumberOfComponents="(\d+)" format="appended" offset="(\d+)"',
-                         raw[:at].decode()):
-        offset = int(m.group(4))
-        size = int(np.frombuffer(data[offset:offset + 8], np.uint64)[0])
-        a = np.frombuffer(data[offset + 8:offset + 8 + size], kinds[m.group(1)])
-        arrays[m.group(2)] = a.reshape(-1, int(m.group(3))) if int(m.group(3)) > 1 else a
+    for data in (grid.GetPointData(), grid.GetCellData()):
+        for k in range(data.GetNumberOfArrays()):
+            arrays[data.GetArrayName(k)] = vtk_to_numpy(data.GetArray(k))
+    if grid.GetPoints() is not None:
+        arrays["Points"] = vtk_to_numpy(grid.GetPoints().GetData())
+    if grid.GetCells() is not None and grid.GetNumberOfCells() > 0:
+        arrays["connectivity"] = vtk_to_numpy(grid.GetCells().GetConnectivityArray())
     return arrays
 
 
@@ -552,6 +553,17 @@ class Campaign(unittest.TestCase):
             self.assertEqual(r2.returncode, 0, r2.stderr)
             self.assertIn("3 cases already completed", r2.stderr)
             self.assertEqual((case.dir / "campaign" / "cases" / "cube_face_v12_s1" / "summary.json").stat().st_mtime_ns, stamp)
+            # provenance beside the table, not in its rows
+            side = json.loads((case.dir / "campaign" / "campaign.json").read_text())
+            self.assertEqual(side["cases"], 3)
+            self.assertIn("campaign", side["provenance"]["command_line"])
+            # a changed [set] makes every completed case stale: each runs again, and says so
+            campaign.write_text(CAMPAIGN.replace('"impact.duration" = 6e-5', '"impact.duration" = 5e-5'))
+            r3 = run(["campaign", str(campaign)])
+            self.assertEqual(r3.returncode, 0, r3.stderr)
+            self.assertEqual(r3.stderr.count("was completed with another config"), 3, r3.stderr)
+            s = json.loads((case.dir / "campaign" / "cases" / "cube_face_v12_s1" / "summary.json").read_text())
+            self.assertAlmostEqual(s["simulated_time"], 5e-5, delta=s["time_step"])
         finally:
             case.close()
 

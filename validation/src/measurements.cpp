@@ -15,14 +15,14 @@ const std::vector<QuantityInfo>& measured_quantities() {
   static const std::vector<QuantityInfo> q = {
       {"ucs", "ucs", "Pa", "uniaxial"},
       {"youngs_modulus", "youngs_modulus", "Pa", "uniaxial"},
-      {"poisson_ratio", "poisson_ratio", "1", "uniaxial"},
+      {"poisson_ratio", "poisson_ratio", "1", "uniaxial", false, 0.5},
       {"tensile_strength", "tensile_strength", "Pa", "brazilian|tension"},
-      {"damage_ratio", "damage_ratio", "1", "impact"},
-      {"mass_fraction_broken", "mass_fraction_broken", "1", "impact"},
+      {"damage_ratio", "damage_ratio", "1", "impact", true, 1.0},
+      {"mass_fraction_broken", "mass_fraction_broken", "1", "impact", true, 1.0},
       {"fragment_count", "fragment_count", "1", "impact"},
-      {"largest_fragment_fraction", "largest_fragment_mass_fraction", "1", "impact"},
+      {"largest_fragment_fraction", "largest_fragment_mass_fraction", "1", "impact", false, 1.0},
       {"max_wall_force", "max_wall_force", "N", "impact"},
-      {"broken", "broken", "1", "impact"},
+      {"broken", "broken", "1", "impact", true, 1.0},
   };
   return q;
 }
@@ -107,13 +107,16 @@ bool parse_number(const std::string& s, double& v) {
 
 const std::set<std::string> condition_columns = {"test", "shape", "mode", "velocity", "size", "strain_rate", "repeat"};
 const std::set<std::string> free_columns = {"source", "note", "label", "sample"};
+const std::set<std::string> known_shapes = {"sphere",       "tetrahedron", "cube",     "octahedron",
+                                            "dodecahedron", "icosahedron", "cylinder", "disc"};
 
 }  // namespace
 
 MeasurementSet parse_measurements(const std::string& text, const std::string& name) {
   MeasurementSet set;
   set.file = name;
-  std::istringstream in(text);
+  // every CSV Excel writes starts with a UTF-8 byte-order mark
+  std::istringstream in(text.rfind("\xEF\xBB\xBF", 0) == 0 ? text.substr(3) : text);
   std::string line;
   int line_no = 0;
   std::vector<std::string> header;
@@ -171,8 +174,13 @@ MeasurementSet parse_measurements(const std::string& text, const std::string& na
           throw InputError(at(cols[c]) + ": test '" + f + "' is not one of uniaxial, brazilian, tension, impact");
         m.conditions.test = f;
       } else if (h == "shape") {
+        if (!f.empty() && !known_shapes.count(f))
+          throw InputError(at(cols[c]) + ": shape '" + f +
+                           "' is not one of sphere, tetrahedron, cube, octahedron, dodecahedron, icosahedron, cylinder, disc");
         m.conditions.shape = f;
       } else if (h == "mode") {
+        if (!f.empty() && f != "face" && f != "edge" && f != "vertex")
+          throw InputError(at(cols[c]) + ": mode '" + f + "' is not one of face, edge, vertex");
         m.conditions.mode = f;
       } else if (f.empty()) {
         continue;  // a condition left to the base case, or a quantity not measured in this row
@@ -184,8 +192,8 @@ MeasurementSet parse_measurements(const std::string& text, const std::string& na
         m.conditions.strain_rate = number(0.0);
       } else if (h == "repeat") {
         double v = 0;
-        if (!parse_number(f, v) || v != std::floor(v) || v < 0)
-          throw InputError(at(cols[c]) + ": column 'repeat': '" + f + "' is not a whole number >= 0");
+        if (!parse_number(f, v) || v != std::floor(v) || v < 0 || v > 1e9)
+          throw InputError(at(cols[c]) + ": column 'repeat': '" + f + "' is not a whole number from 0 to 1e9");
         m.repeat = static_cast<long>(v);
       } else {
         const QuantityInfo* q = find_quantity(h);
@@ -194,8 +202,13 @@ MeasurementSet parse_measurements(const std::string& text, const std::string& na
         if (h == "broken" && v != 0.0 && v != 1.0)
           throw InputError(at(cols[c]) + ": column 'broken' must be 0 or 1, got " + f);
         if (v < 0) throw InputError(at(cols[c]) + ": column '" + h + "' = " + f + " must be >= 0");
+        if (!q->absolute && !(v > 0))
+          throw InputError(at(cols[c]) + ": column '" + h + "' = " + f +
+                           " must be > 0: it is compared by ln(measured / simulated), which a 0 leaves undefined");
+        if (v > q->max)
+          throw InputError(at(cols[c]) + ": column '" + h + "' = " + f + " is above " + format_double(q->max) +
+                           (q->unit == "1" && q->max == 1.0 ? " (a fraction)" : " (not physical)"));
         m.values[h] = v;
-        (void)q;
       }
     }
     // each quantity must come from the row's test

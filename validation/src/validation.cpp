@@ -132,7 +132,10 @@ std::vector<Extension> standard_extensions(double base_bond_friction_angle) {
 
 namespace {
 
-bool absolute_quantity(const std::string& q) { return q == "broken" || q == "damage_ratio" || q == "mass_fraction_broken"; }
+bool absolute_quantity(const std::string& q) {
+  const QuantityInfo* info = find_quantity(q);
+  return info != nullptr && info->absolute;
+}
 
 double simulated_value(const std::string& quantity, const SimOutcome& o) {
   auto get = [&](const std::string& k) {

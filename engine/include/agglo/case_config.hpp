@@ -79,6 +79,14 @@ struct OutputConfig {
   bool movie = false;               // images/movie.mp4 with ffmpeg, when installed
 };
 
+// What a run may cost before it is refused as a mistake (a frame interval of 5e-324 s, radii of
+// 5e-324 m): estimated before packing; raise a limit by setting it.
+struct LimitsConfig {
+  double particles = 2e6;  // primary spheres of a packed specimen (estimated from its volume)
+  double steps = 1e8;      // time steps of the run (at most 2^53, where a step count stops being exact)
+  double frames = 1e4;     // saved frames (and images)
+};
+
 struct CaseConfig {
   std::string source;          // the config file
   std::string material_file;   // resolved [material] file, or empty
@@ -88,6 +96,7 @@ struct CaseConfig {
   TestConfig test;
   TimeConfig time;
   OutputConfig output;
+  LimitsConfig limits;
 };
 
 // Reads a case file. `overrides` are key=value pairs (dotted keys, TOML values) applied on top.
@@ -138,6 +147,10 @@ CalibrationConfig read_calibration_config(const std::string& path);
 
 // Every parameter actually used, defaults included, as TOML.
 std::string resolved_toml(const CaseConfig& c);
+
+// A hash of resolved_toml(c) (FNV-1a, 64 bits, 16 hex digits): two configs that resolve alike
+// have the same hash; summary.json records it, and a campaign reruns a case whose hash moved.
+std::string config_hash(const CaseConfig& c);
 
 // The [material] tables alone, in the format of configs/materials/*.toml.
 std::string material_toml(const Material& m);

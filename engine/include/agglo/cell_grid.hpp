@@ -2,6 +2,7 @@
 // Linked-cell grid (counting sort of particles into cubic cells) for O(N) pair searches.
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "agglo/types.hpp"
@@ -25,6 +26,10 @@ class CellGrid {
       }
     }
     const Vec3 extent = hi - lo_;
+    // a non-finite extent or cell would make the search below loop for ever (NaN compares false)
+    if (!extent.allFinite() || !std::isfinite(min_cell) || !(min_cell > 0.0))
+      throw SimulationError("cell grid: non-finite particle positions or a cell size of " + std::to_string(min_cell) +
+                            " m (a particle blew up, or the input holds positions that overflow)");
     cell_ = min_cell;
     const double max_cells = 4.0 * static_cast<double>(n) + 64.0;
     for (;;) {

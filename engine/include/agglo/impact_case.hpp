@@ -44,6 +44,31 @@ Specimen case_specimen(const CaseConfig& c, bool* from_cache = nullptr);
 // gives it the impact velocity.
 ImpactSetup prepare_impact(const CaseConfig& c);
 
+// What a case will cost, estimated from its config alone (no packing, no stepping).
+struct CostEstimate {
+  double particles = 0.0;  // of a packed specimen; 0 for a particle file (its rows decide)
+  double time_step = 0.0;  // s: the explicit step, or the auto step estimated from radius_min
+  double steps = 0.0;
+  double frames = 0.0;
+  double duration = 0.0;   // s of simulated time (a lab test's: max_strain / strain_rate)
+  bool auto_step = false;  // time_step is an estimate (about 3x the packed specimen's)
+};
+
+// Refuses (InputError naming the key and the limit) a case whose estimated cost is beyond its
+// [limits]: the particles of the specimen from its volume and radii, the saved frames and images
+// from the duration and intervals, and the steps (with an auto step, estimated from the
+// smallest sphere). Runs before packing, in milliseconds; returns the estimate.
+CostEstimate check_run_cost(const CaseConfig& c);
+
+// The steps that cover `duration` (s) at `dt`: an InputError naming `duration_key` when dt is
+// not a positive finite step, the count is zero, or it is beyond limits.steps.
+std::uint64_t checked_step_count(double duration, double dt, const std::string& duration_key, const LimitsConfig& limits);
+
+// A run whose energy balance error (summary.json's energy_balance_error, relative to the input
+// energy) exceeds this says so in its summary ("warnings") and on stderr: the integrator's own
+// error stays below 1e-3 in the tests, so a larger one means a step too large or a law leaking.
+inline constexpr double energy_balance_bound = 1e-2;
+
 struct RunSummary {
   std::size_t particles = 0, bonds_initial = 0, bonds_broken = 0, bonds_broken_tensile = 0, bonds_broken_shear = 0;
   double damage_ratio = 0.0, max_wall_force = 0.0, time_of_max_wall_force = 0.0, time_step = 0.0,
@@ -57,6 +82,7 @@ struct RunSummary {
   double coordination = 0.0;  // mean bonded coordination at the start
   // max over the series samples of |energy_error| / the largest input_energy (series.h5)
   double energy_balance_error = 0.0;
+  std::vector<std::string> warnings;  // what the summary and stderr must tell (energy balance)
 };
 
 // Runs the case into `out_dir` (series.h5 and case.resolved.toml; the caller writes

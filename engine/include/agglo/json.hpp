@@ -27,6 +27,10 @@ class JsonObject {
 
 std::string json_escape(const std::string& s);
 
+// The units of summary.json's numeric keys (impact and laboratory runs), SI: "1" for counts and
+// ratios. Written as the summary's "units" object, so a reader needs no documentation.
+JsonObject summary_units();
+
 // Shortest decimal text that reads back as exactly `v` (std::to_chars).
 std::string format_double(double v);
 

@@ -67,6 +67,13 @@ struct LabResult {
   PhaseTimers timers;
 };
 
+// A laboratory test is quasi-static only when the platens creep: a step may strain the
+// specimen by at most this (the shipped tests strain it by 1e-7 to 1e-6 a step), and the test
+// must take at least min_lab_steps to max_strain. Beyond them a strain rate was typed in the
+// wrong unit, and the curve has no points to fit.
+inline constexpr double max_lab_strain_per_step = 1e-4;
+inline constexpr std::uint64_t min_lab_steps = 10;
+
 // Hooks of a run: log lines, output sinks (frames), progress (fraction of max_strain).
 struct LabRunHooks {
   std::ostream* log = nullptr;

@@ -68,7 +68,13 @@ struct Material {
   DampingParameters damping;
 };
 
+// The densities of real solids, kg/m^3 (cork ~120 to osmium 22,600): a config's density outside
+// them was typed in another unit (1.54 for coal is g/cm^3), and packing would blow up for that
+// reason. Only configs are held to it: the engine takes any positive density (density scaling).
+inline constexpr double min_solid_density = 100.0, max_solid_density = 25000.0;
+
 // Throws InputError naming the first non-physical parameter and its value.
+
 void validate(const Material& m);
 
 }  // namespace agglo

@@ -9,6 +9,11 @@
 
 namespace agglo {
 
+// Call first in main(), before any HDF5 call: HDF5 otherwise closes its open files at exit, and a
+// file whose close failed (a full disk) crashes it there (SIGSEGV in H5F__close_cb). Every file
+// agglo opens is closed explicitly, so nothing is left for that cleanup to do.
+void keep_hdf5_out_of_exit();
+
 class SeriesWriter {
  public:
   SeriesWriter(const std::string& path, std::vector<std::string> names, std::size_t chunk = 4096);
@@ -21,6 +26,8 @@ class SeriesWriter {
   void flush();
   // Attribute on /series (units, descriptions).
   void set_attribute(const std::string& dataset, const std::string& key, const std::string& value);
+  // String attribute on the file's root group (provenance).
+  void set_root_attribute(const std::string& key, const std::string& value);
   // Integer attribute on the /series group itself (counts).
   void set_group_attribute(const std::string& key, std::int64_t value);
   [[nodiscard]] std::size_t rows() const { return written_ + buffered_; }

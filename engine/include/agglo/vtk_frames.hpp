@@ -1,9 +1,9 @@
 #pragma once
 // ParaView time series of a run: frames/particles_NNNNNN.vtu and frames/bonds_NNNNNN.vtu (VTK
-// XML unstructured grids, appended raw binary) listed by particles.pvd and bonds.pvd. Written
-// directly (no VTK library in the hot path); each file goes through a temporary name and a
-// rename, and the .pvd files are rewritten after every frame, so a killed run leaves a valid
-// series of the frames written so far.
+// XML unstructured grids, binary arrays inline in base64, which every ParaView, VTK and meshio
+// reads) listed by particles.pvd and bonds.pvd. Written directly (no VTK library in the hot
+// path); each file goes through a temporary name and a rename, and the .pvd files are rewritten
+// after every frame, so a killed run leaves a valid series of the frames written so far.
 #include <functional>
 #include <string>
 #include <vector>

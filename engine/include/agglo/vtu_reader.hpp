@@ -1,7 +1,7 @@
 #pragma once
-// Reads back the frames agglo writes (VTK XML unstructured grids, appended raw binary with
-// UInt64 headers, see vtk_frames.hpp): the array names, types and bytes. Not a general VTK
-// reader: other programs' files go through VTK itself.
+// Reads back the frames agglo writes (VTK XML unstructured grids with UInt64 headers, arrays
+// inline in base64, or appended raw bytes in frames of earlier versions; see vtk_frames.hpp): the
+// array names, types and bytes. Not a general VTK reader: other programs' files go through VTK.
 #include <cstdint>
 #include <map>
 #include <string>

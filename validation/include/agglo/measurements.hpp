@@ -15,6 +15,10 @@ struct QuantityInfo {
   std::string summary_key;  // summary.json field of `agglo run`
   std::string unit;
   std::string test;         // the test kinds that produce it, | between alternatives: uniaxial, brazilian, tension, impact
+  // Compared by its difference (fractions, a 0/1 outcome), not by ln(measured / simulated): a
+  // quantity compared by its log ratio must be measured > 0.
+  bool absolute = false;
+  double max = 1e300;       // largest measured value that is physical (1 for fractions, 0.5 for nu)
 };
 const std::vector<QuantityInfo>& measured_quantities();
 // Whether a test of kind `test` produces q.
