@@ -42,6 +42,19 @@ std::vector<std::pair<std::string, std::string>> parse_sets(const std::vector<st
   return out;
 }
 
+// -q: errors and warnings only; -v: progress lines every 1 % in batch jobs (every 10 % otherwise).
+int verbosity = 0;
+
+// A stream that drops what it is given (the run's info lines under -q).
+struct NullBuffer : std::streambuf {
+  int overflow(int c) override { return c; }
+};
+std::ostream& info_stream() {
+  static NullBuffer null_buffer;
+  static std::ostream null(&null_buffer);
+  return verbosity < 0 ? null : std::cerr;
+}
+
 int threads() {
 #ifdef _OPENMP
   return omp_get_max_threads();
@@ -103,12 +116,24 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
                                                  .set("provenance", agglo::provenance_json())
                                                  .str() +
                                                  "\n");
-  std::cerr << "agglo: case " << case_path << " -> " << out << " (" << threads() << " threads)\n";
+  std::ostream& log = info_stream();
+  log << "agglo: case " << case_path << " -> " << out << " (" << threads() << " threads)\n";
 
-  const bool tty = isatty(STDERR_FILENO) != 0;
-  auto progress = [&](double fraction, const agglo::Simulation& sim) {
-    if (!tty) return;
+  const bool tty = isatty(STDERR_FILENO) != 0 && verbosity >= 0;
+  // in a batch job (stderr a file), a line every 10 % (1 % with -v) with an ETA
+  const double batch_step = verbosity > 0 ? 0.01 : 0.1;
+  double next_line = batch_step;
+  auto progress = [&, next_line](double fraction, const agglo::Simulation& sim) mutable {
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!tty) {
+      if (verbosity < 0 || fraction + 1e-12 < next_line) return;
+      while (next_line <= fraction + 1e-12) next_line += batch_step;
+      std::fprintf(stderr, "agglo: %3.0f %%  t = %.3e s  %.3g steps/s  %zu bonds broken  ETA %.0f s\n", 100.0 * fraction,
+                   sim.time(), elapsed > 0 ? static_cast<double>(sim.step_count()) / elapsed : 0.0, sim.bonds_broken(),
+                   fraction > 0 ? elapsed * (1.0 - fraction) / fraction : 0.0);
+      std::fflush(stderr);
+      return;
+    }
     std::fprintf(stderr, "\r  %5.1f %%  t = %.3e s  %.3g steps/s  %zu bonds broken  ETA %.0f s   ", 100.0 * fraction,
                  sim.time(), elapsed > 0 ? static_cast<double>(sim.step_count()) / elapsed : 0.0, sim.bonds_broken(),
                  fraction > 0 ? elapsed * (1.0 - fraction) / fraction : 0.0);
@@ -117,7 +142,7 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
   try {
     if (c.test.kind != agglo::TestKind::impact) {  // a laboratory test (uniaxial, Brazilian): lab_test.cpp
       agglo::VtkFrameWriter frames(out);
-      const agglo::LabResult lab = agglo::run_lab_case(c, out, std::cerr, {&frames}, progress);
+      const agglo::LabResult lab = agglo::run_lab_case(c, out, log, {&frames}, progress);
       agglo::write_lab_figures(out, lab);
       if (tty) std::fputs("\n", stderr);
       return 0;
@@ -146,7 +171,7 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
           [&]() -> const std::vector<std::int64_t>& { return fragments.labels(); });
       sinks.push_back(images.get());
     }
-    const agglo::RunSummary r = agglo::run_impact_case(c, out, std::cerr, sinks, progress, {fragment_column});
+    const agglo::RunSummary r = agglo::run_impact_case(c, out, log, sinks, progress, {fragment_column});
     const agglo::FragmentReport& fr = fragments.report();
     agglo::write_fragments_csv((std::filesystem::path(out) / "fragments.csv").string(), fr);
     agglo::write_case_figures(out, fr, c.output.render);
@@ -212,7 +237,9 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
     }
     s.set("units", agglo::summary_units());  // last: readers that take a key's first occurrence see the value
     agglo::write_file_atomically(summary_path, s.str() + "\n");
-    std::cerr << "agglo: " << r.steps << " steps in " << r.loop_seconds << " s; damage ratio " << r.damage_ratio
+    if (verbosity < 0)  // -q: the warnings still reach stderr
+      for (const auto& w : r.warnings) std::cerr << "agglo: warning: " << w << "\n";
+    log << "agglo: " << r.steps << " steps in " << r.loop_seconds << " s; damage ratio " << r.damage_ratio
               << ", max wall force " << r.max_wall_force << " N; wrote " << out << "\n";
     return 0;
   } catch (const std::exception& e) {
@@ -315,7 +342,14 @@ int main(int argc, char** argv) {
   agglo::set_command_line(argc, argv);
   CLI::App app{"agglo: breakage of bonded agglomerates striking a wall (DEM, parallel bonds)"};
   app.require_subcommand(1);
+  app.fallthrough();  // --threads, -q, -v after the subcommand too: agglo run CASE --threads 1
   app.set_version_flag("--version", agglo::version_line());
+  int thread_count = 0;
+  app.add_option("--threads", thread_count, "OpenMP threads of this run (default: OMP_NUM_THREADS, else all cores)")
+      ->check(CLI::Range(1, 1024));
+  bool quiet = false, verbose = false;
+  app.add_flag("-q,--quiet", quiet, "no progress or info lines: errors and the summary's warnings only");
+  app.add_flag("-v,--verbose", verbose, "progress lines every 1 % in batch jobs (every 10 % otherwise)");
 
   auto* run = app.add_subcommand("run", "Run one case: a specimen striking the wall");
   std::string case_path, out_dir;
@@ -389,6 +423,10 @@ int main(int argc, char** argv) {
     // --help prints and exits 0; every usage error is bad input, exit 2 like the rest
     return app.exit(e) == 0 ? 0 : 2;
   }
+  verbosity = quiet ? -1 : verbose ? 1 : 0;
+#ifdef _OPENMP
+  if (thread_count > 0) omp_set_num_threads(thread_count);
+#endif
   try {
     if (run->parsed()) return run_case(case_path, out_dir, sets, overwrite);
     if (shapes->parsed()) return print_shapes(diameter);

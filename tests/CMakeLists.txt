@@ -47,3 +47,6 @@ set_tests_properties(cli_readers PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agg
 add_test(NAME cli_robustness COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_robustness.py -v)
 set_tests_properties(cli_robustness PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 600)
 
+# The Python package (python/agglo) on a real case folder, and its example figure
+add_test(NAME python_package COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_python.py -v)
+set_tests_properties(python_package PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 300)

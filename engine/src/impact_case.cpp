@@ -373,7 +373,7 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
       for (auto* sink : sinks) sink->on_frame(sim, frame);
       ++frame;
     }
-    if (progress && s % progress_every == 0) progress(static_cast<double>(s) / static_cast<double>(steps), sim);
+    if (progress && (s % progress_every == 0 || s == steps)) progress(static_cast<double>(s) / static_cast<double>(steps), sim);
   }
   r.loop_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
   series.flush();

@@ -286,7 +286,7 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
       for (auto* sink : hooks.sinks) sink->on_frame(sim, frame);
       ++frame;
     }
-    if (hooks.progress && step % progress_every == 0)
+    if (hooks.progress && (step % progress_every == 0 || step == max_steps))
       hooks.progress(static_cast<double>(step) / static_cast<double>(max_steps), sim);
     if (stop) break;
   }

@@ -43,7 +43,7 @@ void set_command_line(int argc, const char* const* argv) {
 }
 
 const Provenance& provenance() {
-  static const Provenance p = [] {
+  static Provenance p = [] {
     Provenance q;
     q.version = build::version;
     q.commit = build::commit;
@@ -56,11 +56,12 @@ const Provenance& provenance() {
     q.date = date;
     char host[256] = {};
     if (gethostname(host, sizeof host - 1) == 0) q.host = host;
-#ifdef _OPENMP
-    q.threads = omp_get_max_threads();
-#endif
     return q;
   }();
+  // the thread count as it is now: --threads sets it after the first call (agglo --version's)
+#ifdef _OPENMP
+  p.threads = omp_get_max_threads();
+#endif
   return p;
 }
 

@@ -146,6 +146,22 @@ class Refusals(unittest.TestCase):
             self.assertIn("cannot create the output folder", r.stderr)
 
 
+class CommandLine(unittest.TestCase):
+    def test_threads_quiet_and_batch_progress(self):
+        with Case() as case:
+            r = case.run("--threads", "1", "-q")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertEqual(r.stderr, "")
+            s = json.loads((case.out / "summary.json").read_text())
+            self.assertEqual(s["threads"], 1)
+            self.assertEqual(s["provenance"]["threads"], 1)
+            # stderr is a pipe here, as in a batch job: a progress line every 10 %, with an ETA
+            r = case.run("--overwrite", "--threads", "2")
+            lines = [l for l in r.stderr.splitlines() if " %" in l and "ETA" in l]
+            self.assertEqual([int(l.split()[1]) for l in lines], list(range(10, 101, 10)), r.stderr)
+            self.assertEqual(json.loads((case.out / "summary.json").read_text())["threads"], 2)
+
+
 class Check(unittest.TestCase):
     def test_check_estimates_without_packing(self):
         root = Path(__file__).resolve().parents[2]

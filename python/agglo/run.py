@@ -1,0 +1,111 @@
+"""Running a case through the agglo executable."""
+import json
+import math
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+_ROOT = Path(__file__).resolve().parents[2]
+
+
+class AggloError(RuntimeError):
+    """agglo refused the case or failed: `code` is its exit code, `stderr` what it said."""
+
+    def __init__(self, code, stderr):
+        lines = [l for l in stderr.splitlines() if "error" in l] or stderr.splitlines()[-1:] or [""]
+        super().__init__(f"agglo exited {code}: {lines[0]}")
+        self.code = code
+        self.stderr = stderr
+
+
+def agglo_executable():
+    """$AGGLO, else this checkout's build/app/agglo."""
+    exe = os.environ.get("AGGLO", str(_ROOT / "build" / "app" / "agglo"))
+    if not Path(exe).exists():
+        raise FileNotFoundError(f"no agglo executable at {exe}: build it (scripts/build) or set AGGLO")
+    return exe
+
+
+def _toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, (str, Path)):
+        return json.dumps(str(v))  # a TOML basic string is a JSON string
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} {v!r} as a TOML value")
+
+
+def to_toml(config, prefix=""):
+    """A nested dict of numbers, strings, booleans and lists as TOML text (tables for dicts)."""
+    lines, tables = [], []
+    for k, v in config.items():
+        if isinstance(v, dict):
+            tables.append((k, v))
+        else:
+            lines.append(f"{k} = {_toml_value(v)}")
+    out = ""
+    if lines:
+        out += (f"[{prefix}]\n" if prefix else "") + "\n".join(lines) + "\n"
+    for k, v in tables:
+        name = f"{prefix}.{k}" if prefix else k
+        sub = to_toml(v, name)
+        out += ("\n" if out else "") + (sub if sub else f"[{name}]\n")
+    return out
+
+
+def run(case, out=None, sets=None, overwrite=False, threads=None, check=True):
+    """Runs a case (a dict, or the path of a TOML file) and returns its summary (a dict).
+
+    `sets` are key=value overrides ({"impact.velocity": 5} or ["impact.velocity=5"]); `out` the
+    output folder (default: the case's own). Relative paths in a dict case are relative to the
+    working directory. Raises AggloError when agglo exits non-zero (with check=True)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        if isinstance(case, dict):
+            path = Path(tmp) / "case.toml"
+            path.write_text(to_toml(_absolute_paths(case)))
+            if out is None:
+                raise ValueError("run(dict): give out= (the output folder)")
+        else:
+            path = Path(case)
+        args = [agglo_executable(), "run", str(path)]
+        if out is not None:
+            args += ["--out", str(out)]
+        for s in (sets.items() if isinstance(sets, dict) else (sets or [])):
+            args += ["--set", s if isinstance(s, str) else f"{s[0]}={_toml_value(s[1])}"]
+        if overwrite:
+            args.append("--overwrite")
+        if threads:
+            args += ["--threads", str(threads)]
+        r = subprocess.run(args, capture_output=True, text=True, errors="replace")
+        if r.returncode != 0 and check:
+            raise AggloError(r.returncode, r.stderr)
+        folder = Path(out) if out is not None else None
+        if folder is None:
+            folder = _output_dir_of(r.stderr)
+        return json.loads((folder / "summary.json").read_text())
+
+
+def _absolute_paths(case):
+    """File keys of a dict case made absolute (the case file itself lives in a temporary folder)."""
+    case = {k: (dict(v) if isinstance(v, dict) else v) for k, v in case.items()}
+    for table, key in (("material", "file"), ("specimen", "file"), ("specimen", "cache"), ("output", "dir")):
+        if isinstance(case.get(table), dict) and key in case[table] and case[table][key]:
+            case[table][key] = str(Path(case[table][key]).resolve())
+    return case
+
+
+def _output_dir_of(stderr):
+    for line in stderr.splitlines():
+        if line.startswith("agglo: case ") and " -> " in line:
+            return Path(line.split(" -> ", 1)[1].rsplit(" (", 1)[0])
+    raise AggloError(0, "could not tell the output folder from agglo's log; give out=")
