@@ -1,6 +1,8 @@
 #include "campaign.hpp"
 
+#include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <filesystem>
 #include <fstream>
@@ -23,9 +25,20 @@ namespace fs = std::filesystem;
 
 // Runs the jobs, `slots` at a time, each child with OMP_NUM_THREADS=threads; no shell.
 // Returns the exit code of each job.
+int thread_budget() {
+  if (const char* env = std::getenv("OMP_NUM_THREADS")) {
+    const int n = std::atoi(env);
+    if (n > 0) return n;
+  }
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
 std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, int slots, int threads, const char* who) {
   std::vector<int> codes(jobs.size(), -1);
   std::map<pid_t, std::size_t> running;
+  using clock = std::chrono::steady_clock;
+  const auto batch_start = clock::now();
+  std::vector<clock::time_point> started(jobs.size());
   const std::vector<std::string> env = environment_with("OMP_NUM_THREADS", std::to_string(threads));
   std::size_t next = 0, done = 0;
   while (done < jobs.size()) {
@@ -39,6 +52,7 @@ std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, 
         ++done;
       } else {
         running[pid] = next;
+        started[next] = clock::now();
         std::fprintf(stderr, "%s: started %s\n", who, j.name.c_str());
       }
       ++next;
@@ -57,8 +71,11 @@ std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, 
     auto it = running.find(exited.pid);
     if (it == running.end()) continue;
     codes[it->second] = exited.code;
-    std::fprintf(stderr, "%s: %s %s (%zu/%zu)\n", who, jobs[it->second].name.c_str(),
-                 codes[it->second] == 0 ? "done" : "FAILED", done + 1, jobs.size());
+    const double took = std::chrono::duration<double>(clock::now() - started[it->second]).count();
+    const double elapsed = std::chrono::duration<double>(clock::now() - batch_start).count();
+    const double eta = elapsed / static_cast<double>(done + 1) * static_cast<double>(jobs.size() - done - 1);
+    std::fprintf(stderr, "%s: %s %s in %.1f s (%zu/%zu, ETA %.0f s)\n", who, jobs[it->second].name.c_str(),
+                 codes[it->second] == 0 ? "done" : "FAILED", took, done + 1, jobs.size(), eta);
     running.erase(it);
     ++done;
   }
@@ -105,17 +122,28 @@ bool completed_as(const fs::path& case_dir, const std::string& hash, const std::
 
 }  // namespace
 
-int run_campaign(const std::string& campaign_path, const std::string& self_exe) {
-  const CampaignConfig c = read_campaign_config(campaign_path);
+int run_campaign(const std::string& campaign_path, const std::string& self_exe, const CampaignOptions& options) {
+  CampaignConfig c = read_campaign_config(campaign_path);
+  if (!options.out.empty()) c.out = options.out;
+  c.set.insert(c.set.end(), options.sets.begin(), options.sets.end());  // later keys win in agglo run
+  if (options.jobs > 0) c.parallel = options.jobs;
   const fs::path out = c.out;
   // one campaign at a time in a folder; it resumes what an earlier one left
   const OutputFolder folder(out.string(), {}, false, "[campaign] out");
   fs::create_directories(out / "cases");
   fs::create_directories(out / "cache");
   fs::create_directories(out / "logs");
-  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const int slots = c.parallel > 0 ? static_cast<int>(c.parallel) : cores;
-  const int threads = std::max(1, cores / slots);
+  // the whole thread budget, never more: cases side by side, each with its share
+  const int budget = thread_budget();
+  int slots = c.parallel > 0 ? static_cast<int>(c.parallel) : budget;
+  if (slots > budget) {
+    std::fprintf(stderr, "campaign: %d cases at once would exceed the thread budget of %d (OMP_NUM_THREADS); running %d\n",
+                 slots, budget, budget);
+    slots = budget;
+  }
+  const int threads = std::max(1, budget / slots);
+  std::fprintf(stderr, "campaign: %d cases at once, %d thread%s each (budget %d)\n", slots, threads,
+               threads == 1 ? "" : "s", budget);
 
   struct Case {
     std::string name, shape, mode;

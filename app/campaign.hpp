@@ -1,5 +1,6 @@
 #pragma once
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace agglo {
@@ -15,8 +16,19 @@ struct Job {
 std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, int slots, int threads,
                           const char* who = "campaign");
 
+// The threads a campaign (or validate) may use in all: OMP_NUM_THREADS when set, else every core.
+int thread_budget();
+
+// Command-line overrides of a campaign file: --out, --set (after the file's [set]), --jobs.
+struct CampaignOptions {
+  std::string out;
+  std::vector<std::pair<std::string, std::string>> sets;
+  int jobs = 0;  // cases at once; 0 = [campaign] parallel, else one per thread of the budget
+};
+
 // `agglo campaign CAMPAIGN.toml`: packs each (shape, seed) once, runs the cases as child
-// `agglo run` processes, several at once, skips those already completed, writes campaign.csv.
-// Returns the exit code (non-zero when a case failed).
-int run_campaign(const std::string& campaign_path, const std::string& self_exe);
+// `agglo run` processes, several at once within the thread budget (cases side by side on one
+// thread each is the better use of cores: they share nothing), skips those already completed,
+// writes campaign.csv. Returns the exit code (non-zero when a case failed).
+int run_campaign(const std::string& campaign_path, const std::string& self_exe, const CampaignOptions& options = {});
 }  // namespace agglo

@@ -395,6 +395,12 @@ int main(int argc, char** argv) {
   auto* campaign_cmd = app.add_subcommand("campaign", "Run a sweep of cases (shapes x modes x velocities x seeds)");
   std::string campaign_path;
   campaign_cmd->add_option("campaign", campaign_path, "campaign TOML file")->required()->check(CLI::ExistingFile);
+  agglo::CampaignOptions campaign_options;
+  std::vector<std::string> campaign_sets;
+  campaign_cmd->add_option("--out", campaign_options.out, "campaign folder (overrides [campaign] out)");
+  campaign_cmd->add_option("--set", campaign_sets, "override a key of every case, after the file's [set] (repeatable)");
+  campaign_cmd->add_option("--jobs", campaign_options.jobs, "cases at once (default [campaign] parallel, else one per thread)")
+      ->check(CLI::Range(1, 1024));
 
   auto* calibrate_cmd = app.add_subcommand("calibrate", "Fit the material's micro-parameters to measured E, nu and UCS");
   std::string calibration_path, calibration_out;
@@ -436,7 +442,10 @@ int main(int argc, char** argv) {
     if (render_cmd->parsed()) return render_command(render_dir, render_sets, render_images, render_movie);
     if (calibrate_cmd->parsed()) return agglo::run_calibration(calibration_path, calibration_out, std::cerr);
     if (validate_cmd->parsed()) return agglo::run_validate(vc, std::filesystem::read_symlink("/proc/self/exe").string());
-    if (campaign_cmd->parsed()) return agglo::run_campaign(campaign_path, std::filesystem::read_symlink("/proc/self/exe").string());
+    if (campaign_cmd->parsed()) {
+      campaign_options.sets = parse_sets(campaign_sets);
+      return agglo::run_campaign(campaign_path, std::filesystem::read_symlink("/proc/self/exe").string(), campaign_options);
+    }
   } catch (const agglo::InputError& e) {
     std::cerr << "agglo: error: " << e.what() << "\n";
     return 2;

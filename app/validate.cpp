@@ -212,7 +212,7 @@ int run_validate(const ValidateCommand& cmd, const std::string& self_exe) {
     if (eq == std::string::npos || eq == 0) throw InputError("--set " + s + ": expected key=value");
     common.emplace_back(s.substr(0, eq), s.substr(eq + 1));
   }
-  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int cores = thread_budget();  // OMP_NUM_THREADS, else every core
   const int slots = cmd.parallel > 0 ? cmd.parallel : cores;
   const int threads = std::max(1, cores / slots);
 

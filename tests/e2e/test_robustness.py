@@ -283,9 +283,14 @@ class CampaignKill(unittest.TestCase):
     def test_a_killed_campaign_resumes_to_the_same_table(self):
         with Case(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n") as case:
             campaign = case.dir / "campaign.toml"
-            campaign.write_text(CAMPAIGN.replace('out = "campaign"', 'out = "whole"'))
-            r = agglo(["campaign", str(campaign)], timeout=600)
+            # --out, --jobs and the thread budget (OMP_NUM_THREADS) from the command line
+            campaign.write_text(CAMPAIGN)
+            r = subprocess.run([AGGLO, "campaign", str(campaign), "--out", str(case.dir / "whole"), "--jobs", "1"],
+                               capture_output=True, text=True, env={**ENV, "OMP_NUM_THREADS": "2"}, timeout=600)
             self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("1 cases at once, 2 threads each (budget 2)", r.stderr)
+            self.assertEqual(len([l for l in r.stderr.splitlines() if " done in " in l and "ETA" in l]), 3 + 2, r.stderr)
+            self.assertFalse((case.dir / "campaign").exists())
             whole = self.table(case.dir / "whole" / "campaign.csv")
             campaign.write_text(CAMPAIGN.replace('out = "campaign"', 'out = "killed"'))
             rng = random.Random(21)
