@@ -174,6 +174,8 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
     const agglo::RunSummary r = agglo::run_impact_case(c, out, log, sinks, progress, {fragment_column});
     const agglo::FragmentReport& fr = fragments.report();
     agglo::write_fragments_csv((std::filesystem::path(out) / "fragments.csv").string(), fr);
+    agglo::write_fragment_history_csv((std::filesystem::path(out) / "fragments_history.csv").string(),
+                                      fragments.history().rows());
     agglo::write_case_figures(out, fr, c.output.render);
     if (images && c.output.movie) make_case_movie(std::filesystem::path(out) / "images");
     if (tty) std::fputs("\n", stderr);
@@ -327,9 +329,11 @@ int fragments_command(const std::string& dir) {
   const agglo::CaseFragments cf = agglo::analyse_case_frames(dir, original);
   agglo::write_fragments_csv((std::filesystem::path(dir) / "fragments.csv").string(), cf.final);
   agglo::write_fragment_series_csv((std::filesystem::path(dir) / "fragments_series.csv").string(), cf.frames);
+  agglo::write_fragment_history_csv((std::filesystem::path(dir) / "fragments_history.csv").string(), cf.history.rows());
   const agglo::FragmentReport& r = cf.final;
   std::printf("%zu frames; final: %zu fragments, %zu debris, largest fragment %.4f of the mass\n"
-              "d10 %.4g m, d50 %.4g m, d90 %.4g m, t10 %.4f\nwrote %s/fragments.csv and fragments_series.csv\n",
+              "d10 %.4g m, d50 %.4g m, d90 %.4g m, t10 %.4f\nwrote %s/fragments.csv, fragments_series.csv and "
+              "fragments_history.csv\n",
               cf.frames.size(), r.fragment_count, r.debris_count, r.largest_fragment_mass_fraction, r.d10, r.d50, r.d90,
               r.t10, dir.c_str());
   return 0;

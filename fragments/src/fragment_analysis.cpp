@@ -40,6 +40,7 @@ CaseFragments analyse_case_frames(const std::string& case_dir, double original_d
     }
     if (original_diameter <= 0.0) original_diameter = equivalent_diameter(p);
     const std::vector<std::int64_t>& labels = labeller.label(p, b);
+    out.history.add_frame(particle_frames[f].first, p, labels);
     FragmentReport r = fragment_report(p, labels, original_diameter);
     out.frames.push_back({particle_frames[f].first, r.fragment_count, r.debris_count, r.largest_fragment_mass_fraction});
     if (f + 1 == particle_frames.size()) out.final = std::move(r);

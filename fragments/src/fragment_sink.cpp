@@ -8,6 +8,7 @@ void FragmentSink::on_frame(const Simulation& sim, std::size_t /*frame*/) {
   // without a nominal size (a particle file), the original size is that of the whole specimen
   if (original_diameter_ <= 0.0) original_diameter_ = equivalent_diameter(sim.particles());
   labeller_.label(sim.particles(), sim.bonds());
+  history_.add_frame(sim.time(), sim.particles(), labeller_.labels());
 }
 
 void FragmentSink::finish(const Simulation& sim) {

@@ -330,6 +330,37 @@ class Outputs(unittest.TestCase):
             self.assertLess(s["energy_balance_error"], 1e-2)
             self.assertNotIn("warnings", s)
 
+    def test_fragment_history_is_the_breakage_tree_of_every_frame(self):
+        with Case() as case:
+            self.assertEqual(case.run("--set", "output.frame_interval=3e-5").returncode, 0)
+            in_run = (case.out / "fragments_history.csv").read_text()
+            # a second method: agglo fragments relabels the saved frames
+            self.assertEqual(agglo(["fragments", str(case.out)]).returncode, 0)
+            self.assertEqual((case.out / "fragments_history.csv").read_text(), in_run)
+            rows = [l.split(",") for l in in_run.splitlines()[1:]]
+            times = sorted({float(r[0]) for r in rows})
+            listed = (case.out / "particles.pvd").read_text().count("<DataSet")
+            self.assertEqual(len(times), listed)
+            ids_before = None
+            for t in times:
+                frame = [r for r in rows if float(r[0]) == t]
+                self.assertEqual(sum(int(r[2]) for r in frame), 201)  # every particle in one fragment
+                self.assertAlmostEqual(sum(float(r[3]) for r in frame), float(rows[0][3]), delta=1e-15)
+                for r in frame:
+                    if ids_before is None:
+                        self.assertEqual(r[8], "")
+                    else:
+                        self.assertIn(int(r[8]), ids_before)  # a parent is a fragment of the frame before
+                        if int(r[1]) in ids_before:
+                            self.assertEqual(int(r[8]), int(r[1]))  # a persisting fragment is its own parent
+                ids_before = {int(r[1]) for r in frame}
+            last = {int(r[1]): r for r in rows if float(r[0]) == times[-1]}
+            final = [l.split(",") for l in (case.out / "fragments.csv").read_text().splitlines()[1:]]
+            self.assertEqual(sorted(last), sorted(int(f[0]) for f in final))
+            for f in final:
+                self.assertEqual(int(last[int(f[0])][2]), int(f[1]))
+                self.assertEqual(float(last[int(f[0])][3]), float(f[2]))
+
     def test_summary_records_the_config_hash(self):
         with Case() as case:
             self.assertEqual(case.run().returncode, 0)

@@ -2,6 +2,7 @@
 // `agglo fragments CASE_DIR`: the fragment detector over a case's saved frames.
 #include <string>
 
+#include "agglo/fragment_history.hpp"
 #include "agglo/fragments.hpp"
 
 namespace agglo {
@@ -15,6 +16,7 @@ struct FrameFragments {
 struct CaseFragments {
   FragmentReport final;               // the last frame
   std::vector<FrameFragments> frames; // every saved frame, in order
+  FragmentHistory history;            // every frame's fragments, one row each
 };
 
 // Labels every frame of particles.pvd/bonds.pvd in `case_dir` (ids stable across frames) and

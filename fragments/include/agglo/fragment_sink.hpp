@@ -1,6 +1,7 @@
 #pragma once
 // The fragment detector as a frame sink: labels every saved frame (before the VTK writer reads
 // the labels as `fragment_id`) and reports the final frame.
+#include "agglo/fragment_history.hpp"
 #include "agglo/fragments.hpp"
 #include "agglo/impact_case.hpp"
 
@@ -13,6 +14,8 @@ class FragmentSink final : public FrameSink {
   void finish(const Simulation& sim) override;
   [[nodiscard]] const std::vector<std::int64_t>& labels() const { return labeller_.labels(); }
   [[nodiscard]] const FragmentReport& report() const { return report_; }
+  // every saved frame's fragments (fragments_history.csv)
+  [[nodiscard]] const FragmentHistory& history() const { return history_; }
   // m, the equal-volume size of the intact specimen (t10 is measured against it)
   [[nodiscard]] double original_diameter() const { return original_diameter_; }
 
@@ -20,6 +23,7 @@ class FragmentSink final : public FrameSink {
   double original_diameter_;
   FragmentLabeller labeller_;
   FragmentReport report_;
+  FragmentHistory history_;
 };
 
 // Equivalent (equal-volume) diameter of a set of particles, m.

@@ -1,0 +1,56 @@
+#include "agglo/fragment_history.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <unordered_map>
+
+#include "agglo/json.hpp"
+
+namespace agglo {
+
+void FragmentHistory::add_frame(double time, const Particles& p, const std::vector<std::int64_t>& labels) {
+  const std::size_t n = p.size();
+  std::unordered_map<std::int64_t, std::size_t> index;  // id -> row of this frame
+  std::vector<FragmentHistoryRow> frame;
+  std::vector<double> volume;
+  for (std::size_t i = 0; i < n; ++i) {
+    auto [it, added] = index.emplace(labels[i], frame.size());
+    if (added) {
+      FragmentHistoryRow r;
+      r.time = time;
+      r.id = labels[i];
+      // fragments only split (bonds do not heal): every particle of a fragment had one label before
+      r.parent = previous_.size() == n ? previous_[i] : -1;
+      frame.push_back(r);
+      volume.push_back(0.0);
+    }
+    FragmentHistoryRow& r = frame[it->second];
+    ++r.particles;
+    r.mass += p.mass[i];
+    r.velocity += p.mass[i] * p.velocity[i];
+    volume[it->second] += 4.0 / 3.0 * pi * p.radius[i] * p.radius[i] * p.radius[i];
+  }
+  for (std::size_t k = 0; k < frame.size(); ++k) {
+    if (frame[k].mass > 0.0) frame[k].velocity /= frame[k].mass;
+    frame[k].equivalent_diameter = std::cbrt(6.0 * volume[k] / pi);
+  }
+  std::sort(frame.begin(), frame.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
+  rows_.insert(rows_.end(), frame.begin(), frame.end());
+  previous_ = labels;
+}
+
+void write_fragment_history_csv(const std::string& path, const std::vector<FragmentHistoryRow>& rows) {
+  std::ostringstream s;
+  s << "time,fragment_id,particles,mass,equivalent_diameter,velocity_x,velocity_y,velocity_z,parent_fragment\n";
+  for (const auto& r : rows) {
+    s << format_double(r.time) << ',' << r.id << ',' << r.particles << ',' << format_double(r.mass) << ','
+      << format_double(r.equivalent_diameter) << ',' << format_double(r.velocity.x()) << ','
+      << format_double(r.velocity.y()) << ',' << format_double(r.velocity.z()) << ',';
+    if (r.parent >= 0) s << r.parent;  // empty: no frame before
+    s << '\n';
+  }
+  write_file_atomically(path, s.str());
+}
+
+}  // namespace agglo
