@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 
 #include "agglo/calibration.hpp"
 #include "agglo/case_config.hpp"
@@ -16,6 +17,7 @@
 #include "agglo/specimen.hpp"
 #include "agglo/fragment_analysis.hpp"
 #include "agglo/fragment_sink.hpp"
+#include "agglo/size_distribution.hpp"
 #include "agglo/vtk_frames.hpp"
 #include "agglo/case_images.hpp"
 #include "campaign.hpp"
@@ -176,6 +178,9 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
     agglo::write_fragments_csv((std::filesystem::path(out) / "fragments.csv").string(), fr);
     agglo::write_fragment_history_csv((std::filesystem::path(out) / "fragments_history.csv").string(),
                                       fragments.history().rows());
+    const agglo::SizeDistribution sizes =
+        agglo::size_distribution(fr, fragments.original_diameter(), fragments.resolution());
+    agglo::write_size_distribution_csv((std::filesystem::path(out) / "size_distribution.csv").string(), sizes);
     agglo::write_case_figures(out, fr, c.output.render);
     if (images && c.output.movie) make_case_movie(std::filesystem::path(out) / "images");
     if (tty) std::fputs("\n", stderr);
@@ -217,6 +222,9 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
         .set("d90", fr.d90)
         .set("t10", fr.t10)
         .set("original_diameter", fragments.original_diameter())
+        .set("resolution_limit", sizes.resolution)
+        .set("rosin_rammler_x63", sizes.rosin_rammler_x63)
+        .set("rosin_rammler_n", sizes.rosin_rammler_n)
         .set("specific_impact_energy", 0.5 * c.impact.velocity * c.impact.velocity)
         .set("mean_coordination", r.coordination)
         .set("images", static_cast<std::uint64_t>(images ? images->images() : 0))
@@ -227,6 +235,14 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
       std::string w;
       for (const auto& x : r.warnings) w += (w.empty() ? "" : "; ") + x;
       s.set("warnings", w);
+    }
+    {
+      // the JK t-family; a t_n whose size D0 / n lies below the primary spheres is not resolved: null
+      agglo::JsonObject t;
+      for (std::size_t k = 0; k < agglo::t_family.size(); ++k)
+        t.set("t" + std::to_string(agglo::t_family[k]),
+              sizes.t_resolved[k] ? sizes.t[k] : std::numeric_limits<double>::quiet_NaN());
+      s.set("t_family", t);
     }
     if (r.packed) {
       agglo::JsonObject sp;

@@ -50,3 +50,8 @@ set_tests_properties(cli_robustness PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:
 # The Python package (python/agglo) on a real case folder, and its example figure
 add_test(NAME python_package COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_python.py -v)
 set_tests_properties(python_package PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 300)
+
+# Mutated shipped inputs (cases, materials, particle and measurement CSVs): each runs, or exits 2/3
+# with a message, within 30 s on one thread (AGGLO_FUZZ_CASES=N for a longer run)
+add_test(NAME cli_fuzz COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_fuzz.py -v)
+set_tests_properties(cli_fuzz PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>;OMP_NUM_THREADS=1" TIMEOUT 300)

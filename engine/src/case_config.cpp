@@ -14,6 +14,7 @@
 
 #include "agglo/json.hpp"
 #include "agglo/material.hpp"
+#include "agglo/specimen.hpp"
 #include "agglo/types.hpp"
 
 namespace agglo {
@@ -34,6 +35,13 @@ std::string where(const std::string& file, const toml::node& n, const std::strin
 
 enum class Range { any, positive, non_negative, unit_interval, unit_open_closed, poisson, angle_0_90 };
 
+// A TOML integer or float as a double: toml++'s value<double>() is empty for an integer that a
+// double cannot hold exactly (2^53 + 1, 2^63 - 1), which threw "bad optional access".
+double as_number(const toml::node& n) {
+  if (n.is_integer()) return static_cast<double>(*n.value<std::int64_t>());
+  return *n.value<double>();
+}
+
 class Reader {
  public:
   Reader(const toml::table& root, std::string file) : root_(root), file_(std::move(file)) {}
@@ -46,7 +54,7 @@ class Reader {
     if (!n) return;
     if (!(n->is_integer() || n->is_floating_point()))
       throw InputError(where(file_, *n, key) + " must be a number, got " + type_name(*n));
-    const double v = n->value<double>().value();
+    const double v = as_number(*n);
     check_range(*n, key, v, range);
     out = v;
   }
@@ -113,7 +121,7 @@ class Reader {
       const toml::node& e = *a->get(k);
       if (!(e.is_integer() || e.is_floating_point()))
         throw InputError(where(file_, *n, key) + " must be an array of three numbers");
-      v[k] = e.value<double>().value();
+      v[k] = as_number(e);
       check_range(*n, key, v[k], Range::any);
     }
     out = v;
@@ -298,6 +306,10 @@ void read_material(Reader& r, Material& m) {
   r.number("material.bond.friction_angle", b.friction_angle, Range::angle_0_90);
   r.number("material.bond.moment_factor", b.moment_factor, Range::non_negative);
   r.number("material.bond.installation_gap", b.installation_gap, Range::non_negative);
+  if (const toml::node* n = r.node("material.bond.installation_gap"); n && b.installation_gap > max_installation_gap)
+    throw InputError(r.location(*n, "material.bond.installation_gap") + " = " + format_double(b.installation_gap) +
+                     " m is beyond " + format_double(max_installation_gap) +
+                     " m: a gap that wide bonds particles that are far apart (it is a gap between surfaces, not a distance between centres)");
   r.string("material.bond.strength_distribution", b.strength_distribution, {"normal", "weibull"});
   r.number("material.bond.weibull_modulus", b.weibull_modulus, Range::positive);
   r.number("material.bond.rate_coefficient", b.rate_coefficient, Range::non_negative);
@@ -485,8 +497,14 @@ CaseConfig read_case_config(const std::string& path,
   auto& im = c.impact;
   r.string("impact.mode", im.mode, {"face", "edge", "vertex"});
   r.number("impact.velocity", im.velocity, Range::non_negative);
+  if (const toml::node* n = r.node("impact.velocity"); n && im.velocity > max_speed)
+    throw InputError(r.location(*n, "impact.velocity") + " = " + format_double(im.velocity) + " m/s is beyond " +
+                     format_double(max_speed) + " m/s");
   r.number("impact.angle", im.angle, Range::angle_0_90);
   r.number("impact.gap", im.gap, Range::non_negative);
+  if (const toml::node* n = r.node("impact.gap"); n && im.gap > max_coordinate)
+    throw InputError(r.location(*n, "impact.gap") + " = " + format_double(im.gap) + " m is beyond " +
+                     format_double(max_coordinate) + " m (positions that far lose the precision of the contacts)");
   r.boolean("impact.wall", im.wall);
   r.number("impact.duration", im.duration, Range::positive);
   r.vector3("impact.rotation_axis", im.rotation_axis);
@@ -579,7 +597,7 @@ std::vector<std::pair<std::string, std::string>> read_set_table(const toml::tabl
       if (v.is_string()) value << *v.value<std::string>();
       else if (v.is_boolean()) value << (*v.value<bool>() ? "true" : "false");
       else if (v.is_integer()) value << *v.value<std::int64_t>();
-      else if (v.is_floating_point()) value << format_double(*v.value<double>());
+      else if (v.is_floating_point()) value << format_double(as_number(v));
       else throw InputError(where(path, v, "set." + std::string(k.str())) + " must be a number, boolean or string");
       out.emplace_back(std::string(k.str()), value.str());
     }
@@ -624,9 +642,9 @@ CampaignConfig read_campaign_config(const std::string& path) {
   if (!vn || !vn->as_array() || vn->as_array()->empty())
     throw InputError(path + ": [campaign] velocities must be a non-empty array of numbers (m/s)");
   for (const auto& e : *vn->as_array()) {
-    if (!(e.is_integer() || e.is_floating_point()) || !(*e.value<double>() >= 0.0))
+    if (!(e.is_integer() || e.is_floating_point()) || !(as_number(e) >= 0.0))
       throw InputError(r.location(*vn, "campaign.velocities") + " must hold numbers >= 0 (m/s)");
-    c.velocities.push_back(*e.value<double>());
+    c.velocities.push_back(as_number(e));
   }
   r.mark_known("campaign.seeds");
   if (const toml::node* sn = r.node("campaign.seeds")) {
@@ -719,9 +737,9 @@ CalibrationConfig read_calibration_config(const std::string& path) {
     c.poisson_sweep.clear();
     if (!n->as_array()) throw InputError(r.location(*n, "calibration.poisson_sweep") + " must be an array of numbers");
     for (const auto& e : *n->as_array()) {
-      if (!(e.is_integer() || e.is_floating_point()) || !(*e.value<double>() > 0.0))
+      if (!(e.is_integer() || e.is_floating_point()) || !(as_number(e) > 0.0))
         throw InputError(r.location(*n, "calibration.poisson_sweep") + " must hold stiffness ratios > 0");
-      c.poisson_sweep.push_back(*e.value<double>());
+      c.poisson_sweep.push_back(as_number(e));
     }
   }
   r.mark_known("set");

@@ -34,6 +34,13 @@ std::vector<std::string> split(const std::string& line) {
   return out;
 }
 
+// A field as an error message shows it: at most 40 characters, control bytes (a NUL) as '?'.
+std::string shown(const std::string& cell) {
+  std::string out;
+  for (char ch : cell.substr(0, 40)) out += static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f ? '?' : ch;
+  return cell.size() > 40 ? out + "... (" + std::to_string(cell.size()) + " characters)" : out;
+}
+
 }  // namespace
 
 Particles read_particles_csv(const std::string& path, double density) {
@@ -44,6 +51,8 @@ Particles read_particles_csv(const std::string& path, double density) {
   // skip blank and comment lines before the header
   while (std::getline(in, line)) {
     ++line_no;
+    // every CSV Excel writes starts with a UTF-8 byte-order mark
+    if (line_no == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
     const std::string t = trim(line);
     if (!t.empty() && t[0] != '#') break;
   }
@@ -87,7 +96,7 @@ Particles read_particles_csv(const std::string& path, double density) {
       if (ec != std::errc() || ptr != cell.data() + cell.size() || !std::isfinite(v)) {
         std::ostringstream s;
         s << "particle file " << path << ":" << line_no << ", column " << column[k] + 1 << " (" << names[k]
-          << "): '" << cell << "' is not a finite number";
+          << "): '" << shown(cell) << "' is not a finite number";
         throw InputError(s.str());
       }
       value[k] = v;

@@ -343,6 +343,15 @@ Particles load_agglomerate(const std::string& path, double density) {
 void check_particles_in_bounds(const Particles& p, const std::string& source) {
   if (p.size() == 0) throw InputError(source + ": no particles");
   for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!(p.radius[i] >= min_radius && p.radius[i] <= max_radius) || !(p.velocity[i].stableNorm() <= max_speed) ||
+        !(p.angular_velocity[i].stableNorm() <= max_spin)) {
+      std::ostringstream s;
+      s.precision(6);
+      s << source << ": particle " << i + 1 << " has radius " << p.radius[i] << " m, speed " << p.velocity[i].stableNorm()
+        << " m/s and spin " << p.angular_velocity[i].stableNorm() << " rad/s (the engine takes radii from " << min_radius
+        << " to " << max_radius << " m, speeds to " << max_speed << " m/s, spins to " << max_spin << " rad/s)";
+      throw InputError(s.str());
+    }
     const bool finite = p.position[i].allFinite() && p.velocity[i].allFinite() && p.angular_velocity[i].allFinite();
     if (!finite || p.position[i].cwiseAbs().maxCoeff() > max_coordinate) {
       std::ostringstream s;

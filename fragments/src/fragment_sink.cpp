@@ -1,6 +1,8 @@
 #include "agglo/fragment_sink.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace agglo {
 
@@ -14,6 +16,9 @@ void FragmentSink::on_frame(const Simulation& sim, std::size_t /*frame*/) {
 void FragmentSink::finish(const Simulation& sim) {
   labeller_.label(sim.particles(), sim.bonds());
   report_ = fragment_report(sim.particles(), labeller_.labels(), original_diameter_);
+  double smallest = std::numeric_limits<double>::infinity();
+  for (double r : sim.particles().radius) smallest = std::min(smallest, r);
+  resolution_ = 2.0 * smallest;
 }
 
 double equivalent_diameter(const Particles& p) {

@@ -124,6 +124,36 @@ class Refusals(unittest.TestCase):
         r = self.refuse(["floater removal", "specimen.min_neighbours = 20"], text=text)
         self.assertNotIn("equivalent diameter is too small", r.stderr)
 
+    def test_fuzz_findings(self):
+        # integers a double cannot hold exactly threw "bad optional access" (exit 1)
+        self.refuse(["impact.velocity", "beyond 10000 m/s"], "--set", "impact.velocity=9223372036854775807")
+        self.refuse(["impact.angle", "out of range"], "--set", "impact.angle=9007199254740993")
+        # a gap that bonds every pair in reach (hours of stepping), a wall a terametre away
+        self.refuse(["material.bond.installation_gap", "beyond 0.001 m"], "--set", "material.bond.installation_gap=0.1")
+        self.refuse(["impact.gap", "beyond 1000 m"], "--set", "impact.gap=1e12")
+        # radii and speeds that overflow the grid or the time step, and an unreadable field echoed whole
+        self.refuse(["particle 1", "radius 1e+308"], csv_rows="x,y,z,radius\n0,0,0,1e308\n")
+        self.refuse(["particle 1", "speed 1e+308"], csv_rows="x,y,z,radius,vx\n0,0,0,0.001,1e308\n")
+        r = self.refuse(["column 4 (radius)", "characters)"], csv_rows="x,y,z,radius\n0,0,0," + "1" * 100000 + "x\n")
+        self.assertLess(len(r.stderr), 2000)
+
+    def test_extreme_rotation_axis_keeps_the_specimen_whole(self):
+        text = BASE_CASE.replace('shape = "particles"\nfile = "ball.csv"',
+                                 'shape = "cube"\nequivalent_diameter = 0.004\nradius_min = 0.4e-3\nradius_max = 0.6e-3')
+        bonds = []
+        for axis in ("[1.0, 0.0, 0.0]", "[1e-200, 0.0, 0.0]", "[1e308, 0.0, 0.0]"):
+            with Case(text.replace("duration = 1.2e-4", f"duration = 1e-6\nrotation_axis = {axis}\nrotation_angle = 30.0")) as case:
+                r = case.run()
+                self.assertEqual(r.returncode, 0, r.stderr)
+                bonds.append(json.loads((case.out / "summary.json").read_text())["bonds_initial"])
+        self.assertEqual(len(set(bonds)), 1, bonds)  # a squashed specimen bonded more pairs
+
+    def test_particle_file_with_a_byte_order_mark(self):
+        with Case(csv_rows="x,y,z,radius\n0,0,0.001,0.001\n") as case:
+            case.csv.write_bytes(b"\xef\xbb\xbfx,y,z,radius\n0,0,0.001,0.001\n")
+            r = case.run()
+            self.assertEqual(r.returncode, 0, r.stderr)
+
     def test_unknown_empty_table(self):
         self.refuse(["bogus", "not a known table"], text=BASE_CASE + "\n[bogus]\n")
 
@@ -360,6 +390,40 @@ class Outputs(unittest.TestCase):
             for f in final:
                 self.assertEqual(int(last[int(f[0])][2]), int(f[1]))
                 self.assertEqual(float(last[int(f[0])][3]), float(f[2]))
+
+    def test_size_distribution_by_hand(self):
+        with Case() as case:
+            self.assertEqual(case.run("--set", "impact.velocity=30").returncode, 0)
+            s = json.loads((case.out / "summary.json").read_text())
+            frags = [l.split(",") for l in (case.out / "fragments.csv").read_text().splitlines()[1:]]
+            mass = np.array([float(f[2]) for f in frags])
+            size = np.array([float(f[3]) for f in frags])
+            d0, d = s["original_diameter"], s["resolution_limit"]
+            self.assertAlmostEqual(d, 1e-3, delta=1e-12)  # the lattice ball's spheres: R 0.5 mm
+            rows = [l.split(",") for l in (case.out / "size_distribution.csv").read_text().splitlines()[1:]]
+            for k, r in enumerate(rows):
+                x = float(r[0])
+                self.assertAlmostEqual(x, d0 * 2 ** (-k / 2), delta=1e-15 * d0)
+                self.assertAlmostEqual(float(r[2]), min(1.0, mass[size < x].sum() / mass.sum()), places=12)
+                self.assertEqual(int(r[3]), int(x >= 2 * d))
+            self.assertLess(float(rows[-1][0]), d)
+            self.assertAlmostEqual(sum(float(r[1]) for r in rows) + float(rows[-1][2]), 1.0, places=12)
+            for n in (2, 4, 10, 25, 50, 75):
+                t = s["t_family"][f"t{n}"]
+                if d0 / n >= 2 * d:
+                    self.assertAlmostEqual(t, mass[size < d0 / n].sum() / mass.sum(), places=12)
+                else:
+                    self.assertIsNone(t)
+            # Rosin-Rammler by least squares on the resolved sieves with 0 < P < 1
+            pts = [(float(r[0]), float(r[2])) for r in rows if int(r[3]) and 0 < float(r[2]) < 1]
+            if len(pts) >= 2:
+                x = np.log([p[0] for p in pts])
+                y = np.log(-np.log1p(-np.array([p[1] for p in pts])))
+                n, b = np.polyfit(x, y, 1)
+                self.assertAlmostEqual(s["rosin_rammler_n"], n, places=9)
+                self.assertAlmostEqual(s["rosin_rammler_x63"], np.exp(-b / n), delta=1e-9 * d0)
+            else:
+                self.assertIsNone(s["rosin_rammler_n"])
 
     def test_summary_records_the_config_hash(self):
         with Case() as case:

@@ -73,6 +73,11 @@ struct Material {
 // reason. Only configs are held to it: the engine takes any positive density (density scaling).
 inline constexpr double min_solid_density = 100.0, max_solid_density = 25000.0;
 
+// The widest bond installation gap a config may give, m: the gap is between surfaces, and a gap
+// of 1 mm already bonds spheres of 0.5 mm radius to neighbours two layers away; a wider one
+// bonds every pair in reach (20,100 bonds for a 201-sphere ball) and runs for hours.
+inline constexpr double max_installation_gap = 1e-3;
+
 // Throws InputError naming the first non-physical parameter and its value.
 
 void validate(const Material& m);

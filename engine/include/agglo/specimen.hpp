@@ -74,6 +74,11 @@ Particles load_agglomerate(const std::string& path, double density);
 // Coordinates farther than this from the origin are an input error: a lump of coal is not a
 // kilometre away, and positions near 1e308 overflow every extent and cell index.
 inline constexpr double max_coordinate = 1e3;  // m
+// What a particle file's particle may be: radii from a nanometre to a metre (beyond, the grid's
+// cells and the time step leave double precision), speeds to 10 km/s, spins to 1e9 rad/s.
+inline constexpr double min_radius = 1e-9, max_radius = 1.0;  // m
+inline constexpr double max_speed = 1e4;                       // m/s
+inline constexpr double max_spin = 1e9;                        // rad/s
 // Throws InputError naming `source` and the particle for an empty set, a non-finite position or
 // velocity, or a coordinate beyond max_coordinate.
 void check_particles_in_bounds(const Particles& p, const std::string& source);

@@ -18,9 +18,12 @@ class FragmentSink final : public FrameSink {
   [[nodiscard]] const FragmentHistory& history() const { return history_; }
   // m, the equal-volume size of the intact specimen (t10 is measured against it)
   [[nodiscard]] double original_diameter() const { return original_diameter_; }
+  // m, the smallest primary sphere's diameter: the finest size a fragment can have
+  [[nodiscard]] double resolution() const { return resolution_; }
 
  private:
   double original_diameter_;
+  double resolution_ = 0.0;
   FragmentLabeller labeller_;
   FragmentReport report_;
   FragmentHistory history_;
