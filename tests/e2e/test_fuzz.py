@@ -66,20 +66,10 @@ ENV["OMP_NUM_THREADS"] = "1"
 
 COAL_PUBLISHED = ROOT / "configs" / "materials" / "coal_published.toml"
 # the tiny impact of tests/e2e/test_cli.py: a 201-sphere FCC ball at 20 m/s for 1.2e-4 s (~1 s)
-PARTICLE_CASE = f"""[material]
-file = "{COAL_PUBLISHED}"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from test_cli import BASE_CASE  # noqa: E402
 
-[specimen]
-shape = "particles"
-file = "ball.csv"
-
-[impact]
-velocity = 20.0
-duration = 1.2e-4
-
-[output]
-series_interval = 0
-"""
+PARTICLE_CASE = BASE_CASE.replace("@COAL@", str(COAL_PUBLISHED)).lstrip()
 LATTICE_ARGS = ["0.5e-3", "3.2e-3", "ball.csv"]
 
 # ---------------------------------------------------------------------------------------------
