@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <sstream>
@@ -185,10 +186,15 @@ void write_fragments_csv(const std::string& path, const FragmentReport& r) {
           "velocity_z,hull_volume,hull_area,hull_sphericity,aspect_intermediate,aspect_short\n";
   for (const auto& f : r.fragments) {
     text << f.id << ',' << f.particles;
+    // a hull's sphericity is undefined without a solid hull (debris, a flat fragment): an empty
+    // field, not a 0 that reads as a measured value
+    const double sphericity = f.hull_volume > 0.0 ? f.hull_sphericity : std::numeric_limits<double>::quiet_NaN();
     for (double v : {f.mass, f.equivalent_diameter, f.centroid.x(), f.centroid.y(), f.centroid.z(), f.velocity.x(),
-                     f.velocity.y(), f.velocity.z(), f.hull_volume, f.hull_area, f.hull_sphericity,
-                     f.aspect_intermediate, f.aspect_short})
-      text << ',' << format_double(v);
+                     f.velocity.y(), f.velocity.z(), f.hull_volume, f.hull_area, sphericity, f.aspect_intermediate,
+                     f.aspect_short}) {
+      text << ',';
+      if (std::isfinite(v)) text << format_double(v);
+    }
     text << '\n';
   }
   write_file_atomically(path, text.str());

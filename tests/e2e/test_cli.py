@@ -87,7 +87,8 @@ series_interval = 0
 def read_csv(path):
     lines = [l for l in Path(path).read_text().splitlines() if l.strip()]
     header = lines[0].split(",")
-    return [dict(zip(header, map(float, l.split(",")))) for l in lines[1:]]
+    # an empty field is a value undefined by nature (a debris particle's hull sphericity): NaN
+    return [dict(zip(header, (float(x) if x != "" else math.nan for x in l.split(",")))) for l in lines[1:]]
 
 
 def read_vtu_arrays(path):

@@ -385,7 +385,16 @@ class Outputs(unittest.TestCase):
                             self.assertEqual(int(r[8]), int(r[1]))  # a persisting fragment is its own parent
                 ids_before = {int(r[1]) for r in frame}
             last = {int(r[1]): r for r in rows if float(r[0]) == times[-1]}
-            final = [l.split(",") for l in (case.out / "fragments.csv").read_text().splitlines()[1:]]
+            lines = (case.out / "fragments.csv").read_text().splitlines()
+            final = [l.split(",") for l in lines[1:]]
+            # a debris particle has no hull: its sphericity is an empty field, not 0
+            k = lines[0].split(",").index("hull_sphericity")
+            self.assertTrue(any(f[1] == "1" for f in final))
+            for f in final:
+                if f[1] == "1":
+                    self.assertEqual(f[k], "")
+                elif float(f[lines[0].split(",").index("hull_volume")]) > 0:
+                    self.assertGreater(float(f[k]), 0)
             self.assertEqual(sorted(last), sorted(int(f[0]) for f in final))
             for f in final:
                 self.assertEqual(int(last[int(f[0])][2]), int(f[1]))
