@@ -23,8 +23,6 @@ namespace agglo {
 
 namespace fs = std::filesystem;
 
-// Runs the jobs, `slots` at a time, each child with OMP_NUM_THREADS=threads; no shell.
-// Returns the exit code of each job.
 int thread_budget() {
   if (const char* env = std::getenv("OMP_NUM_THREADS")) {
     const int n = std::atoi(env);
@@ -33,6 +31,8 @@ int thread_budget() {
   return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
+// Runs the jobs, `slots` at a time, each child with OMP_NUM_THREADS=threads; no shell.
+// Returns the exit code of each job.
 std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, int slots, int threads, const char* who) {
   std::vector<int> codes(jobs.size(), -1);
   std::map<pid_t, std::size_t> running;
@@ -103,17 +103,15 @@ std::string read_text(const fs::path& p) {
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
-bool completed(const fs::path& case_dir) {
-  const fs::path s = case_dir / "summary.json";
-  return fs::exists(s) && json_value(read_text(s), "status") == "completed";
-}
-
 // Completed with the config it would have now: a case completed before the campaign's [set] or
 // base case changed is stale, and is run again (the hash is of the resolved config, see
 // config_hash).
 bool completed_as(const fs::path& case_dir, const std::string& hash, const std::string& name) {
-  if (!completed(case_dir)) return false;
-  const std::string was = json_value(read_text(case_dir / "summary.json"), "config_hash");
+  const fs::path s = case_dir / "summary.json";
+  if (!fs::exists(s)) return false;
+  const std::string text = read_text(s);
+  if (json_value(text, "status") != "completed") return false;
+  const std::string was = json_value(text, "config_hash");
   if (was == hash) return true;
   std::fprintf(stderr, "campaign: %s was completed with another config (hash %s, now %s): run again\n", name.c_str(),
                was.empty() ? "none" : was.c_str(), hash.c_str());
@@ -164,33 +162,31 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   auto cache_of = [&](const std::string& shape, std::int64_t seed) {
     return (out / "cache" / (shape + "_s" + std::to_string(seed) + ".h5")).string();
   };
-  auto common = [&](const Case& k) {
+  // the overrides of a case's packing, and of its run
+  using Sets = std::vector<std::pair<std::string, std::string>>;
+  auto pack_sets = [&](const Case& k) {
+    Sets s = c.set;
+    s.insert(s.end(), {{"specimen.shape", k.shape},
+                       {"specimen.seed", std::to_string(k.seed)},
+                       {"specimen.cache", cache_of(k.shape, k.seed)}});
+    return s;
+  };
+  auto run_sets = [&](const Case& k) {
+    Sets s = pack_sets(k);
+    s.insert(s.end(), {{"impact.mode", k.mode}, {"impact.velocity", format_double(k.velocity)}});
+    return s;
+  };
+  auto as_args = [](const Sets& sets) {
     std::vector<std::string> a;
-    for (const auto& [key, value] : c.set) a.insert(a.end(), {"--set", key + "=" + value});
-    a.insert(a.end(), {"--set", "specimen.shape=" + k.shape, "--set", "specimen.seed=" + std::to_string(k.seed), "--set",
-                       "specimen.cache=" + cache_of(k.shape, k.seed)});
+    for (const auto& [key, value] : sets) a.insert(a.end(), {"--set", key + "=" + value});
     return a;
   };
 
   // what each case's summary must record to count as done: the hash of the config it runs
-  auto run_args = [&](const Case& k) {
-    std::vector<std::string> a = common(k);
-    a.insert(a.end(), {"--set", "impact.mode=" + k.mode, "--set", "impact.velocity=" + format_double(k.velocity)});
-    return a;
-  };
   std::vector<bool> done(cases.size());
-  for (std::size_t i = 0; i < cases.size(); ++i) {
-    const std::vector<std::string> a = run_args(cases[i]);
-    std::vector<std::pair<std::string, std::string>> sets;
-    for (std::size_t q = 1; q < a.size(); q += 2) {
-      const auto eq = a[q].find('=');
-      sets.emplace_back(a[q].substr(0, eq), a[q].substr(eq + 1));
-    }
-    CaseConfig cc = read_case_config(c.base, sets);
-    const fs::path dir = out / "cases" / cases[i].name;
-    cc.output.dir = dir.string();
-    done[i] = completed_as(dir, config_hash(cc), cases[i].name);
-  }
+  for (std::size_t i = 0; i < cases.size(); ++i)
+    done[i] = completed_as(out / "cases" / cases[i].name, config_hash(read_case_config(c.base, run_sets(cases[i]))),
+                           cases[i].name);
 
   // 1. pack each (shape, seed) once; a case reuses the cached agglomerate
   std::vector<Job> packs;
@@ -202,7 +198,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     if (queued[key]) continue;
     queued[key] = true;
     Job j{"pack " + key, {"pack", c.base}, (out / "logs" / ("pack_" + key + ".log")).string()};
-    const auto extra = common(k);
+    const auto extra = as_args(pack_sets(k));
     j.args.insert(j.args.end(), extra.begin(), extra.end());
     packs.push_back(j);
   }
@@ -221,7 +217,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     }
     // the campaign owns its case folders: what a killed or stale run left is cleared first
     Job j{k.name, {"run", c.base, "--out", dir.string(), "--overwrite"}, (out / "logs" / (k.name + ".log")).string()};
-    const auto extra = run_args(k);
+    const auto extra = as_args(run_sets(k));
     j.args.insert(j.args.end(), extra.begin(), extra.end());
     runs.push_back(j);
   }

@@ -54,7 +54,7 @@ OutputFolder::OutputFolder(const std::string& dir, const std::vector<std::string
   }
   for (const auto& entry : fs::directory_iterator(dir, ec)) {
     const std::string name = entry.path().filename().string();
-    if (name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0) earlier.push_back(entry.path());
+    if (name.ends_with(".tmp")) earlier.push_back(entry.path());
   }
   if (earlier.empty()) return;
   if (!overwrite) {

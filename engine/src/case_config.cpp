@@ -243,7 +243,7 @@ void check_depth(const std::string& text, const std::string& path) {
         in_value = true;
         continue;
       }
-      if (ch == '.' && ++dots > max_key_parts)
+      if (ch == '.' && ++dots >= max_key_parts)  // n dots: n + 1 parts
         fail("a key with more than " + std::to_string(max_key_parts) + " dotted parts");
       if (++key_chars > max_key_length) fail("a key longer than " + std::to_string(max_key_length) + " characters");
       continue;
@@ -327,10 +327,7 @@ void read_material(Reader& r, Material& m) {
 
 // Inserts `key = value` (value in TOML syntax, or a bare string) into the tree.
 void apply_override(toml::table& root, const std::string& key, const std::string& value) {
-  if (key.size() > max_key_length || static_cast<std::size_t>(std::count(key.begin(), key.end(), '.')) >= max_key_parts)
-    throw InputError("--set " + key.substr(0, 64) + "...: a key of at most " + std::to_string(max_key_parts) +
-                     " dotted parts and " + std::to_string(max_key_length) + " characters");
-  check_depth("v = " + value, "--set " + key);
+  check_depth(key + " = " + value, "--set " + key.substr(0, 64));
   toml::table parsed;
   try {
     parsed = toml::parse("v = " + value);

@@ -186,13 +186,11 @@ ImpactSetup prepare_impact(const CaseConfig& c) {
     const auto& im = c.impact;
     Eigen::Matrix3d rotation = im.random_orientation ? random_rotation(static_cast<std::uint64_t>(c.specimen.seed))
                                                      : impact_orientation(sp.shape, im.mode);
-    // scaled by its largest component first: an axis of 1e-200 or 1e308 would underflow or
-    // overflow its norm, and a non-unit axis makes a rotation that squashes the specimen
-    Vec3 axis(im.rotation_axis[0], im.rotation_axis[1], im.rotation_axis[2]);
-    const double largest = axis.cwiseAbs().maxCoeff();
-    if (!(largest > 0.0) || !std::isfinite(largest))
+    // stableNormalized: an axis of 1e-200 or 1e308 underflows or overflows the plain norm, and a
+    // non-unit axis makes a rotation that squashes the specimen
+    const Vec3 axis = Vec3(im.rotation_axis[0], im.rotation_axis[1], im.rotation_axis[2]).stableNormalized();
+    if (!axis.allFinite() || axis.isZero(0.0))
       throw InputError(c.source + ": [impact] rotation_axis must be a finite, non-zero vector");
-    axis = (axis / largest).normalized();
     rotation = Eigen::AngleAxisd(im.rotation_angle * pi / 180.0, axis).toRotationMatrix() * rotation;
     rotate_particles(sp.particles, rotation);
     check_particles_in_bounds(sp.particles, c.source + ": the oriented specimen");

@@ -113,31 +113,30 @@ void SeriesWriter::flush() {
   impl_->last_flush = now_seconds();
 }
 
-void SeriesWriter::set_attribute(const std::string& dataset, const std::string& key, const std::string& value) {
-  if (impl_->failed) return;
+namespace {
+// A string attribute `key` on the object `name` below `location`; false when HDF5 failed.
+bool write_string_attribute(hid_t location, const char* name, const std::string& key, const std::string& value) {
   const hid_t type = H5Tcopy(H5T_C_S1);
   H5Tset_size(type, value.size() + 1);
   const hid_t space = H5Screate(H5S_SCALAR);
-  const hid_t attr = H5Acreate_by_name(impl_->group, dataset.c_str(), key.c_str(), type, space, H5P_DEFAULT,
-                                       H5P_DEFAULT, H5P_DEFAULT);
-  herr_t err = attr < 0 ? -1 : H5Awrite(attr, type, value.c_str());
+  const hid_t attr = H5Acreate_by_name(location, name, key.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  const herr_t err = attr < 0 ? -1 : H5Awrite(attr, type, value.c_str());
   if (attr >= 0) H5Aclose(attr);
   H5Sclose(space);
   H5Tclose(type);
-  if (err < 0) impl_->fail("cannot write the attribute " + key + " of /series/" + dataset);
+  return err >= 0;
+}
+}  // namespace
+
+void SeriesWriter::set_attribute(const std::string& dataset, const std::string& key, const std::string& value) {
+  if (impl_->failed) return;
+  if (!write_string_attribute(impl_->group, dataset.c_str(), key, value))
+    impl_->fail("cannot write the attribute " + key + " of /series/" + dataset);
 }
 
 void SeriesWriter::set_root_attribute(const std::string& key, const std::string& value) {
   if (impl_->failed) return;
-  const hid_t type = H5Tcopy(H5T_C_S1);
-  H5Tset_size(type, value.size() + 1);
-  const hid_t space = H5Screate(H5S_SCALAR);
-  const hid_t attr = H5Acreate2(impl_->file, key.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT);
-  herr_t err = attr < 0 ? -1 : H5Awrite(attr, type, value.c_str());
-  if (attr >= 0) H5Aclose(attr);
-  H5Sclose(space);
-  H5Tclose(type);
-  if (err < 0) impl_->fail("cannot write the root attribute " + key);
+  if (!write_string_attribute(impl_->file, ".", key, value)) impl_->fail("cannot write the root attribute " + key);
 }
 
 void SeriesWriter::set_group_attribute(const std::string& key, std::int64_t value) {

@@ -331,41 +331,6 @@ void save_agglomerate(const std::string& path, const Particles& p, const std::st
 }
 
 namespace {
-Particles load_agglomerate_h5(const std::string& path, double density);
-}  // namespace
-
-Particles load_agglomerate(const std::string& path, double density) {
-  Particles p = is_h5(path) ? load_agglomerate_h5(path, density) : read_particles_csv(path, density);
-  check_particles_in_bounds(p, "agglomerate file " + path);
-  return p;
-}
-
-void check_particles_in_bounds(const Particles& p, const std::string& source) {
-  if (p.size() == 0) throw InputError(source + ": no particles");
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    if (!(p.radius[i] >= min_radius && p.radius[i] <= max_radius) || !(p.velocity[i].stableNorm() <= max_speed) ||
-        !(p.angular_velocity[i].stableNorm() <= max_spin)) {
-      std::ostringstream s;
-      s.precision(6);
-      s << source << ": particle " << i + 1 << " has radius " << p.radius[i] << " m, speed " << p.velocity[i].stableNorm()
-        << " m/s and spin " << p.angular_velocity[i].stableNorm() << " rad/s (the engine takes radii from " << min_radius
-        << " to " << max_radius << " m, speeds to " << max_speed << " m/s, spins to " << max_spin << " rad/s)";
-      throw InputError(s.str());
-    }
-    const bool finite = p.position[i].allFinite() && p.velocity[i].allFinite() && p.angular_velocity[i].allFinite();
-    if (!finite || p.position[i].cwiseAbs().maxCoeff() > max_coordinate) {
-      std::ostringstream s;
-      s.precision(17);
-      s << source << ": particle " << i + 1 << " at (" << p.position[i].x() << ", " << p.position[i].y() << ", "
-        << p.position[i].z() << ") m"
-        << (finite ? " lies farther than " + format_double(max_coordinate) + " m from the origin"
-                   : " has a non-finite position or velocity");
-      throw InputError(s.str());
-    }
-  }
-}
-
-namespace {
 Particles load_agglomerate_h5(const std::string& path, double density) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
@@ -397,6 +362,37 @@ Particles load_agglomerate_h5(const std::string& path, double density) {
   return p;
 }
 }  // namespace
+
+Particles load_agglomerate(const std::string& path, double density) {
+  Particles p = is_h5(path) ? load_agglomerate_h5(path, density) : read_particles_csv(path, density);
+  check_particles_in_bounds(p, "agglomerate file " + path);
+  return p;
+}
+
+void check_particles_in_bounds(const Particles& p, const std::string& source) {
+  if (p.size() == 0) throw InputError(source + ": no particles");
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!(p.radius[i] >= min_particle_radius && p.radius[i] <= max_particle_radius) || !(p.velocity[i].stableNorm() <= max_speed) ||
+        !(p.angular_velocity[i].stableNorm() <= max_spin)) {
+      std::ostringstream s;
+      s.precision(6);
+      s << source << ": particle " << i + 1 << " has radius " << p.radius[i] << " m, speed " << p.velocity[i].stableNorm()
+        << " m/s and spin " << p.angular_velocity[i].stableNorm() << " rad/s (the engine takes radii from " << min_particle_radius
+        << " to " << max_particle_radius << " m, speeds to " << max_speed << " m/s, spins to " << max_spin << " rad/s)";
+      throw InputError(s.str());
+    }
+    const bool finite = p.position[i].allFinite() && p.velocity[i].allFinite() && p.angular_velocity[i].allFinite();
+    if (!finite || p.position[i].cwiseAbs().maxCoeff() > max_coordinate) {
+      std::ostringstream s;
+      s.precision(17);
+      s << source << ": particle " << i + 1 << " at (" << p.position[i].x() << ", " << p.position[i].y() << ", "
+        << p.position[i].z() << ") m"
+        << (finite ? " lies farther than " + format_double(max_coordinate) + " m from the origin"
+                   : " has a non-finite position or velocity");
+      throw InputError(s.str());
+    }
+  }
+}
 
 std::string agglomerate_description(const std::string& path) {
   if (!is_h5(path) || !std::filesystem::exists(path)) return "";

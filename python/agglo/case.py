@@ -1,6 +1,7 @@
 """Reading a case folder: summary.json, series.h5, fragments.csv and the ParaView frames."""
 import base64
 import csv
+import functools
 import json
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -84,41 +85,36 @@ class Case:
         self.folder = Path(folder)
         if not (self.folder / "summary.json").exists():
             raise FileNotFoundError(f"{self.folder}: no summary.json (not an agglo case folder)")
-        self._series = None
 
     @property
     def summary(self):
         return json.loads((self.folder / "summary.json").read_text())
 
-    def _load_series(self):
+    @functools.cached_property
+    def _series_h5(self):
+        """series.h5 read once: (columns, their units, the root attributes)."""
         import h5py
+
+        def text(v):
+            return v.decode() if isinstance(v, bytes) else str(v)
         with h5py.File(self.folder / "series.h5", "r") as f:
             g = f["series"]
-            self._series = ({k: g[k][:] for k in g},
-                            {k: (g[k].attrs.get("units", b"") or b"").decode()
-                             if isinstance(g[k].attrs.get("units", ""), bytes) else str(g[k].attrs.get("units", ""))
-                             for k in g},
-                            {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()})
+            return ({k: g[k][:] for k in g}, {k: text(g[k].attrs.get("units", "")) for k in g},
+                    {k: text(v) for k, v in f.attrs.items()})
 
     @property
     def series(self):
         """/series of series.h5: name -> 1-D numpy array (one row per sample)."""
-        if self._series is None:
-            self._load_series()
-        return self._series[0]
+        return self._series_h5[0]
 
     @property
     def series_units(self):
-        if self._series is None:
-            self._load_series()
-        return self._series[1]
+        return self._series_h5[1]
 
     @property
     def provenance(self):
         """The root attributes of series.h5 (version, commit, command line, config hash, ...)."""
-        if self._series is None:
-            self._load_series()
-        return self._series[2]
+        return self._series_h5[2]
 
     @property
     def fragments(self):

@@ -129,18 +129,12 @@ def scaled(value, rng, key=""):
     return repr(float(x))
 
 
-def toml_kind(value_text):
-    """The TOML type of a value as written (number, string, bool, array, table, datetime, bad)."""
-    try:
-        v = tomllib.loads("v = " + value_text)["v"]
-    except tomllib.TOMLDecodeError:
-        return "bad"
-    except Exception:
-        return "bad"
+def value_kind(v):
+    """The TOML type of a parsed value: number, string, bool, array, table or datetime."""
     if isinstance(v, bool):
         return "bool"
     if isinstance(v, (int, float)):
-        return "nan" if isinstance(v, float) and math.isnan(v) else "number"
+        return "number"
     if isinstance(v, str):
         return "string"
     if isinstance(v, list):
@@ -150,16 +144,13 @@ def toml_kind(value_text):
     return "datetime"
 
 
-def resolved_kind(value):
-    if isinstance(value, bool):
-        return "bool"
-    if isinstance(value, (int, float)):
-        return "number"
-    if isinstance(value, str):
-        return "string"
-    if isinstance(value, list):
-        return "array"
-    return "table"
+def toml_kind(value_text):
+    """The TOML type of a value as written: value_kind's, "nan" for a NaN, "bad" when it is not TOML."""
+    try:
+        v = tomllib.loads("v = " + value_text)["v"]
+    except Exception:  # TOMLDecodeError and the parser's own failures alike
+        return "bad"
+    return "nan" if isinstance(v, float) and math.isnan(v) else value_kind(v)
 
 
 NUMBER_OR_AUTO = {"time.step", "time.runaway_speed"}  # "auto" or a number
@@ -743,7 +734,7 @@ class Inputs:
                 if isinstance(v, dict):
                     walk(v, name)
                 else:
-                    self.key_types[name] = resolved_kind(v)
+                    self.key_types[name] = value_kind(v)
                     self.key_values[name] = v
         walk(tomllib.loads(resolved_text), "")
         self.key_types.pop("output.dir", None)

@@ -1,5 +1,6 @@
 #include "agglo/measurements.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -7,6 +8,7 @@
 #include <sstream>
 
 #include "agglo/json.hpp"
+#include "agglo/shapes.hpp"
 #include "agglo/types.hpp"
 
 namespace agglo {
@@ -107,8 +109,15 @@ bool parse_number(const std::string& s, double& v) {
 
 const std::set<std::string> condition_columns = {"test", "shape", "mode", "velocity", "size", "strain_rate", "repeat"};
 const std::set<std::string> free_columns = {"source", "note", "label", "sample"};
-const std::set<std::string> known_shapes = {"sphere",       "tetrahedron", "cube",     "octahedron",
-                                            "dodecahedron", "icosahedron", "cylinder", "disc"};
+// the engine's six shapes and the laboratory specimens
+const std::vector<std::string>& known_shapes() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n = shape_names();
+    n.insert(n.end(), {"cylinder", "disc"});
+    return n;
+  }();
+  return names;
+}
 
 }  // namespace
 
@@ -174,9 +183,11 @@ MeasurementSet parse_measurements(const std::string& text, const std::string& na
           throw InputError(at(cols[c]) + ": test '" + f + "' is not one of uniaxial, brazilian, tension, impact");
         m.conditions.test = f;
       } else if (h == "shape") {
-        if (!f.empty() && !known_shapes.count(f))
-          throw InputError(at(cols[c]) + ": shape '" + f +
-                           "' is not one of sphere, tetrahedron, cube, octahedron, dodecahedron, icosahedron, cylinder, disc");
+        if (!f.empty() && std::find(known_shapes().begin(), known_shapes().end(), f) == known_shapes().end()) {
+          std::string list;
+          for (const auto& n : known_shapes()) list += (list.empty() ? "" : ", ") + n;
+          throw InputError(at(cols[c]) + ": shape '" + f + "' is not one of " + list);
+        }
         m.conditions.shape = f;
       } else if (h == "mode") {
         if (!f.empty() && f != "face" && f != "edge" && f != "vertex")

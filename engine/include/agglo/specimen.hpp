@@ -76,7 +76,7 @@ Particles load_agglomerate(const std::string& path, double density);
 inline constexpr double max_coordinate = 1e3;  // m
 // What a particle file's particle may be: radii from a nanometre to a metre (beyond, the grid's
 // cells and the time step leave double precision), speeds to 10 km/s, spins to 1e9 rad/s.
-inline constexpr double min_radius = 1e-9, max_radius = 1.0;  // m
+inline constexpr double min_particle_radius = 1e-9, max_particle_radius = 1.0;  // m
 inline constexpr double max_speed = 1e4;                       // m/s
 inline constexpr double max_spin = 1e9;                        // rad/s
 // Throws InputError naming `source` and the particle for an empty set, a non-finite position or
