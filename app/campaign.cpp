@@ -15,7 +15,7 @@
 #include "agglo/case_config.hpp"
 #include "agglo/json.hpp"
 #include "agglo/provenance.hpp"
-#include "agglo/process.hpp"
+#include "process.hpp"
 #include "figures.hpp"
 #include "output_folder.hpp"
 

@@ -8,6 +8,7 @@
 #include <iostream>
 #include <limits>
 
+#include "agglo/agglomerate_file.hpp"
 #include "agglo/calibration.hpp"
 #include "agglo/case_config.hpp"
 #include "agglo/impact_case.hpp"
@@ -25,6 +26,7 @@
 #include "agglo/provenance.hpp"
 #include "agglo/series_h5.hpp"
 #include "figures.hpp"
+#include "movie.hpp"
 #include "output_folder.hpp"
 #include "validate.hpp"
 
@@ -78,7 +80,7 @@ agglo::render::CaseImageOptions image_options(const agglo::CaseConfig& c) {
 
 void make_case_movie(const std::filesystem::path& images) {
   std::string why;
-  if (agglo::render::make_movie(images.string(), (images / "movie.mp4").string(), 10.0, &why))
+  if (agglo::make_movie(images.string(), (images / "movie.mp4").string(), 10.0, &why))
     std::cerr << "agglo: wrote " << (images / "movie.mp4").string() << "\n";
   else
     std::cerr << "agglo: no movie: " << why << "\n";

@@ -11,7 +11,7 @@ target_include_directories(agglo_render PUBLIC include)
 # OSMesa ahead of libGL/libOpenGL, kept even though nothing names it directly at link time, so
 # the core GL entry points resolve to OSMesa.
 target_link_libraries(agglo_render
-  PUBLIC agglo_engine "-Wl,--no-as-needed" ${OSMESA_LIBRARY} "-Wl,--as-needed"
+  PUBLIC agglo_io "-Wl,--no-as-needed" ${OSMESA_LIBRARY} "-Wl,--as-needed"
   PRIVATE ${VTK_LIBRARIES} PkgConfig::TOMLPP Threads::Threads)
 # VTK's rendering back ends register through object factories
 vtk_module_autoinit(TARGETS agglo_render MODULES ${VTK_LIBRARIES})

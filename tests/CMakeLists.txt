@@ -18,7 +18,7 @@ add_test(NAME specimen_tests COMMAND agglo_specimen_tests)
 set_tests_properties(specimen_tests PROPERTIES TIMEOUT 900)
 # The laboratory-test and calibration tests share their small packed cylinders: one process.
 add_executable(agglo_lab_tests test_lab.cpp)
-target_link_libraries(agglo_lab_tests PRIVATE agglo_engine GTest::gtest GTest::gtest_main)
+target_link_libraries(agglo_lab_tests PRIVATE agglo_validation agglo_engine GTest::gtest GTest::gtest_main)
 add_test(NAME lab_tests COMMAND agglo_lab_tests)
 set_tests_properties(lab_tests PROPERTIES TIMEOUT 600)
 # The validation tests (the hidden-effect tests among them) share their packed specimens: one process.
@@ -55,3 +55,7 @@ set_tests_properties(python_package PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:
 # with a message, within 30 s on one thread (AGGLO_FUZZ_CASES=N for a longer run)
 add_test(NAME cli_fuzz COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_fuzz.py -v)
 set_tests_properties(cli_fuzz PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>;OMP_NUM_THREADS=1" TIMEOUT 300)
+
+# The kernel references no TOML, HDF5, VTK or CGAL symbol; rooms include only rooms below them
+add_test(NAME engine_rooms COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_rooms.py
+  ${CMAKE_SOURCE_DIR} $<TARGET_FILE:agglo_kernel>)

@@ -8,6 +8,7 @@
 #include <map>
 #include <set>
 
+#include "agglo/agglomerate_file.hpp"
 #include "agglo/bonds.hpp"
 #include "agglo/material.hpp"
 #include "agglo/packing.hpp"

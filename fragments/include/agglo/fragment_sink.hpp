@@ -3,7 +3,7 @@
 // the labels as `fragment_id`) and reports the final frame.
 #include "agglo/fragment_history.hpp"
 #include "agglo/fragments.hpp"
-#include "agglo/impact_case.hpp"
+#include "agglo/frame_sink.hpp"
 
 namespace agglo {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "agglo/impact_case.hpp"
+#include "agglo/frame_sink.hpp"
 #include "agglo/render.hpp"
 
 namespace agglo::render {
@@ -86,10 +86,5 @@ struct CaseLabel {
   double velocity = 0.0;
 };
 CaseLabel case_label(const std::string& case_dir);
-
-// An MP4 of images/frame_*.png with ffmpeg when it is installed (run without a shell).
-// Returns false, with the reason in `why`, when there is no ffmpeg or it failed.
-bool make_movie(const std::string& images_dir, const std::string& movie_path, double frames_per_second,
-                std::string* why);
 
 }  // namespace agglo::render

@@ -12,6 +12,7 @@
 
 #include <toml++/toml.h>
 
+#include "agglo/agglomerate_file.hpp"
 #include "agglo/json.hpp"
 #include "agglo/material.hpp"
 #include "agglo/specimen.hpp"

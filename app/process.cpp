@@ -1,4 +1,4 @@
-#include "agglo/process.hpp"
+#include "process.hpp"
 
 #include <cerrno>
 

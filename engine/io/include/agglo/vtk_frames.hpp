@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "agglo/impact_case.hpp"
+#include "agglo/frame_sink.hpp"
 
 namespace agglo {
 

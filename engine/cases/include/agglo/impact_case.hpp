@@ -1,24 +1,18 @@
 #pragma once
 // The impact scenario: a specimen moving toward the wall z = 0 (normal +z), run for a set
 // duration, streaming the time series and writing the summary. Output sinks that live outside
-// the engine (VTK frames, fragments, images) plug in through FrameSink.
+// the cases room (VTK frames, fragments, images) plug in through FrameSink (frame_sink.hpp).
 #include <functional>
 #include <iosfwd>
 #include <string>
 #include <vector>
 
 #include "agglo/case_config.hpp"
+#include "agglo/frame_sink.hpp"
 #include "agglo/simulation.hpp"
 #include "agglo/specimen.hpp"
 
 namespace agglo {
-
-class FrameSink {
- public:
-  virtual ~FrameSink() = default;
-  virtual void on_frame(const Simulation& sim, std::size_t frame) = 0;
-  virtual void finish(const Simulation& /*sim*/) {}
-};
 
 struct ImpactSetup {
   Particles particles;
@@ -88,12 +82,6 @@ struct RunSummary {
 // Runs the case into `out_dir` (series.h5 and case.resolved.toml; the caller writes
 // summary.json with the whole-run wall clock). Messages go to `log`; `progress` is called now
 // and then with the fraction done.
-// A quantity another room adds to series.h5 (e.g. the fragment count), sampled with the others.
-struct SeriesColumn {
-  std::string name, units, description;
-  std::function<double(const Simulation&)> value;
-};
-
 RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std::ostream& log,
                            const std::vector<FrameSink*>& sinks = {},
                            const std::function<void(double, const Simulation&)>& progress = {},

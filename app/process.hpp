@@ -1,8 +1,7 @@
 #pragma once
 // Child processes without a shell (posix_spawn): arguments reach the program as they are, so
-// paths and values need no quoting. OS plumbing, not physics: it sits in the engine because
-// that is the one library both the command line (child `agglo` runs) and the render room
-// (ffmpeg) may depend on.
+// paths and values need no quoting. The CLI's plumbing: child `agglo` runs of a campaign or a
+// validation, and ffmpeg for movies.
 #include <sys/types.h>
 
 #include <string>

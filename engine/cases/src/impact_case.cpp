@@ -11,6 +11,7 @@
 
 #include <Eigen/Geometry>
 
+#include "agglo/agglomerate_file.hpp"
 #include "agglo/json.hpp"
 #include "agglo/particles_csv.hpp"
 #include "agglo/provenance.hpp"
