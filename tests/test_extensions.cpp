@@ -338,9 +338,9 @@ TEST(FlatJoint, ABrokenJointStillPressedPushesBackUntilItOpens) {
   p.add({2 * r + gap, 0, 0}, r, m.density, {-u, 0, 0});
   Bonds b = install_bonds(p, m.bond, 1);
   ASSERT_EQ(b.size(), 1u);
-  b.joint_axis = {Vec3(0, 1, 0)};
-  b.joint_bonded = {0};  // every element broken
-  b.joint_acting = {1};
+  b.flat_joint.axis = {Vec3(0, 1, 0)};
+  b.flat_joint.bonded = {0};  // every element broken
+  b.acting = {1};
   const double k = 1e9 * M_PI * r * r / (2 * r), mass = p.mass[0];
   const double half_period = M_PI / std::sqrt(2 * k / mass);
   SimulationOptions o;

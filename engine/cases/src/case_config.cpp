@@ -13,6 +13,7 @@
 #include <toml++/toml.h>
 
 #include "agglo/agglomerate_file.hpp"
+#include "agglo/bond_laws.hpp"
 #include "agglo/json.hpp"
 #include "agglo/material.hpp"
 #include "agglo/specimen.hpp"
@@ -297,6 +298,12 @@ void read_material(Reader& r, Material& m) {
   r.number("material.contact.rolling_friction", c.rolling_friction, Range::non_negative);
   r.boolean("material.contact.rolling_at_walls", c.rolling_at_walls);
   auto& b = m.bond;
+  {
+    std::vector<std::string> keys;
+    for (const LawEntry& e : bond_law_entries()) keys.push_back(e.key);
+    std::string key;
+    if (r.string("material.bond.model", key, keys)) b.model = bond_model_from_key(key);
+  }
   r.number("material.bond.effective_modulus", b.effective_modulus, Range::positive);
   r.number("material.bond.stiffness_ratio", b.stiffness_ratio, Range::positive);
   r.number("material.bond.radius_multiplier", b.radius_multiplier, Range::positive);
@@ -776,6 +783,7 @@ std::string material_toml(const Material& m) {
     << "rolling_friction = " << fmt(m.contact.rolling_friction) << "\n"
     << "rolling_at_walls = " << (m.contact.rolling_at_walls ? "true" : "false") << "\n"
     << "\n[material.bond]\n"
+    << "model = " << quoted(to_string(bond_model(m.bond))) << "\n"
     << "effective_modulus = " << fmt(m.bond.effective_modulus) << "\n"
     << "stiffness_ratio = " << fmt(m.bond.stiffness_ratio) << "\n"
     << "radius_multiplier = " << fmt(m.bond.radius_multiplier) << "\n"

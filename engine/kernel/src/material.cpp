@@ -11,6 +11,11 @@ std::string to_string(ContactModel m) {
   return m == ContactModel::linear ? "linear" : "hertz_mindlin";
 }
 
+BondModel bond_model(const BondParameters& b) {
+  if (b.model) return *b.model;
+  return b.flat_joint_elements > 0 ? BondModel::flat_joint : BondModel::parallel;
+}
+
 namespace {
 enum class Range { positive, non_negative, unit_interval, unit_open_closed };
 
@@ -89,6 +94,11 @@ void validate(const Material& m) {
       << " is not possible (0 for parallel bonds, or 3 to 8 elements)";
     throw InputError(s.str());
   }
+  if (b.model == BondModel::flat_joint && b.flat_joint_elements == 0)
+    throw InputError("material: bond.model = \"flat_joint\" needs bond.flat_joint_elements, the element count (3 to 8)");
+  if (b.model == BondModel::parallel && b.flat_joint_elements != 0)
+    throw InputError("material: bond.model = \"parallel\" with bond.flat_joint_elements = " +
+                     std::to_string(b.flat_joint_elements) + ": a parallel bond has no elements (0, or model = \"flat_joint\")");
   if (!(b.flat_joint_slit_fraction >= 0.0 && b.flat_joint_slit_fraction < 1.0)) {
     std::ostringstream s;
     s << "material: bond.flat_joint_slit_fraction = " << b.flat_joint_slit_fraction << " is not in [0, 1)";

@@ -7,7 +7,6 @@
 #include <type_traits>
 
 #include "agglo/contact_plane.hpp"
-#include "agglo/flat_joint.hpp"
 #include "agglo/strength.hpp"
 #include "agglo/scalar3.hpp"
 
@@ -31,7 +30,7 @@ TimeStepEstimate Simulation::estimate_critical_step(const Particles& p, const Bo
   const std::size_t n = p.size();
   std::vector<double> k_translation(n, 0.0), k_rotation(n, 0.0);
   std::vector<int> contacts(n, 0);
-  const ParallelBondLaw bond_law(material.bond);
+  const ParallelBondLaw bond_law(material.bond);  // every law of the catalogue has the parallel bond's springs
   for (std::size_t k = 0; k < bonds.size(); ++k) {
     if (bonds.status[k] != BondStatus::intact) continue;
     const Index a = bonds.a[k], b = bonds.b[k];
@@ -142,7 +141,7 @@ Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls
       walls_(std::move(walls)),
       material_(material),
       contact_law_(make_contact_law(material)),
-      bond_law_(material.bond) {
+      bond_law_(make_bond_law(material)) {
   validate(material_);
   const std::size_t n = p_.size();
   if (bonds_.start.size() != n + 1) finalize_bonds(bonds_, n);
@@ -164,35 +163,7 @@ Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls
   }
   p_.force.resize(n, Vec3::Zero());
   p_.torque.resize(n, Vec3::Zero());
-  if (material_.bond.flat_joint_elements > 0) {
-    // Each flat joint starts whole (but for its slits), its axis any direction in the interface
-    // plane; state that the bonds bring along (a restart, a test) is kept.
-    const FlatJointLaw joint = flat_joint_law();
-    const std::size_t m = bonds_.size();
-    if (bonds_.joint_bonded.size() != m || bonds_.joint_axis.size() != m) {
-      bonds_.joint_axis.resize(m);
-      bonds_.joint_bonded.assign(m, joint.all_bonded());
-      for (std::size_t k = 0; k < m; ++k) {
-        const Vec3 nrm = (p_.position[bonds_.b[k]] - p_.position[bonds_.a[k]]).normalized();
-        const Vec3 seed = std::abs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
-        bonds_.joint_axis[k] = (seed - seed.dot(nrm) * nrm).normalized();
-        // slit elements, drawn per element from the pair's indices (the same for any run order)
-        for (int e = 0; e < joint.elements; ++e) {
-          const std::uint64_t key = mix64((static_cast<std::uint64_t>(bonds_.a[k]) << 32 ^ bonds_.b[k]) * 8 + e + 0x5117);
-          if (uniform_open01(key) < material_.bond.flat_joint_slit_fraction)
-            bonds_.joint_bonded[k] = static_cast<std::uint8_t>(bonds_.joint_bonded[k] & ~(1u << e));
-        }
-        if (bonds_.joint_bonded[k] == 0) bonds_.joint_bonded[k] = 1;  // a joint needs one bonded element to be a bond
-        if (bonds_.status[k] != BondStatus::intact) bonds_.joint_bonded[k] = 0;
-      }
-    }
-    if (bonds_.joint_acting.size() != m) {
-      bonds_.joint_acting.resize(m);
-      for (std::size_t k = 0; k < m; ++k) bonds_.joint_acting[k] = bonds_.status[k] == BondStatus::intact ? 1 : 0;
-    }
-    if (bonds_.joint_shear.size() != m * static_cast<std::size_t>(joint.elements))
-      bonds_.joint_shear.assign(m * static_cast<std::size_t>(joint.elements), Vec3::Zero());
-  }
+  std::visit([&](const auto& law) { law.prepare(bonds_, p_); }, bond_law_);
 
   critical_ = estimate_critical_step(p_, bonds_, walls_, material_, options.impact_speed);
   dt_ = resolve_time_step(options.time_step, options.safety, critical_, nullptr);
@@ -280,10 +251,11 @@ void Simulation::compute_forces() {
   }
   {
     ScopedPhase timer(timers_, Phase::bonds);
-    std::visit([&](const auto& law) {
-      using Law = std::decay_t<decltype(law)>;
-      track_energy_ ? compute_bonds<Law, true>(law) : compute_bonds<Law, false>(law);
-    }, contact_law_);
+    std::visit([&](const auto& contact, const auto& bond) {
+      using Contact = std::decay_t<decltype(contact)>;
+      using Bond = std::decay_t<decltype(bond)>;
+      track_energy_ ? compute_bonds<Contact, Bond, true>(contact, bond) : compute_bonds<Contact, Bond, false>(contact, bond);
+    }, contact_law_, bond_law_);
   }
   {
     ScopedPhase timer(timers_, Phase::walls);
@@ -499,8 +471,8 @@ void Simulation::compute_contacts(const Law& law) {
   }
 }
 
-template <class Law, bool Track>
-void Simulation::compute_bonds(const Law& contact) {
+template <class Contact, class Bond, bool Track>
+void Simulation::compute_bonds(const Contact& contact, const Bond& bond) {
   const std::size_t n = p_.size();
   const auto ni = static_cast<std::int64_t>(n);
   const double dt = dt_;
@@ -512,12 +484,10 @@ void Simulation::compute_bonds(const Law& contact) {
   auto& B = bonds_;
   auto& nl = neighbours_;
   const auto& m = p_.mass;
-  const ParallelBondLaw law = bond_law_;
-  const FlatJointLaw joint = flat_joint_law();
+  const ParallelBondLaw& law = bond.springs;
   const RollingResistanceLaw rolling{material_.contact.rolling_friction};
   constexpr bool track = Track;
   const bool damped = track && contact.has_damping();  // else the dashpot parts are all zero
-  const double kappa = 1.0 / law.inverse_stiffness_ratio;
   std::size_t newly_broken = 0;
 #pragma omp parallel for schedule(static) if (ni > parallel_threshold) reduction(+ : newly_broken)
   for (std::int64_t ii = 0; ii < ni; ++ii) {
@@ -636,63 +606,46 @@ void Simulation::compute_bonds(const Law& contact) {
         const S3 vrel_l = lane(vrel, l);
         if (damped) dissipated += 0.5 * dt * dot(load(bond_damp_force_[k]), vrel_l);
 
-        BondSection s_l{};
-        s_l.inverse_area = s.inverse_area[l];
-        s_l.radius_over_inertia = s.radius_over_inertia[l];
-        s_l.radius_over_polar = s.radius_over_polar[l];
-        double tensile_strength = B.tensile_strength[k], cohesion = B.cohesion[k];
+        BondStep in;
+        in.normal = nrm_l;
+        in.shear_velocity = lane(vs, l);
+        in.spin = spin[l];
+        in.dt = dt;
+        in.normal_force = fn_l;
+        in.shear_force = fs_l;
+        in.twist_moment = mt_l;
+        in.bending_moment = mb_l;
+        in.section = lane(s, l);
+        in.inverse_kn_area = inverse_kn_area[l];
+        in.tensile_strength = B.tensile_strength[k];
+        in.cohesion = B.cohesion[k];
         if (law.rate_dependent()) {
           // the bond's own normal strain rate d delta_n / dt / L (L the rest length), filtered
           const double rate = law.filtered_rate(B.strain_rate[k], dot(lane(vrel, l), nrm_l) / B.rest_length[k], dt);
           B.strain_rate[k] = rate;
           const double factor = law.strength_factor(std::abs(rate));
-          tensile_strength *= factor;
-          cohesion *= factor;
+          in.tensile_strength *= factor;
+          in.cohesion *= factor;
         }
-        // the loads the bond applies: the parallel bond's springs, or a flat joint's elements
-        double fn_app = fn_l, mt_app = mt_l;
-        S3 fs_app = fs_l, mb_app = mb_l;
-        BondStatus st;
-        bool still_pressed = false;  // a broken flat joint whose compressed side still acts
-        double joint_strain = 0.0;   // J, the flat joint's energy after the step
-        if (joint.active()) {
-          Vec3& axis = B.joint_axis[k];
-          const Vec3 n_v(nrm_l.x, nrm_l.y, nrm_l.z);
-          rotate_with_contact_plane(axis, n_v, spin[l]);
-          axis = (axis - axis.dot(n_v) * n_v).normalized();
-          Vec3* element_shear = &B.joint_shear[k * static_cast<std::size_t>(joint.elements)];
-          for (int e = 0; e < joint.elements; ++e) rotate_with_contact_plane(element_shear[e], n_v, spin[l]);
-          const S3 vs_l = lane(vs, l);
-          const Vec3 increment = (s.ks_area[l] * dt) * Vec3(vs_l.x, vs_l.y, vs_l.z);
-          FlatJointLoads loads;
-          st = joint.update(B.joint_bonded[k], axis, n_v, fn_l, Vec3(fs_l.x, fs_l.y, fs_l.z), increment, mt_l,
-                            Vec3(mb_l.x, mb_l.y, mb_l.z), s.radius[l], {s.kn_area[l], s.ks_area[l], s.ks_polar[l]},
-                            tensile_strength, cohesion, element_shear, loads);
-          if (track) {
-            lost += loads.slip;
-            released += loads.released;
-            joint_strain = loads.strain;
-          }
-          fn_app = loads.normal;
-          mt_app = loads.twist;
-          fs_app = load(loads.shear);
-          mb_app = load(loads.bending);
-          still_pressed = loads.compressed;
-        } else {
-          st = law.failure(s_l, fn_l, norm2(fs_l), mt_l, norm2(mb_l), tensile_strength, cohesion);
+        // the law: whether the bond holds, the loads it applies, its energy terms
+        const BondResponse out = bond.template update<Track>(B, k, in);
+        if constexpr (Track) {
+          lost += out.slip;
+          released += out.released;
         }
+        const BondStatus st = out.status;
         const bool newly = st != BondStatus::intact && B.status[k] == BondStatus::intact;
-        if (st != BondStatus::intact && still_pressed) {
-          // a broken flat joint still pressed acts on below (its springs go on as the interface's
-          // displacements); once its last element has broken it counts as broken
+        if (st != BondStatus::intact && out.still_acting) {
+          // a broken bond that still acts (a flat joint still pressed) goes on below: its springs
+          // go on as the interface's displacements; it counts as broken
           if (newly) {
             B.status[k] = st;
             B.break_time[k] = now;
             ++newly_broken;
           }
         } else if (st != BondStatus::intact) {
-          if (joint.active()) B.joint_acting[k] = 0;
-          if (track && newly && !joint.active()) {  // (a flat joint's elements released theirs as they broke)
+          if (!B.acting.empty()) B.acting[k] = 0;
+          if (Bond::releases_springs_at_break && track && newly) {
             // Strain energy released: per spring F_prev F_fail / (2 k), the geometric mean of the
             // energies of the last intact step (whose force acted) and the failing one (whose
             // did not). It is what the spring took from the particles, as the leapfrog applied
@@ -739,15 +692,9 @@ void Simulation::compute_bonds(const Law& contact) {
         store(B.bending_moment[k], mb_l);
         B.twist_moment[k] = mt_l;
         B.normal_force[k] = fn_l;
-        if (track && joint.active()) {
-          strain_bonds += joint_strain;
-        } else if (track) {
-          const double ia = s.inverse_area[l];
-          strain_bonds += 0.5 * inverse_kn_area[l] *
-                          (fn_l * fn_l + kappa * norm2(fs_l) + 2.0 * pi * kappa * ia * mt_l * mt_l + 4.0 * pi * ia * norm2(mb_l));
-        }
-        const S3 f = fn_app * nrm_l + fs_app + fc;
-        const S3 moment = mt_app * nrm_l + mb_app;
+        if (track) strain_bonds += out.strain;
+        const S3 f = out.normal * nrm_l + out.shear + fc;
+        const S3 moment = out.twist * nrm_l + out.bending;
         const S3 nf = cross(nrm_l, f);
         fa += f;
         ta += ca_l * nf + moment + mr;
@@ -1042,23 +989,13 @@ Energy Simulation::energy() const {
     e.kinetic_translational += 0.5 * p_.mass[i] * p_.velocity[i].squaredNorm();
     e.kinetic_rotational += 0.5 * p_.inertia[i] * p_.angular_velocity[i].squaredNorm();
   }
-  const FlatJointLaw joint = flat_joint_law();
-  for (std::size_t k = 0; k < bonds_.size(); ++k) {
-    if (!bonds_.acts(k)) continue;
-    const BondSection s = bond_law_.section(p_.radius[bonds_.a[k]], p_.radius[bonds_.b[k]]);
-    if (joint.active()) {
-      const Vec3 nrm = (p_.position[bonds_.b[k]] - p_.position[bonds_.a[k]]).normalized();
-      e.bond_strain += joint.strain_energy(bonds_.joint_bonded[k], bonds_.joint_axis[k], nrm, bonds_.normal_force[k],
-                                           bonds_.shear_force[k], bonds_.twist_moment[k], bonds_.bending_moment[k],
-                                           s.radius, {s.kn_area, s.ks_area, s.ks_polar},
-                                           &bonds_.joint_shear[k * static_cast<std::size_t>(joint.elements)]);
-      continue;
+  std::visit([&](const auto& law) {
+    for (std::size_t k = 0; k < bonds_.size(); ++k) {
+      if (!bonds_.acts(k)) continue;
+      const BondSection s = law.springs.section(p_.radius[bonds_.a[k]], p_.radius[bonds_.b[k]]);
+      e.bond_strain += law.stored_energy(bonds_, k, p_, s);
     }
-    const double fn = bonds_.normal_force[k];
-    const double mt = bonds_.twist_moment[k];
-    e.bond_strain += 0.5 * fn * fn / s.kn_area + 0.5 * bonds_.shear_force[k].squaredNorm() / s.ks_area +
-                     0.5 * mt * mt / s.ks_polar + 0.5 * bonds_.bending_moment[k].squaredNorm() / s.kn_inertia;
-  }
+  }, bond_law_);
   e.contact_strain = std::visit([&](const auto& law) { return contact_energy(law); }, contact_law_);
   return e;
 }

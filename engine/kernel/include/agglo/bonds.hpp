@@ -1,9 +1,11 @@
 #pragma once
-// Parallel bonds (Potyondy & Cundall 2004) as flat arrays, sorted by (a, b) with a < b so that
-// each particle a owns a contiguous range [start[a], start[a+1]).
+// Bonds as flat arrays, whatever their law (bond_laws.hpp): each carries the springs of the
+// parallel bond (Potyondy & Cundall 2004), sorted by (a, b) with a < b so that each particle a
+// owns a contiguous range [start[a], start[a+1]).
 #include <cstdint>
 #include <vector>
 
+#include "agglo/flat_joint_state.hpp"
 #include "agglo/types.hpp"
 
 namespace agglo {
@@ -27,12 +29,12 @@ struct Bonds {
   // rebuild: the bond kernel computes the pair's contact there, sharing its geometry.
   std::vector<Index> pair;
   static constexpr Index no_pair = ~Index{0};
-  // Flat joints only (flat_joint.hpp; empty for parallel bonds): the joint's in-plane axis,
-  // turning with the contact plane, and its bonded elements (bit e).
-  std::vector<Vec3> joint_axis;
-  std::vector<std::uint8_t> joint_bonded;
-  std::vector<std::uint8_t> joint_acting;  // 1 while the joint acts: intact, or broken but still pressed
-  std::vector<Vec3> joint_shear;           // N per bond (bond k at k N): the broken elements' shear forces on a
+  // For a law whose broken bonds may go on acting (a flat joint still pressed): 1 while bond k
+  // acts, intact or not. Empty for laws whose bonds act exactly while intact.
+  std::vector<std::uint8_t> acting;
+  // The per-bond state of the laws that keep more than the springs' loads (empty otherwise);
+  // each law's state type sits in its own header.
+  FlatJointState flat_joint;
 
   // CSR by a (size N+1): bonds of particle p as 'a' are start[p]..start[p+1].
   std::vector<Index> start;
@@ -44,9 +46,9 @@ struct Bonds {
   std::size_t initial_count = 0;
 
   [[nodiscard]] std::size_t size() const { return a.size(); }
-  // Whether bond k applies loads: intact, or a broken flat joint still pressed together.
+  // Whether bond k applies loads: intact, or broken but still acting (see `acting`).
   [[nodiscard]] bool acts(std::size_t k) const {
-    return status[k] == BondStatus::intact || (!joint_acting.empty() && joint_acting[k] != 0);
+    return status[k] == BondStatus::intact || (!acting.empty() && acting[k] != 0);
   }
   [[nodiscard]] std::size_t broken_count() const;
   [[nodiscard]] std::size_t broken_count(BondStatus mode) const;

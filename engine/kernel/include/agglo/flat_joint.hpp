@@ -30,9 +30,14 @@
 #include <cmath>
 #include <cstdint>
 
+#include "agglo/bond_law.hpp"
 #include "agglo/bonds.hpp"
+#include "agglo/contact_plane.hpp"
 #include "agglo/coulomb_slip.hpp"
+#include "agglo/material.hpp"
 #include "agglo/parallel_bond.hpp"
+#include "agglo/particles.hpp"
+#include "agglo/strength.hpp"
 #include "agglo/types.hpp"
 
 namespace agglo {
@@ -55,12 +60,11 @@ struct FlatJointSprings {
 
 struct FlatJointLaw {
   static constexpr int max_elements = 8;  // the bonded elements are the bits of one byte
-  int elements = 0;          // N; 0 = parallel bonds
+  int elements = 0;          // N, 3..8
   double friction = 0.0;     // mu of the broken elements (the contacts' friction)
   double moment_factor = 1.0;
   double tan_friction_angle = 0.0;
 
-  [[nodiscard]] bool active() const { return elements > 0; }
   [[nodiscard]] std::uint8_t all_bonded() const {
     return static_cast<std::uint8_t>((1u << elements) - 1u);
   }
@@ -175,6 +179,95 @@ struct FlatJointLaw {
     }
     if (k.ks_polar > 0.0) e_sum += 0.5 * twist_moment * twist_moment / k.ks_polar * intact / count;
     return e_sum;
+  }
+};
+
+// The flat joint in the catalogue (`[material.bond] model = "flat_joint"`): the parallel bond's
+// springs read as the interface's displacements, FlatJointLaw deciding per element. Its per-bond
+// state is Bonds::flat_joint (FlatJointState) and Bonds::acting (a broken joint still pressed).
+struct FlatJointModel {
+  static constexpr BondModel model = BondModel::flat_joint;
+  static constexpr const char* key = "flat_joint";
+  static constexpr const char* summary = "flat-jointed bond (Potyondy 2012, PFC5): N interface elements that break one at a time and, broken, carry compression and friction";
+  static constexpr const char* doc = "docs/models/flat_joint.md";
+  // the elements release their energy as they break (BondResponse::released)
+  static constexpr bool releases_springs_at_break = false;
+
+  ParallelBondLaw springs;
+  FlatJointLaw joint;
+  double slit_fraction = 0.0;  // phi_S
+
+  explicit FlatJointModel(const Material& m) : springs(m.bond), slit_fraction(m.bond.flat_joint_slit_fraction) {
+    joint.elements = m.bond.flat_joint_elements;
+    joint.friction = m.contact.friction;
+    joint.moment_factor = m.bond.moment_factor;
+    joint.tan_friction_angle = std::tan(m.bond.friction_angle * pi / 180.0);
+  }
+
+  // Each flat joint starts whole (but for its slits), its axis any direction in the interface
+  // plane; state that the bonds bring along (a restart, a test) is kept.
+  void prepare(Bonds& bonds, const Particles& p) const {
+    const std::size_t m = bonds.size();
+    FlatJointState& fj = bonds.flat_joint;
+    if (fj.bonded.size() != m || fj.axis.size() != m) {
+      fj.axis.resize(m);
+      fj.bonded.assign(m, joint.all_bonded());
+      for (std::size_t k = 0; k < m; ++k) {
+        const Vec3 nrm = (p.position[bonds.b[k]] - p.position[bonds.a[k]]).normalized();
+        const Vec3 seed = std::abs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+        fj.axis[k] = (seed - seed.dot(nrm) * nrm).normalized();
+        // slit elements, drawn per element from the pair's indices (the same for any run order)
+        for (int e = 0; e < joint.elements; ++e) {
+          const std::uint64_t key = mix64((static_cast<std::uint64_t>(bonds.a[k]) << 32 ^ bonds.b[k]) * 8 + e + 0x5117);
+          if (uniform_open01(key) < slit_fraction) fj.bonded[k] = static_cast<std::uint8_t>(fj.bonded[k] & ~(1u << e));
+        }
+        if (fj.bonded[k] == 0) fj.bonded[k] = 1;  // a joint needs one bonded element to be a bond
+        if (bonds.status[k] != BondStatus::intact) fj.bonded[k] = 0;
+      }
+    }
+    if (bonds.acting.size() != m) {
+      bonds.acting.resize(m);
+      for (std::size_t k = 0; k < m; ++k) bonds.acting[k] = bonds.status[k] == BondStatus::intact ? 1 : 0;
+    }
+    if (fj.shear.size() != m * static_cast<std::size_t>(joint.elements))
+      fj.shear.assign(m * static_cast<std::size_t>(joint.elements), Vec3::Zero());
+  }
+
+  template <bool Track>
+  [[nodiscard]] BondResponse update(Bonds& bonds, std::size_t k, const BondStep& in) const {
+    Vec3& axis = bonds.flat_joint.axis[k];
+    const Vec3 n(in.normal.x, in.normal.y, in.normal.z);
+    rotate_with_contact_plane(axis, n, in.spin);
+    axis = (axis - axis.dot(n) * n).normalized();
+    Vec3* element_shear = &bonds.flat_joint.shear[k * static_cast<std::size_t>(joint.elements)];
+    for (int e = 0; e < joint.elements; ++e) rotate_with_contact_plane(element_shear[e], n, in.spin);
+    const BondSection& s = in.section;
+    const Vec3 increment = (s.ks_area * in.dt) * Vec3(in.shear_velocity.x, in.shear_velocity.y, in.shear_velocity.z);
+    FlatJointLoads loads;
+    BondResponse out;
+    out.status = joint.update(bonds.flat_joint.bonded[k], axis, n, in.normal_force,
+                              Vec3(in.shear_force.x, in.shear_force.y, in.shear_force.z), increment, in.twist_moment,
+                              Vec3(in.bending_moment.x, in.bending_moment.y, in.bending_moment.z), s.radius,
+                              {s.kn_area, s.ks_area, s.ks_polar}, in.tensile_strength, in.cohesion, element_shear, loads);
+    if constexpr (Track) {
+      out.slip = loads.slip;
+      out.released = loads.released;
+      out.strain = loads.strain;
+    }
+    out.normal = loads.normal;
+    out.twist = loads.twist;
+    out.shear = load(loads.shear);
+    out.bending = load(loads.bending);
+    out.still_acting = loads.compressed;
+    return out;
+  }
+
+  [[nodiscard]] double stored_energy(const Bonds& bonds, std::size_t k, const Particles& p, const BondSection& s) const {
+    const Vec3 nrm = (p.position[bonds.b[k]] - p.position[bonds.a[k]]).normalized();
+    return joint.strain_energy(bonds.flat_joint.bonded[k], bonds.flat_joint.axis[k], nrm, bonds.normal_force[k],
+                               bonds.shear_force[k], bonds.twist_moment[k], bonds.bending_moment[k], s.radius,
+                               {s.kn_area, s.ks_area, s.ks_polar},
+                               &bonds.flat_joint.shear[k * static_cast<std::size_t>(joint.elements)]);
   }
 };
 

@@ -1,5 +1,6 @@
 #pragma once
 // Material parameters, SI units, with the defaults documented in docs/config.md.
+#include <optional>
 #include <string>
 
 namespace agglo {
@@ -7,6 +8,9 @@ namespace agglo {
 enum class ContactModel { linear, hertz_mindlin };
 
 std::string to_string(ContactModel m);
+
+// The bond laws of the catalogue (bond_laws.hpp), as `[material.bond] model` names them.
+enum class BondModel { parallel, flat_joint };
 
 struct ContactParameters {
   ContactModel model = ContactModel::linear;
@@ -25,6 +29,9 @@ struct ContactParameters {
 };
 
 struct BondParameters {
+  // The bond law; unset: flat joints when flat_joint_elements > 0, else parallel bonds (the
+  // meaning flat_joint_elements had before the key existed). See bond_model().
+  std::optional<BondModel> model;
   double effective_modulus = 2.3e9;  // Pa, bond E-bar
   double stiffness_ratio = 2.17;     // k-bar_n / k-bar_s
   double radius_multiplier = 1.0;    // lambda-bar, bond radius = lambda-bar * min(R_a, R_b)
@@ -48,7 +55,7 @@ struct BondParameters {
   // moving average), so the bond's vibration does not count as loading rate; 0 = instantaneous.
   double rate_time_constant = 1e-5;  // s
   // Flat-jointed bonds (Potyondy 2012): the interface split into this many elements that break
-  // one at a time and, broken, still carry compression and friction; 0 = parallel bonds. See
+  // one at a time and, broken, still carry compression and friction; 0 with parallel bonds. See
   // docs/models/flat_joint.md.
   int flat_joint_elements = 0;       // N, 0 or 3..8
   // Fraction of the flat joints' elements that start unbonded but in contact ("slit", Potyondy
@@ -78,8 +85,10 @@ inline constexpr double min_solid_density = 100.0, max_solid_density = 25000.0;
 // bonds every pair in reach (20,100 bonds for a 201-sphere ball) and runs for hours.
 inline constexpr double max_installation_gap = 1e-3;
 
-// Throws InputError naming the first non-physical parameter and its value.
+// The bond law of the parameters: `model`, or when unset flat joints for flat_joint_elements > 0.
+BondModel bond_model(const BondParameters& b);
 
+// Throws InputError naming the first non-physical parameter and its value.
 void validate(const Material& m);
 
 }  // namespace agglo

@@ -1,32 +1,19 @@
 #pragma once
 // The parallel bond of Potyondy & Cundall 2004 (PFC3D): a cemented cylinder between two
 // particles carrying force and moment, elastic until its tensile or Mohr–Coulomb shear
-// strength is exceeded. Tension positive (PFC5 convention).
+// strength is exceeded. Tension positive (PFC5 convention). ParallelBondLaw is the bond's section,
+// springs, failure test and rate dependence, which the flat joint shares; ParallelBondModel is
+// the law's entry in the catalogue (bond_laws.hpp, `[material.bond] model = "parallel"`).
 #include <cmath>
 
+#include "agglo/bond_law.hpp"
 #include "agglo/bonds.hpp"
 #include "agglo/material.hpp"
+#include "agglo/particles.hpp"
 #include "agglo/scalar3.hpp"
 #include "agglo/types.hpp"
 
 namespace agglo {
-
-// T = double, or double2 (two bonds at once in the bond kernel).
-template <class T>
-struct BondSectionOf {
-  T radius;    // m, R-bar = lambda-bar min(R_a, R_b)
-  T area;      // m^2, pi R-bar^2
-  T inertia;   // m^4, I = pi R-bar^4 / 4
-  T polar;     // m^4, J = pi R-bar^4 / 2
-  T kn_area;   // N/m, k-bar_n A
-  T ks_area;   // N/m, k-bar_s A
-  T kn_inertia;  // N m/rad, k-bar_n I (bending)
-  T ks_polar;    // N m/rad, k-bar_s J (twist)
-  T inverse_area;         // 1/m^2
-  T radius_over_inertia;  // 1/m^3, R-bar / I, turns a bending moment into a stress
-  T radius_over_polar;    // 1/m^3, R-bar / J, turns a twist moment into a stress
-};
-using BondSection = BondSectionOf<double>;
 
 struct ParallelBondLaw {
   double modulus;                  // Pa, E-bar
@@ -125,6 +112,51 @@ struct ParallelBondLaw {
         shear_force_squared * s.inverse_area * s.inverse_area > shear_slack * shear_slack)
       return BondStatus::broken_shear;
     return BondStatus::intact;
+  }
+};
+
+// The parallel bond in the catalogue: the springs are the bond, it fails by P&C 2004 eq. 7 and,
+// broken, no longer acts. No per-bond state beyond the springs'.
+struct ParallelBondModel {
+  static constexpr BondModel model = BondModel::parallel;
+  static constexpr const char* key = "parallel";
+  static constexpr const char* summary = "parallel bond (Potyondy & Cundall 2004, PFC3D): elastic cemented cylinder, tensile and Mohr-Coulomb shear failure";
+  static constexpr const char* doc = "docs/models/parallel_bond.md";
+  // the springs' energy goes at once when the bond breaks (the kernel's released_at_break)
+  static constexpr bool releases_springs_at_break = true;
+
+  ParallelBondLaw springs;
+  double kappa;  // k-bar_n / k-bar_s
+  explicit ParallelBondModel(const Material& m) : springs(m.bond), kappa(1.0 / springs.inverse_stiffness_ratio) {}
+
+  void prepare(Bonds& /*bonds*/, const Particles& /*particles*/) const {}
+
+  template <bool Track>
+  [[nodiscard]] BondResponse update(Bonds& /*bonds*/, std::size_t /*k*/, const BondStep& in) const {
+    BondResponse out;
+    out.status = springs.failure(in.section, in.normal_force, norm2(in.shear_force), in.twist_moment,
+                                 norm2(in.bending_moment), in.tensile_strength, in.cohesion);
+    out.normal = in.normal_force;
+    out.shear = in.shear_force;
+    out.twist = in.twist_moment;
+    out.bending = in.bending_moment;
+    if constexpr (Track) {
+      // 1 / (k-bar_s A) = kappa / (k-bar_n A), 1 / (k-bar_n I) = 4 pi / (A k-bar_n A),
+      // 1 / (k-bar_s J) = 2 pi kappa / (A k-bar_n A)
+      const double ia = in.section.inverse_area;
+      const double fn = in.normal_force, mt = in.twist_moment;
+      out.strain = 0.5 * in.inverse_kn_area *
+                   (fn * fn + kappa * norm2(in.shear_force) + 2.0 * pi * kappa * ia * mt * mt + 4.0 * pi * ia * norm2(in.bending_moment));
+    }
+    return out;
+  }
+
+  // The elastic energy bond k holds now (Simulation::energy()).
+  [[nodiscard]] double stored_energy(const Bonds& bonds, std::size_t k, const Particles& /*p*/, const BondSection& s) const {
+    const double fn = bonds.normal_force[k];
+    const double mt = bonds.twist_moment[k];
+    return 0.5 * fn * fn / s.kn_area + 0.5 * bonds.shear_force[k].squaredNorm() / s.ks_area + 0.5 * mt * mt / s.ks_polar +
+           0.5 * bonds.bending_moment[k].squaredNorm() / s.kn_inertia;
   }
 };
 

@@ -9,12 +9,11 @@
 #include <variant>
 #include <vector>
 
+#include "agglo/bond_laws.hpp"
 #include "agglo/bonds.hpp"
 #include "agglo/contact_law.hpp"
-#include "agglo/flat_joint.hpp"
 #include "agglo/material.hpp"
 #include "agglo/neighbours.hpp"
-#include "agglo/parallel_bond.hpp"
 #include "agglo/particles.hpp"
 #include "agglo/rolling_resistance.hpp"
 #include "agglo/timers.hpp"
@@ -149,7 +148,7 @@ class Simulation {
   template <class Law, bool Track> void compute_contacts(const Law& law);
   template <class Law, bool Track> void compute_walls(const Law& law);
   template <class Law> double contact_energy(const Law& law) const;
-  template <class Law, bool Track> void compute_bonds(const Law& contact);
+  template <class Contact, class Bond, bool Track> void compute_bonds(const Contact& contact, const Bond& bond);
   void compute_forces();
   void rebuild_neighbours();
   void integrate();
@@ -163,16 +162,7 @@ class Simulation {
   std::vector<Wall> walls_;
   Material material_;
   std::variant<LinearContactLaw, HertzMindlinContactLaw> contact_law_;
-  ParallelBondLaw bond_law_;
-  // The flat-joint law of the material (inactive for parallel bonds).
-  [[nodiscard]] FlatJointLaw flat_joint_law() const {
-    FlatJointLaw j;
-    j.elements = material_.bond.flat_joint_elements;
-    j.friction = material_.contact.friction;
-    j.moment_factor = material_.bond.moment_factor;
-    j.tan_friction_angle = std::tan(material_.bond.friction_angle * pi / 180.0);
-    return j;
-  }
+  BondLaw bond_law_;  // the material's entry of the catalogue (bond_laws.hpp)
   NeighbourList neighbours_;
 
   double dt_ = 0.0;
