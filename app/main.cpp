@@ -26,6 +26,7 @@
 #include "agglo/provenance.hpp"
 #include "agglo/series_h5.hpp"
 #include "figures.hpp"
+#include "keys.hpp"
 #include "movie.hpp"
 #include "output_folder.hpp"
 #include "validate.hpp"
@@ -388,6 +389,9 @@ int main(int argc, char** argv) {
   check_cmd->add_option("case", check_path, "case TOML file")->required()->check(CLI::ExistingFile);
   check_cmd->add_option("--set", check_sets, "override a config key (repeatable)");
 
+  auto* keys_cmd = app.add_subcommand("keys", "Print every key a case file may hold; --markdown: the [material] tables of docs/config.md");
+  bool keys_markdown = false;
+  keys_cmd->add_flag("--markdown", keys_markdown, "the material tables, generated from the parameters' declarations");
   auto* shapes = app.add_subcommand("shapes", "Print the six shapes: faces, edges, vertices, sphericity");
   double diameter = 0.01;
   shapes->add_option("--diameter", diameter, "equivalent (equal-volume) diameter in m")->capture_default_str();
@@ -458,6 +462,10 @@ int main(int argc, char** argv) {
   try {
     if (run->parsed()) return run_case(case_path, out_dir, sets, overwrite);
     if (shapes->parsed()) return print_shapes(diameter);
+    if (keys_cmd->parsed()) {
+      keys_markdown ? agglo::print_material_markdown(std::cout) : agglo::print_case_keys(std::cout);
+      return 0;
+    }
     if (check_cmd->parsed()) return check_case(check_path, check_sets);
     if (pack_cmd->parsed()) return pack(pack_case, pack_out, pack_sets);
     if (fragments_cmd->parsed()) return fragments_command(fragments_dir);

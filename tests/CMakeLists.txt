@@ -60,3 +60,7 @@ set_tests_properties(cli_fuzz PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>
 # The kernel references no TOML, HDF5, VTK or CGAL symbol; rooms include only rooms below them
 add_test(NAME engine_rooms COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_rooms.py
   ${CMAKE_SOURCE_DIR} $<TARGET_FILE:agglo_kernel>)
+
+# docs/config.md: the generated [material] tables are current and every accepted key is documented
+add_test(NAME config_docs COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_config_docs.py
+  $<TARGET_FILE:agglo> ${CMAKE_SOURCE_DIR}/docs/config.md)

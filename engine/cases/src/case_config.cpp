@@ -130,6 +130,7 @@ class Reader {
   }
 
   void mark_known(const std::string& key) { known_.insert(key); }
+  [[nodiscard]] const std::set<std::string>& known() const { return known_; }
   [[nodiscard]] const toml::node* node(const std::string& key) const { return find(key); }
   [[nodiscard]] std::string location(const toml::node& n, const std::string& key) const { return where(file_, n, key); }
 
@@ -274,8 +275,50 @@ toml::table parse_file(const std::string& path) {
   }
 }
 
+Range to_range(ParameterRange r) {
+  switch (r) {
+    case ParameterRange::any: return Range::any;
+    case ParameterRange::positive: return Range::positive;
+    case ParameterRange::non_negative: return Range::non_negative;
+    case ParameterRange::unit_interval: return Range::unit_interval;
+    case ParameterRange::unit_open_closed: return Range::unit_open_closed;
+    case ParameterRange::poisson: return Range::poisson;
+    case ParameterRange::angle_0_90: return Range::angle_0_90;
+  }
+  return Range::any;
+}
+
+// The material's keys, as material_parameters() declares them, and the checks that hold for
+// configs only (a density typed in g/cm^3, an installation gap that bonds far neighbours).
 void read_material(Reader& r, Material& m) {
-  r.number("material.density", m.density, Range::positive);
+  for (const MaterialParameter& p : material_parameters()) {
+    const std::string key = "material." + p.key;
+    switch (p.kind) {
+      case ParameterKind::number: {
+        double v = p.get_number(m);
+        r.number(key, v, to_range(p.range));
+        p.set_number(m, v);
+        break;
+      }
+      case ParameterKind::integer: {
+        auto v = static_cast<std::int64_t>(p.get_number(m));
+        r.integer(key, v, p.min, p.max);
+        p.set_number(m, static_cast<double>(v));
+        break;
+      }
+      case ParameterKind::boolean: {
+        bool v = p.get_number(m) != 0.0;
+        r.boolean(key, v);
+        p.set_number(m, v ? 1.0 : 0.0);
+        break;
+      }
+      case ParameterKind::choice: {
+        std::string v;
+        if (r.string(key, v, p.choices)) p.set_choice(m, v);
+        break;
+      }
+    }
+  }
   if (const toml::node* n = r.node("material.density");
       n && !(m.density >= min_solid_density && m.density <= max_solid_density)) {
     std::ostringstream s;
@@ -285,52 +328,10 @@ void read_material(Reader& r, Material& m) {
       << " kg/m^3): the density is in kg/m^3, 1000 times the value in g/cm^3";
     throw InputError(s.str());
   }
-  auto& c = m.contact;
-  std::string model;
-  if (r.string("material.contact.model", model, {"linear", "hertz_mindlin"}))
-    c.model = model == "linear" ? ContactModel::linear : ContactModel::hertz_mindlin;
-  r.number("material.contact.effective_modulus", c.effective_modulus, Range::positive);
-  r.number("material.contact.stiffness_ratio", c.stiffness_ratio, Range::positive);
-  r.number("material.contact.youngs_modulus", c.youngs_modulus, Range::positive);
-  r.number("material.contact.poisson_ratio", c.poisson_ratio, Range::poisson);
-  r.number("material.contact.restitution", c.restitution, Range::unit_open_closed);
-  r.number("material.contact.friction", c.friction, Range::non_negative);
-  r.number("material.contact.rolling_friction", c.rolling_friction, Range::non_negative);
-  r.boolean("material.contact.rolling_at_walls", c.rolling_at_walls);
-  auto& b = m.bond;
-  {
-    std::vector<std::string> keys;
-    for (const LawEntry& e : bond_law_entries()) keys.push_back(e.key);
-    std::string key;
-    if (r.string("material.bond.model", key, keys)) b.model = bond_model_from_key(key);
-  }
-  r.number("material.bond.effective_modulus", b.effective_modulus, Range::positive);
-  r.number("material.bond.stiffness_ratio", b.stiffness_ratio, Range::positive);
-  r.number("material.bond.radius_multiplier", b.radius_multiplier, Range::positive);
-  r.number("material.bond.tensile_strength", b.tensile_strength, Range::non_negative);
-  r.number("material.bond.tensile_strength_std", b.tensile_strength_std, Range::non_negative);
-  r.number("material.bond.cohesion", b.cohesion, Range::non_negative);
-  r.number("material.bond.cohesion_std", b.cohesion_std, Range::non_negative);
-  r.number("material.bond.friction_angle", b.friction_angle, Range::angle_0_90);
-  r.number("material.bond.moment_factor", b.moment_factor, Range::non_negative);
-  r.number("material.bond.installation_gap", b.installation_gap, Range::non_negative);
-  if (const toml::node* n = r.node("material.bond.installation_gap"); n && b.installation_gap > max_installation_gap)
-    throw InputError(r.location(*n, "material.bond.installation_gap") + " = " + format_double(b.installation_gap) +
+  if (const toml::node* n = r.node("material.bond.installation_gap"); n && m.bond.installation_gap > max_installation_gap)
+    throw InputError(r.location(*n, "material.bond.installation_gap") + " = " + format_double(m.bond.installation_gap) +
                      " m is beyond " + format_double(max_installation_gap) +
                      " m: a gap that wide bonds particles that are far apart (it is a gap between surfaces, not a distance between centres)");
-  r.string("material.bond.strength_distribution", b.strength_distribution, {"normal", "weibull"});
-  r.number("material.bond.weibull_modulus", b.weibull_modulus, Range::positive);
-  r.number("material.bond.rate_coefficient", b.rate_coefficient, Range::non_negative);
-  r.number("material.bond.rate_reference", b.rate_reference, Range::positive);
-  r.number("material.bond.rate_time_constant", b.rate_time_constant, Range::non_negative);
-  {
-    std::int64_t elements = b.flat_joint_elements;
-    r.integer("material.bond.flat_joint_elements", elements, 0, 8);
-    b.flat_joint_elements = static_cast<int>(elements);
-  }
-  r.number("material.bond.flat_joint_slit_fraction", b.flat_joint_slit_fraction, Range::unit_interval);
-  r.number("material.damping.viscous_ratio", m.damping.viscous_ratio, Range::non_negative);
-  r.number("material.damping.local", m.damping.local, Range::unit_interval);
 }
 
 // Inserts `key = value` (value in TOML syntax, or a bare string) into the tree.
@@ -421,12 +422,12 @@ std::string config_hash(const CaseConfig& c) {
   return buf;
 }
 
-CaseConfig read_case_config(const std::string& path,
-                            const std::vector<std::pair<std::string, std::string>>& overrides) {
+namespace {
+
+// The case in `root` (read from `path`); `keys`, when given, receives every key the reader knows.
+CaseConfig read_case_root(const toml::table& root, const std::string& path, std::set<std::string>* keys) {
   CaseConfig c;
   c.source = path;
-  toml::table root = parse_file(path);
-  for (const auto& [k, v] : overrides) apply_override(root, k, v);
   const fs::path base = fs::path(path).parent_path();
   auto resolve = [&](const std::string& p) { return fs::path(p).is_absolute() ? p : (base / p).lexically_normal().string(); };
 
@@ -588,7 +589,26 @@ CaseConfig read_case_config(const std::string& path,
   r.number("limits.frames", c.limits.frames, Range::positive);
   r.reject_unknown();
   validate(c.material);
+  if (keys) *keys = r.known();
   return c;
+}
+
+}  // namespace
+
+CaseConfig read_case_config(const std::string& path,
+                            const std::vector<std::pair<std::string, std::string>>& overrides) {
+  toml::table root = parse_file(path);
+  for (const auto& [k, v] : overrides) apply_override(root, k, v);
+  return read_case_root(root, path, nullptr);
+}
+
+std::vector<std::string> accepted_case_keys() {
+  // every reader call names its key whether the key is given or not, so the smallest case
+  // (a shape) lists them all
+  const toml::table root{{"specimen", toml::table{{"shape", "sphere"}}}};
+  std::set<std::string> keys;
+  read_case_root(root, "(accepted keys)", &keys);
+  return {keys.begin(), keys.end()};
 }
 
 namespace {
@@ -770,44 +790,26 @@ std::string resolved_toml(const CaseConfig& c) {
 
 std::string material_toml(const Material& m) {
   std::ostringstream s;
-  s << "[material]\n"
-    << "density = " << fmt(m.density) << "\n"
-    << "\n[material.contact]\n"
-    << "model = " << quoted(to_string(m.contact.model)) << "\n"
-    << "effective_modulus = " << fmt(m.contact.effective_modulus) << "\n"
-    << "stiffness_ratio = " << fmt(m.contact.stiffness_ratio) << "\n"
-    << "youngs_modulus = " << fmt(m.contact.youngs_modulus) << "\n"
-    << "poisson_ratio = " << fmt(m.contact.poisson_ratio) << "\n"
-    << "restitution = " << fmt(m.contact.restitution) << "\n"
-    << "friction = " << fmt(m.contact.friction) << "\n"
-    << "rolling_friction = " << fmt(m.contact.rolling_friction) << "\n"
-    << "rolling_at_walls = " << (m.contact.rolling_at_walls ? "true" : "false") << "\n"
-    << "\n[material.bond]\n"
-    << "model = " << quoted(to_string(bond_model(m.bond))) << "\n"
-    << "effective_modulus = " << fmt(m.bond.effective_modulus) << "\n"
-    << "stiffness_ratio = " << fmt(m.bond.stiffness_ratio) << "\n"
-    << "radius_multiplier = " << fmt(m.bond.radius_multiplier) << "\n"
-    << "tensile_strength = " << fmt(m.bond.tensile_strength) << "\n"
-    << "tensile_strength_std = " << fmt(m.bond.tensile_strength_std) << "\n"
-    << "cohesion = " << fmt(m.bond.cohesion) << "\n"
-    << "cohesion_std = " << fmt(m.bond.cohesion_std) << "\n"
-    << "friction_angle = " << fmt(m.bond.friction_angle) << "\n"
-    << "moment_factor = " << fmt(m.bond.moment_factor) << "\n"
-    << "installation_gap = " << fmt(m.bond.installation_gap) << "\n"
-    << "strength_distribution = " << quoted(m.bond.strength_distribution) << "\n"
-    << "weibull_modulus = " << fmt(m.bond.weibull_modulus) << "\n"
-    << "rate_coefficient = " << fmt(m.bond.rate_coefficient) << "\n"
-    << "rate_reference = " << fmt(m.bond.rate_reference) << "\n"
-    << "rate_time_constant = " << fmt(m.bond.rate_time_constant) << "\n"
-    << "flat_joint_elements = " << m.bond.flat_joint_elements << "\n"
-    << "flat_joint_slit_fraction = " << fmt(m.bond.flat_joint_slit_fraction) << "\n"
-    << "\n[material.damping]\n"
-    << "viscous_ratio = " << fmt(m.damping.viscous_ratio) << "\n"
-    << "local = " << fmt(m.damping.local) << "\n";
+  for (const MaterialTable& t : material_tables()) {
+    s << (t.prefix.empty() ? "[material]\n" : "\n[material." + t.prefix + "]\n");
+    for (const MaterialParameter& p : material_parameters()) {
+      const auto dot = p.key.rfind('.');
+      if ((dot == std::string::npos ? std::string() : p.key.substr(0, dot)) != t.prefix) continue;
+      s << p.key.substr(dot == std::string::npos ? 0 : dot + 1) << " = ";
+      switch (p.kind) {
+        case ParameterKind::number: s << fmt(p.get_number(m)); break;
+        case ParameterKind::integer: s << static_cast<long long>(p.get_number(m)); break;
+        case ParameterKind::boolean: s << (p.get_number(m) != 0.0 ? "true" : "false"); break;
+        case ParameterKind::choice: s << quoted(p.get_choice(m)); break;
+      }
+      s << "\n";
+    }
+  }
   return s.str();
 }
 
 namespace {
+
 std::string resolved_rest(const CaseConfig& c, const std::string& head) {
   std::ostringstream s;
   s << head;

@@ -99,6 +99,10 @@ struct CaseConfig {
   LimitsConfig limits;
 };
 
+// Every key a case file may hold (dotted, sorted), as the reader itself knows them: what
+// `agglo keys` prints and tests/check_config_docs.py holds docs/config.md to.
+std::vector<std::string> accepted_case_keys();
+
 // Reads a case file. `overrides` are key=value pairs (dotted keys, TOML values) applied on top.
 // Throws InputError naming file, line and key for an unknown key, a wrong type or a value out
 // of range.

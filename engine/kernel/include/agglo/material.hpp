@@ -1,7 +1,9 @@
 #pragma once
 // Material parameters, SI units, with the defaults documented in docs/config.md.
+#include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace agglo {
 
@@ -87,6 +89,41 @@ inline constexpr double max_installation_gap = 1e-3;
 
 // The bond law of the parameters: `model`, or when unset flat joints for flat_joint_elements > 0.
 BondModel bond_model(const BondParameters& b);
+
+// One material parameter, declared once: its key under [material], unit, range, description and
+// where it lives in Material (its default is that of a default Material). The config reader, the
+// checks of validate(), the resolved-config writer and the tables of docs/config.md
+// (`agglo keys --markdown`) all come from material_parameters(). Kept beside the structs above:
+// a law's new parameter is a member there and a row there.
+enum class ParameterKind { number, integer, boolean, choice };
+enum class ParameterRange { any, positive, non_negative, unit_interval, unit_open_closed, poisson, angle_0_90 };
+
+struct MaterialParameter {
+  std::string key;          // "density", "contact.friction", "bond.tensile_strength"
+  ParameterKind kind = ParameterKind::number;
+  ParameterRange range = ParameterRange::any;  // number
+  long long min = 0, max = 0;                  // integer: inclusive bounds
+  std::vector<std::string> choices;            // choice
+  std::string unit;         // SI; "—" when dimensionless
+  std::string description;  // the docs' meaning (Markdown)
+  // number, integer and boolean (0 or 1) values
+  std::function<double(const Material&)> get_number;
+  std::function<void(Material&, double)> set_number;
+  // choice values
+  std::function<std::string(const Material&)> get_choice;
+  std::function<void(Material&, const std::string&)> set_choice;
+};
+
+// The tables [material], [material.contact], [material.bond], [material.damping] in order:
+// key prefix ("" for [material] itself) and the docs' heading after the table name.
+struct MaterialTable {
+  std::string prefix, heading;
+};
+const std::vector<MaterialTable>& material_tables();
+const std::vector<MaterialParameter>& material_parameters();
+
+// Whether `v` lies in `range`; `expected` says the range in words ("> 0", "in [0, 1)").
+bool in_range(double v, ParameterRange range, std::string* expected = nullptr);
 
 // Throws InputError naming the first non-physical parameter and its value.
 void validate(const Material& m);
