@@ -7,6 +7,7 @@
 
 #include "agglo/bond_laws.hpp"
 #include "agglo/case_config.hpp"
+#include "agglo/contact_laws.hpp"
 #include "agglo/material.hpp"
 
 namespace agglo {
@@ -65,10 +66,11 @@ void print_material_markdown(std::ostream& out) {
       out << "| `" << p.key.substr(dot == std::string::npos ? 0 : dot + 1) << "` | " << doc_default(p, defaults) << " | "
           << p.unit << " | " << p.description << " |\n";
     }
-    if (t.prefix == "bond") {
-      out << "\nThe bond laws of the catalogue (`model`; engine/kernel/include/agglo/bond_laws.hpp):\n\n"
-          << "| `model` | law | page |\n|---|---|---|\n";
-      for (const LawEntry& e : bond_law_entries()) {
+    if (t.prefix == "bond" || t.prefix == "contact") {
+      const bool bond = t.prefix == "bond";
+      out << "\nThe " << t.prefix << " laws of the catalogue (`model`; engine/kernel/include/agglo/" << t.prefix
+          << "_laws.hpp):\n\n| `model` | law | page |\n|---|---|---|\n";
+      for (const LawEntry& e : bond ? bond_law_entries() : contact_law_entries()) {
         const std::string page = e.doc.substr(e.doc.find('/') + 1);  // docs/models/x.md -> models/x.md
         out << "| `" << e.key << "` | " << e.summary << " | [" << page << "](" << page << ") |\n";
       }

@@ -26,8 +26,7 @@ SpecimenOptions specimen_options(const CaseConfig& c) {
   o.radius_max = c.specimen.radius_max;
   o.porosity = c.specimen.porosity;
   o.density = c.material.density;
-  o.modulus = c.material.contact.model == ContactModel::linear ? c.material.contact.effective_modulus
-                                                               : c.material.contact.youngs_modulus;
+  o.modulus = contact_stiffness_modulus(c.material);
   o.installation_gap = c.material.bond.installation_gap;
   o.min_neighbours = static_cast<int>(c.specimen.min_neighbours);
   o.locked_in_overlap = c.specimen.locked_in_overlap;
@@ -141,8 +140,7 @@ CostEstimate check_run_cost(const CaseConfig& c) {
   } else if (c.specimen.shape != "particles") {
     // the auto step before packing: the smallest sphere's sqrt(m / k), k ~ E r (about 3 times the
     // critical step the packed specimen gets, so only an absurd case is refused here)
-    const double modulus = c.material.contact.model == ContactModel::linear ? c.material.contact.effective_modulus
-                                                                            : c.material.contact.youngs_modulus;
+    const double modulus = contact_stiffness_modulus(c.material);
     const double step = c.time.safety * c.specimen.radius_min * std::sqrt(c.material.density / modulus);
     const double steps = duration / step;
     e.time_step = step;

@@ -5,13 +5,10 @@
 #include <sstream>
 
 #include "agglo/bond_laws.hpp"
+#include "agglo/contact_laws.hpp"
 #include "agglo/types.hpp"
 
 namespace agglo {
-
-std::string to_string(ContactModel m) {
-  return m == ContactModel::linear ? "linear" : "hertz_mindlin";
-}
 
 BondModel bond_model(const BondParameters& b) {
   if (b.model) return *b.model;
@@ -52,9 +49,9 @@ MaterialParameter number(std::string key, R range, std::string unit, std::string
   return p;
 }
 
-std::vector<std::string> bond_model_keys() {
+std::vector<std::string> keys_of(const std::vector<LawEntry>& laws) {
   std::vector<std::string> keys;
-  for (const LawEntry& e : bond_law_entries()) keys.push_back(e.key);
+  for (const LawEntry& e : laws) keys.push_back(e.key);
   return keys;
 }
 
@@ -66,13 +63,13 @@ std::vector<MaterialParameter> make_parameters() {
     MaterialParameter p;
     p.key = "contact.model";
     p.kind = ParameterKind::choice;
-    p.choices = {"linear", "hertz_mindlin"};
+    p.choices = keys_of(contact_law_entries());
     p.unit = "—";
     p.description = "`linear` (PFC) or `hertz_mindlin`; see [models/contact_linear.md](models/contact_linear.md), "
                     "[models/contact_hertz_mindlin.md](models/contact_hertz_mindlin.md)";
     p.get_choice = [](const Material& m) { return to_string(m.contact.model); };
     p.set_choice = [](Material& m, const std::string& v) {
-      m.contact.model = v == "hertz_mindlin" ? ContactModel::hertz_mindlin : ContactModel::linear;
+      if (const auto model = contact_model_from_key(v)) m.contact.model = *model;
     };
     t.push_back(std::move(p));
   }
@@ -107,7 +104,7 @@ std::vector<MaterialParameter> make_parameters() {
     MaterialParameter p;
     p.key = "bond.model";
     p.kind = ParameterKind::choice;
-    p.choices = bond_model_keys();
+    p.choices = keys_of(bond_law_entries());
     p.unit = "—";
     p.description = "the bond law: `parallel` (Potyondy & Cundall 2004, [models/parallel_bond.md](models/parallel_bond.md)) or "
                     "`flat_joint` (Potyondy 2012, [models/flat_joint.md](models/flat_joint.md)); when not given, `flat_joint` "

@@ -16,11 +16,6 @@ namespace {
 
 constexpr std::size_t wall_block = 1024;  // particles per fixed block of the wall-force sum
 
-std::variant<LinearContactLaw, HertzMindlinContactLaw> make_contact_law(const Material& m) {
-  if (m.contact.model == ContactModel::hertz_mindlin) return HertzMindlinContactLaw(m);
-  return LinearContactLaw(m);
-}
-
 }  // namespace
 
 TimeStepEstimate Simulation::estimate_critical_step(const Particles& p, const Bonds& bonds,

@@ -112,6 +112,13 @@ namespace detail {
 // PFC linear model: k_n = A E_c / L, A = pi min(R)^2, L = R_a + R_b (R at a wall), k_s = k_n/kappa;
 // dashpots c = 2 zeta sqrt(m* k).
 struct LinearContactLaw {
+  static constexpr ContactModel model = ContactModel::linear;
+  static constexpr const char* key = "linear";
+  static constexpr const char* summary = "linear spring-dashpot with Coulomb friction (PFC's linear model)";
+  static constexpr const char* doc = "docs/models/contact_linear.md";
+  // the modulus that sets the contact's stiffness (packing, the time step estimated before packing)
+  static double stiffness_modulus(const Material& m) { return m.contact.effective_modulus; }
+
   double modulus;
   double inverse_stiffness_ratio;
   double friction;
@@ -182,6 +189,12 @@ struct LinearContactLaw {
 // Two like spheres: E* = E / (2 (1 - nu^2)), G* = G / (2 (2 - nu)); rigid wall: E* = E/(1-nu^2),
 // G* = G/(2 - nu), G = E / (2 (1 + nu)).
 struct HertzMindlinContactLaw {
+  static constexpr ContactModel model = ContactModel::hertz_mindlin;
+  static constexpr const char* key = "hertz_mindlin";
+  static constexpr const char* summary = "Hertz normal force, Mindlin tangential stiffness, damping from restitution (EDEM, LIGGGHTS)";
+  static constexpr const char* doc = "docs/models/contact_hertz_mindlin.md";
+  static double stiffness_modulus(const Material& m) { return m.contact.youngs_modulus; }
+
   double e_star_pair, g_star_pair, e_star_wall, g_star_wall;
   double friction;
   double damping_factor;  // 2 sqrt(5/6) |beta|

@@ -12,6 +12,7 @@
 #include "agglo/bond_laws.hpp"
 #include "agglo/bonds.hpp"
 #include "agglo/contact_law.hpp"
+#include "agglo/contact_laws.hpp"
 #include "agglo/material.hpp"
 #include "agglo/neighbours.hpp"
 #include "agglo/particles.hpp"
@@ -161,7 +162,7 @@ class Simulation {
   Bonds bonds_;
   std::vector<Wall> walls_;
   Material material_;
-  std::variant<LinearContactLaw, HertzMindlinContactLaw> contact_law_;
+  ContactLaw contact_law_;  // the material's entry of the catalogue (contact_laws.hpp)
   BondLaw bond_law_;  // the material's entry of the catalogue (bond_laws.hpp)
   NeighbourList neighbours_;
 
