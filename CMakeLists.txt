@@ -41,6 +41,7 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(CLI11 CONFIG QUIET)
 set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
 find_package(CGAL REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
 add_subdirectory(engine)
 add_subdirectory(fragments)

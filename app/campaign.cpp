@@ -16,6 +16,7 @@
 #include "agglo/json.hpp"
 #include "agglo/provenance.hpp"
 #include "process.hpp"
+#include "agglo/summary_file.hpp"
 #include "figures.hpp"
 #include "output_folder.hpp"
 
@@ -84,34 +85,14 @@ std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, 
 
 namespace {
 
-// The value text of "key": in one of our summary files (flat numbers and strings).
-std::string json_value(const std::string& text, const std::string& key) {
-  const std::string k = "\"" + key + "\": ";
-  const auto b = text.find(k);
-  if (b == std::string::npos) return "";
-  auto start = b + k.size();
-  if (text[start] == '"') {
-    const auto e = text.find('"', start + 1);
-    return text.substr(start + 1, e - start - 1);
-  }
-  const auto e = text.find_first_of(",\n}", start);
-  return text.substr(start, e - start);
-}
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 // Completed with the config it would have now: a case completed before the campaign's [set] or
 // base case changed is stale, and is run again (the hash is of the resolved config, see
 // config_hash).
 bool completed_as(const fs::path& case_dir, const std::string& hash, const std::string& name) {
-  const fs::path s = case_dir / "summary.json";
-  if (!fs::exists(s)) return false;
-  const std::string text = read_text(s);
-  if (json_value(text, "status") != "completed") return false;
-  const std::string was = json_value(text, "config_hash");
+  const SummaryFile s = read_summary_file(case_dir / "summary.json");
+  if (!s.completed()) return false;
+  const std::string& was = s.config_hash;
   if (was == hash) return true;
   std::fprintf(stderr, "campaign: %s was completed with another config (hash %s, now %s): run again\n", name.c_str(),
                was.empty() ? "none" : was.c_str(), hash.c_str());
@@ -235,11 +216,10 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   for (const auto& f : fields) csv << "," << f;
   csv << "\n";
   for (const auto& k : cases) {
-    const fs::path s = out / "cases" / k.name / "summary.json";
-    const std::string text = fs::exists(s) ? read_text(s) : "";
-    const std::string status = text.empty() ? "missing" : json_value(text, "status");
+    const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");
+    const std::string status = !s.found ? "missing" : s.status;
     csv << k.name << "," << k.seed << "," << status;
-    for (const auto& f : fields) csv << "," << json_value(text, f);
+    for (const auto& f : fields) csv << "," << s.field(f);
     csv << "\n";
   }
   write_file_atomically((out / "campaign.csv").string(), csv.str());
@@ -262,14 +242,13 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     r.velocity = k.velocity;
     r.seed = k.seed;
     r.dir = (out / "cases" / k.name).string();
-    const fs::path s = out / "cases" / k.name / "summary.json";
-    const std::string text = fs::exists(s) ? read_text(s) : "";
-    r.completed = json_value(text, "status") == "completed";
+    const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");
+    r.completed = s.completed();
     if (r.completed) {
-      r.sphericity = std::stod(json_value(text, "sphericity"));
-      r.max_wall_force = std::stod(json_value(text, "max_wall_force"));
-      r.damage_ratio = std::stod(json_value(text, "damage_ratio"));
-      r.original_diameter = std::stod(json_value(text, "original_diameter"));
+      r.sphericity = s.number("sphericity");
+      r.max_wall_force = s.number("max_wall_force");
+      r.damage_ratio = s.number("damage_ratio");
+      r.original_diameter = s.number("original_diameter");
     }
     records.push_back(r);
   }

@@ -7,7 +7,6 @@
 #include <fstream>
 #include <iterator>
 #include <map>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -19,6 +18,7 @@
 #include "agglo/types.hpp"
 #include "agglo/validation.hpp"
 #include "campaign.hpp"
+#include "agglo/summary_file.hpp"
 
 namespace agglo {
 
@@ -26,30 +26,18 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
-// The numbers and the status of a summary.json (flat "key": value pairs at any depth).
+// The numbers and the status of a summary.json (read_summary_file).
 SimOutcome read_summary(const fs::path& p) {
   SimOutcome o;
   if (!fs::exists(p)) {
     o.error = "no summary.json";
     return o;
   }
-  const std::string text = read_text(p);
-  static const std::regex number("\"([A-Za-z0-9_]+)\": (-?[0-9][0-9.eE+-]*)");
-  for (auto it = std::sregex_iterator(text.begin(), text.end(), number); it != std::sregex_iterator(); ++it) {
-    const std::string k = (*it)[1];
-    if (!o.values.count(k)) o.values[k] = std::stod((*it)[2]);
-  }
-  o.ok = text.find("\"status\": \"completed\"") != std::string::npos;
-  if (!o.ok) {
-    static const std::regex err("\"error\": \"([^\"]*)\"");
-    std::smatch m;
-    o.error = std::regex_search(text, m, err) ? std::string(m[1]) : "not completed";
-  }
+  const SummaryFile s = read_summary_file(p);
+  o.values = s.numbers;
+  o.ok = s.completed();
+  if (!o.ok) o.error = !s.parsed ? "summary.json is not a JSON object" : !s.error.empty() ? s.error : "not completed";
   return o;
 }
 

@@ -3,7 +3,8 @@
 # kernel: particles, bonds, neighbours, walls, the laws, the time step, energy and the run loop;
 #         Eigen and OpenMP only (tests/CMakeLists.txt checks it references no TOML, HDF5, VTK or
 #         CGAL symbol, and no kernel header includes another room's).
-# io:       HDF5 series, VTK frames, CSV particle and agglomerate files, JSON writing, provenance.
+# io:       HDF5 series, VTK frames, CSV particle and agglomerate files, JSON writing and reading
+#           (summary files, nlohmann-json), provenance.
 # specimen: the six shapes, packing, carving and bonding a specimen (CGAL).
 # cases:    the TOML case config, the impact and laboratory scenarios and their summaries.
 
@@ -37,11 +38,12 @@ add_library(agglo_io
   io/src/series_reader.cpp
   io/src/vtk_frames.cpp
   io/src/vtu_reader.cpp
+  io/src/summary_file.cpp
 )
 add_dependencies(agglo_io agglo_build_info)
 target_include_directories(agglo_io PUBLIC io/include)
 target_include_directories(agglo_io PRIVATE ${HDF5_C_INCLUDE_DIRS})
-target_link_libraries(agglo_io PUBLIC agglo_kernel PRIVATE ${HDF5_C_LIBRARIES})
+target_link_libraries(agglo_io PUBLIC agglo_kernel PRIVATE ${HDF5_C_LIBRARIES} nlohmann_json::nlohmann_json)
 
 add_library(agglo_specimen
   specimen/src/shapes.cpp

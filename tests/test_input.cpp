@@ -1,10 +1,12 @@
 // Particle CSV input, bond installation and material validation.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include "agglo/particles_csv.hpp"
+#include "agglo/summary_file.hpp"
 #include "helpers.hpp"
 
 using namespace agglo;
@@ -144,4 +146,39 @@ TEST(ParallelBond, ABrokenBondLeavesAFrictionalContact) {
   const double expected = 1.0 * std::sqrt(0.5 * mass * kn);
   EXPECT_NEAR(peak, expected, 0.02 * expected);
   EXPECT_LT(sim.particles().velocity[0].x(), 0.0) << "they bounced apart";
+}
+
+TEST(SummaryFile, ReadsKeysAtTheirDepthWithEscapesWhateverTheOrder) {
+  // What the text search of the campaign and validate once got wrong: a key inside a string or
+  // a nested object, an escaped quote, keys in another order, a file cut short.
+  const auto dir = std::filesystem::temp_directory_path() / "agglo_summary_file_test";
+  std::filesystem::create_directories(dir);
+  const auto path = dir / "summary.json";
+  {
+    std::ofstream out(path);
+    out << R"({"error": "a \"status\": \"completed\" inside a message", "specimen": {"damage_ratio": 0.5, "porosity": 0.38},
+              "damage_ratio": 0.25, "max_wall_force": 1.5e3, "steps": 940, "status": "failed", "config_hash": "00ff"})";
+  }
+  const SummaryFile s = read_summary_file(path);
+  EXPECT_TRUE(s.found);
+  EXPECT_TRUE(s.parsed);
+  EXPECT_EQ(s.status, "failed");
+  EXPECT_FALSE(s.completed());
+  EXPECT_EQ(s.error, "a \"status\": \"completed\" inside a message");
+  EXPECT_EQ(s.config_hash, "00ff");
+  EXPECT_EQ(s.number("damage_ratio"), 0.25);  // the top level's, not the nested one met first
+  EXPECT_EQ(s.number("porosity"), 0.38);      // nested numbers where the top level has none
+  EXPECT_EQ(s.field("max_wall_force"), "1500");  // the writer's shortest round-trip form
+  EXPECT_EQ(s.field("steps"), "940");
+  EXPECT_TRUE(std::isnan(s.number("absent")));
+  {
+    std::ofstream out(path);
+    out << R"({"status": "compl)";
+  }
+  const SummaryFile cut = read_summary_file(path);
+  EXPECT_TRUE(cut.found);
+  EXPECT_FALSE(cut.parsed);
+  EXPECT_FALSE(cut.completed());
+  EXPECT_FALSE(read_summary_file(dir / "none.json").found);
+  std::filesystem::remove_all(dir);
 }
