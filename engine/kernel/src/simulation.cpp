@@ -466,19 +466,213 @@ void Simulation::compute_contacts(const Law& law) {
   }
 }
 
+// The bond kernel in its parts: the kinematics of two bonds at once, the parallel contact, the
+// law's update (bond_law.hpp), the breakage bookkeeping and the gather. Each part is inlined into
+// the one loop over particles (the parts are for reading; the loop is what runs).
+
+namespace {
+
+// What one particle's bonds add up to in a step: its own side of every force and torque (the b
+// sides go through per-bond slots, gathered in integrate()), and its energy terms.
+struct BondGather {
+  S3 force{0, 0, 0}, torque{0, 0, 0};
+  S3 damp_force{0, 0, 0}, damp_torque{0, 0, 0};  // dashpot force of a bond that broke this step
+  double lost = 0.0, released = 0.0;      // J, slip and reset shear springs; broken bonds
+  double dissipated = 0.0;                // J, the parallel contacts' dashpots
+  double strain_bonds = 0.0, strain_contacts = 0.0;  // J, stored after the step
+  std::size_t newly_broken = 0;
+};
+
+// Particle a, the side every bond of its range shares, splat into both lanes.
+struct BondOwner {
+  std::size_t a;
+  S3 x, v, w;
+  double r;
+  V3<double2> x2, v2, w2;
+  double2 r2;
+};
+
+BondOwner bond_owner(const Particles& p, std::size_t a) {
+  const auto splat = [](const S3& u) { return V3<double2>{double2{u.x, u.x}, double2{u.y, u.y}, double2{u.z, u.z}}; };
+  BondOwner o{a, load(p.position[a]), load(p.velocity[a]), load(p.angular_velocity[a]), p.radius[a], {}, {}, {}, {}};
+  o.x2 = splat(o.x);
+  o.v2 = splat(o.v);
+  o.w2 = splat(o.w);
+  o.r2 = double2{o.r, o.r};
+  return o;
+}
+
+// Two bonds of a (lanes 0 and 1): their geometry, relative motion and springs updated as if
+// whole (P&C 2004 eqs. 8-11 in increments).
+struct BondPairKinematics {
+  Index b0, b1;
+  V3<double2> nrm, vrel, vs;
+  double2 gap, ca, cb, spin;
+  BondSectionOf<double2> section;
+  double2 inverse_kn_area{0.0, 0.0};  // with energy tracking only
+  double2 fn, mt;
+  V3<double2> fs, mb;
+};
+
+template <bool Track>
+[[gnu::always_inline]] inline BondPairKinematics bond_kinematics(const ParallelBondLaw& law, const Bonds& B,
+                                                                 const Particles& p, const BondOwner& o, Index k0,
+                                                                 Index k1, double dt) {
+  const auto& x = p.position;
+  const auto& v = p.velocity;
+  const auto& w = p.angular_velocity;
+  const auto& r = p.radius;
+  BondPairKinematics q{};
+  q.b0 = B.b[k0];
+  q.b1 = B.b[k1];
+  const double2 rb = {r[q.b0], r[q.b1]};
+  const V3<double2> wb = load2(w[q.b0], w[q.b1]);
+  const V3<double2> d = load2(x[q.b0], x[q.b1]) - o.x2;
+  const double2 dist = vsqrt(norm2(d));
+  const double2 rbar_length = law.bond_radius(o.r2, rb) * (o.r2 + rb);
+  const double2 inverse = 1.0 / (dist * rbar_length);  // one division for n and the section
+  q.nrm = (inverse * rbar_length) * d;
+  q.gap = dist - o.r2 - rb;
+  // contact point in the middle of the gap: rigid-body motion gives no relative velocity;
+  // (v_b - c_b w_b x n) - (v_a + c_a w_a x n) = (v_b - v_a) - (c_b w_b + c_a w_a) x n
+  q.ca = o.r2 + 0.5 * q.gap;
+  q.cb = rb + 0.5 * q.gap;
+  q.vrel = (load2(v[q.b0], v[q.b1]) - o.v2) - cross(q.cb * wb + q.ca * o.w2, q.nrm);
+  q.vs = q.vrel - dot(q.vrel, q.nrm) * q.nrm;
+  const V3<double2> dtheta = dt * (wb - o.w2);
+  const double2 dtheta_twist = dot(dtheta, q.nrm);
+  const V3<double2> dtheta_bend = dtheta - dtheta_twist * q.nrm;
+  q.section = law.section(o.r2, rb, inverse * dist);
+  const BondSectionOf<double2>& s = q.section;
+  // the bond's strain energy (energy budget): 1 / (k-bar_n A), and the other springs from it
+  if constexpr (Track) q.inverse_kn_area = 1.0 / s.kn_area;
+
+  // The normal force uses the total stretch, which equals the sum of the normal increments
+  // (v_rel . n) dt exactly and keeps the spring conservative.
+  q.fn = s.kn_area * (dist - double2{B.rest_length[k0], B.rest_length[k1]});
+  q.spin = 0.5 * dt * dot(o.w2 + wb, q.nrm);
+  q.fs = load2(B.shear_force[k0], B.shear_force[k1]);
+  q.mb = load2(B.bending_moment[k0], B.bending_moment[k1]);
+  rotate_with_contact_plane(q.fs, q.nrm, q.spin);
+  rotate_with_contact_plane(q.mb, q.nrm, q.spin);
+  q.fs += (s.ks_area * dt) * q.vs;
+  q.mb += s.kn_inertia * dtheta_bend;
+  q.mt = double2{B.twist_moment[k0], B.twist_moment[k1]} + s.ks_polar * dtheta_twist;
+  return q;
+}
+
+// The contact acting in parallel with the bond while the bonded surfaces overlap (PFC's linear
+// parallel-bond model): same geometry, history kept in the pair's slot of the neighbour list.
+struct ParallelContactLoads {
+  S3 force{0, 0, 0}, damping{0, 0, 0}, rolling{0, 0, 0};  // on a: contact force, its dashpot part, rolling moment
+};
+
+template <class Contact, bool Track>
+[[gnu::always_inline]] inline ParallelContactLoads parallel_contact(const Contact& contact, const RollingResistanceLaw& rolling,
+                                                                    NeighbourList& nl, const Particles& p, const BondOwner& o,
+                                                                    Index b, Index q, const BondPairKinematics& kin, int l,
+                                                                    double dt, BondGather& g) {
+  ParallelContactLoads out;
+  if (q == Bonds::no_pair) return out;
+  const auto& m = p.mass;
+  const auto& r = p.radius;
+  Vec3& history = nl.shear[q];
+  if (kin.gap[l] < 0.0) {
+    const S3 nrm_l = lane(kin.nrm, l), vrel_l = lane(kin.vrel, l), vs_l = lane(kin.vs, l);
+    ContactPoint c = pair_contact(o.r, r[b], m[o.a], m[b]);
+    c.normal = Vec3(nrm_l.x, nrm_l.y, nrm_l.z);
+    c.overlap = -kin.gap[l];
+    c.normal_velocity = dot(vrel_l, nrm_l);
+    c.shear_velocity = Vec3(vs_l.x, vs_l.y, vs_l.z);
+    rotate_with_contact_plane(history, c.normal, kin.spin[l]);
+    ContactWork work;
+    out.force = load(contact.force(c, false, history, dt, Track ? &work : nullptr));
+    if (Track) {
+      out.damping = load(work.damping);
+      g.lost += work.slip;
+      g.strain_contacts += work.strain;
+    }
+    if (rolling.active()) {  // the contact's rolling resistance, in parallel with the bond too
+      Vec3& rolling_history = nl.rolling[q];
+      rotate_with_contact_plane(rolling_history, c.normal, kin.spin[l]);
+      const double kn_c = contact.secant_normal_stiffness(c, false), fn_c = kn_c * c.overlap;  // as above
+      const Vec3 mr_v = rolling.update(rolling_history, c.normal, dt * (Vec3(o.w.x, o.w.y, o.w.z) - p.angular_velocity[b]),
+                                       kn_c, c.radius_eff(), fn_c, Track ? &g.lost : nullptr);
+      out.rolling = load(mr_v);
+      if (Track) g.strain_contacts += rolling.energy(mr_v, kn_c, c.radius_eff());
+    }
+  } else {
+    if (Track && (history.squaredNorm() > 0.0 || nl.rolling[q].squaredNorm() > 0.0)) {
+      const ContactPoint cs = pair_contact(o.r, r[b], m[o.a], m[b]);
+      g.lost += contact.separation_energy(cs, false, history) +
+                rolling.energy(nl.rolling[q], contact.separation_normal_stiffness(cs, false), cs.radius_eff());
+    }
+    history.setZero();
+    nl.rolling[q].setZero();
+  }
+  return out;
+}
+
+// Lane l of the kinematics as the law takes it, with the strengths at the bond's strain rate.
+[[gnu::always_inline]] inline BondStep bond_step(const ParallelBondLaw& law, Bonds& B, Index k, const BondPairKinematics& kin,
+                                                 int l, double dt) {
+  BondStep in;
+  in.normal = lane(kin.nrm, l);
+  in.shear_velocity = lane(kin.vs, l);
+  in.spin = kin.spin[l];
+  in.dt = dt;
+  in.normal_force = kin.fn[l];
+  in.shear_force = lane(kin.fs, l);
+  in.twist_moment = kin.mt[l];
+  in.bending_moment = lane(kin.mb, l);
+  in.section = lane(kin.section, l);
+  in.inverse_kn_area = kin.inverse_kn_area[l];
+  in.tensile_strength = B.tensile_strength[k];
+  in.cohesion = B.cohesion[k];
+  if (law.rate_dependent()) {
+    // the bond's own normal strain rate d delta_n / dt / L (L the rest length), filtered
+    const double rate = law.filtered_rate(B.strain_rate[k], dot(lane(kin.vrel, l), in.normal) / B.rest_length[k], dt);
+    B.strain_rate[k] = rate;
+    const double factor = law.strength_factor(std::abs(rate));
+    in.tensile_strength *= factor;
+    in.cohesion *= factor;
+  }
+  return in;
+}
+
+// Strain energy a breaking parallel bond releases: per spring F_prev F_fail / (2 k), the
+// geometric mean of the energies of the last intact step (whose force acted) and the failing one
+// (whose did not). It is what the spring took from the particles, as the leapfrog applied its
+// forces, and did not give back: the last force F_prev acted through half the failing step's
+// increment, U_prev + F_prev du / 2 = F_prev (F_prev + k du) / (2 k). It differs from
+// U_fail = F_fail^2 / (2 k) by F_fail du / 2 (du/u of U_fail). The vectors' previous values are
+// taken before the contact-plane rotation of this step (a rotation of order dt, second order in
+// the dot product).
+[[gnu::always_inline]] inline double released_at_break(const Bonds& B, Index k, const BondStep& in) {
+  const BondSection& s = in.section;
+  return 0.5 * (B.normal_force[k] * in.normal_force / s.kn_area + dot(load(B.shear_force[k]), in.shear_force) / s.ks_area +
+                B.twist_moment[k] * in.twist_moment / s.ks_polar + dot(load(B.bending_moment[k]), in.bending_moment) / s.kn_inertia);
+}
+
+// The springs' loads kept for the next step (and for output: a broken bond keeps the loads it
+// failed under).
+[[gnu::always_inline]] inline void store_springs(Bonds& B, Index k, const BondStep& in) {
+  store(B.shear_force[k], in.shear_force);
+  store(B.bending_moment[k], in.bending_moment);
+  B.twist_moment[k] = in.twist_moment;
+  B.normal_force[k] = in.normal_force;
+}
+
+}  // namespace
+
 template <class Contact, class Bond, bool Track>
 void Simulation::compute_bonds(const Contact& contact, const Bond& bond) {
   const std::size_t n = p_.size();
   const auto ni = static_cast<std::int64_t>(n);
   const double dt = dt_;
   const double now = time();
-  const auto& x = p_.position;
-  const auto& v = p_.velocity;
-  const auto& w = p_.angular_velocity;
-  const auto& r = p_.radius;
   auto& B = bonds_;
   auto& nl = neighbours_;
-  const auto& m = p_.mass;
   const ParallelBondLaw& law = bond.springs;
   const RollingResistanceLaw rolling{material_.contact.rolling_friction};
   constexpr bool track = Track;
@@ -491,105 +685,21 @@ void Simulation::compute_bonds(const Contact& contact, const Bond& bond) {
       if (track) bond_strain_[a] = 0.0;
       continue;
     }
-    S3 fa{0, 0, 0}, ta{0, 0, 0};
-    S3 fda{0, 0, 0}, tda{0, 0, 0};          // dashpot force of a bond that broke this step (energy budget)
-    double lost = 0.0, released = 0.0;      // J, slip and reset shear springs; broken bonds
-    double dissipated = 0.0;                // J, the parallel contacts' dashpots
-    double strain_bonds = 0.0, strain_contacts = 0.0;  // J, stored after the step
-    const S3 xa = load(x[a]), va = load(v[a]), wa = load(w[a]);
-    const double ra = r[a];
-    const auto splat = [](const S3& u) {
-      return V3<double2>{double2{u.x, u.x}, double2{u.y, u.y}, double2{u.z, u.z}};
-    };
-    const V3<double2> xa2 = splat(xa), va2 = splat(va), wa2 = splat(wa);
-    const double2 ra2 = {ra, ra};
+    BondGather g;
+    const BondOwner o = bond_owner(p_, a);
 
-    // The elastic update of two intact bonds of `a` at once (lanes 0 and 1; with one bond
-    // left, lane 1 repeats it and is discarded), then each lane finished on its own: the
-    // parallel contact, the failure test and the forces.
+    // Two bonds of `a` at once (lanes 0 and 1; with one bond left, lane 1 repeats it and is
+    // discarded), then each lane finished on its own: the parallel contact, the law, the
+    // bookkeeping of a break and the forces.
     const auto two_bonds = [&](Index k0, Index k1, int count) {
-      const Index b0 = B.b[k0], b1 = B.b[k1];
-      const double2 rb = {r[b0], r[b1]};
-      const V3<double2> wb = load2(w[b0], w[b1]);
-      const V3<double2> d = load2(x[b0], x[b1]) - xa2;
-      const double2 dist = vsqrt(norm2(d));
-      const double2 rbar_length = law.bond_radius(ra2, rb) * (ra2 + rb);
-      const double2 inverse = 1.0 / (dist * rbar_length);  // one division for n and the section
-      const V3<double2> nrm = (inverse * rbar_length) * d;
-      const double2 gap = dist - ra2 - rb;
-      // contact point in the middle of the gap: rigid-body motion gives no relative velocity;
-      // (v_b - c_b w_b x n) - (v_a + c_a w_a x n) = (v_b - v_a) - (c_b w_b + c_a w_a) x n
-      const double2 ca = ra2 + 0.5 * gap, cb = rb + 0.5 * gap;
-      const V3<double2> vrel = (load2(v[b0], v[b1]) - va2) - cross(cb * wb + ca * wa2, nrm);
-      const V3<double2> vs = vrel - dot(vrel, nrm) * nrm;
-      const V3<double2> dtheta = dt * (wb - wa2);
-      const double2 dtheta_twist = dot(dtheta, nrm);
-      const V3<double2> dtheta_bend = dtheta - dtheta_twist * nrm;
-      const BondSectionOf<double2> s = law.section(ra2, rb, inverse * dist);
-      // the bond's strain energy (energy budget): 1 / (k-bar_n A), and the other springs from it,
-      // 1 / (k-bar_s A) = kappa / (k-bar_n A), 1 / (k-bar_n I) = 4 pi / (A k-bar_n A),
-      // 1 / (k-bar_s J) = 2 pi kappa / (A k-bar_n A)
-      double2 inverse_kn_area{0.0, 0.0};
-      if constexpr (Track) inverse_kn_area = 1.0 / s.kn_area;
-
-      // P&C 2004 eqs. 8-11 in increments. The normal force uses the total stretch, which equals
-      // the sum of the normal increments (v_rel . n) dt exactly and keeps the spring conservative.
-      const double2 fn = s.kn_area * (dist - double2{B.rest_length[k0], B.rest_length[k1]});
-      const double2 spin = 0.5 * dt * dot(wa2 + wb, nrm);
-      V3<double2> fs = load2(B.shear_force[k0], B.shear_force[k1]);
-      V3<double2> mb = load2(B.bending_moment[k0], B.bending_moment[k1]);
-      rotate_with_contact_plane(fs, nrm, spin);
-      rotate_with_contact_plane(mb, nrm, spin);
-      fs += (s.ks_area * dt) * vs;
-      mb += s.kn_inertia * dtheta_bend;
-      const double2 mt = double2{B.twist_moment[k0], B.twist_moment[k1]} + s.ks_polar * dtheta_twist;
-
+      const BondPairKinematics kin = bond_kinematics<Track>(law, B, p_, o, k0, k1, dt);
       for (int l = 0; l < count; ++l) {
         const Index k = l == 0 ? k0 : k1;
-        const Index b = l == 0 ? b0 : b1;
-        const S3 nrm_l = lane(nrm, l), fs_l = lane(fs, l), mb_l = lane(mb, l);
-        const double gap_l = gap[l], ca_l = ca[l], cb_l = cb[l], fn_l = fn[l], mt_l = mt[l];
-
-        // While the bonded surfaces overlap the contact law acts in parallel with the bond
-        // (PFC's linear parallel-bond model): same geometry, history kept in the pair's slot.
-        S3 fc{0, 0, 0}, fdc{0, 0, 0}, mr{0, 0, 0};  // contact force, its dashpot part, rolling moment on a
+        const Index b = l == 0 ? kin.b0 : kin.b1;
         const Index q = B.pair[k];
-        if (q != Bonds::no_pair) {
-          Vec3& history = nl.shear[q];
-          if (gap_l < 0.0) {
-            const S3 vrel_l = lane(vrel, l), vs_l = lane(vs, l);
-            ContactPoint c = pair_contact(ra, r[b], m[a], m[b]);
-            c.normal = Vec3(nrm_l.x, nrm_l.y, nrm_l.z);
-            c.overlap = -gap_l;
-            c.normal_velocity = dot(vrel_l, nrm_l);
-            c.shear_velocity = Vec3(vs_l.x, vs_l.y, vs_l.z);
-            rotate_with_contact_plane(history, c.normal, spin[l]);
-            ContactWork work;
-            fc = load(contact.force(c, false, history, dt, track ? &work : nullptr));
-            if (track) {
-              fdc = load(work.damping);
-              lost += work.slip;
-              strain_contacts += work.strain;
-            }
-            if (rolling.active()) {  // the contact's rolling resistance, in parallel with the bond too
-              Vec3& rolling_history = nl.rolling[q];
-              rotate_with_contact_plane(rolling_history, c.normal, spin[l]);
-              const double kn_c = contact.secant_normal_stiffness(c, false), fn_c = kn_c * c.overlap;  // as above
-              const Vec3 mr_v = rolling.update(rolling_history, c.normal, dt * (Vec3(wa.x, wa.y, wa.z) - w[b]), kn_c,
-                                               c.radius_eff(), fn_c, track ? &lost : nullptr);
-              mr = load(mr_v);
-              if (track) strain_contacts += rolling.energy(mr_v, kn_c, c.radius_eff());
-            }
-          } else {
-            if (track && (history.squaredNorm() > 0.0 || nl.rolling[q].squaredNorm() > 0.0)) {
-              const ContactPoint cs = pair_contact(ra, r[b], m[a], m[b]);
-              lost += contact.separation_energy(cs, false, history) +
-                      rolling.energy(nl.rolling[q], contact.separation_normal_stiffness(cs, false), cs.radius_eff());
-            }
-            history.setZero();
-            nl.rolling[q].setZero();
-          }
-        }
+        const S3 nrm_l = lane(kin.nrm, l);
+        const double gap_l = kin.gap[l], ca_l = kin.ca[l], cb_l = kin.cb[l];
+        const ParallelContactLoads pc = parallel_contact<Contact, Track>(contact, rolling, nl, p_, o, b, q, kin, l, dt, g);
 
         // The parallel contact's dashpot: its force F_d,k acts through the synchronised
         // velocity, (v_rel(k-1/2) + v_rel(k+1/2)) / 2, for a step, which is the trapezoid over
@@ -598,106 +708,65 @@ void Simulation::compute_bonds(const Contact& contact, const Bond& bond) {
         // with this step's normal and arms, not the last step's (a difference of the order of
         // the rotation per step, omega dt, in the spin part of v_rel, and of either sign).
         // (Branch-free: the slot holds zero where there was no dashpot force.)
-        const S3 vrel_l = lane(vrel, l);
-        if (damped) dissipated += 0.5 * dt * dot(load(bond_damp_force_[k]), vrel_l);
+        const S3 vrel_l = lane(kin.vrel, l);
+        if (damped) g.dissipated += 0.5 * dt * dot(load(bond_damp_force_[k]), vrel_l);
 
-        BondStep in;
-        in.normal = nrm_l;
-        in.shear_velocity = lane(vs, l);
-        in.spin = spin[l];
-        in.dt = dt;
-        in.normal_force = fn_l;
-        in.shear_force = fs_l;
-        in.twist_moment = mt_l;
-        in.bending_moment = mb_l;
-        in.section = lane(s, l);
-        in.inverse_kn_area = inverse_kn_area[l];
-        in.tensile_strength = B.tensile_strength[k];
-        in.cohesion = B.cohesion[k];
-        if (law.rate_dependent()) {
-          // the bond's own normal strain rate d delta_n / dt / L (L the rest length), filtered
-          const double rate = law.filtered_rate(B.strain_rate[k], dot(lane(vrel, l), nrm_l) / B.rest_length[k], dt);
-          B.strain_rate[k] = rate;
-          const double factor = law.strength_factor(std::abs(rate));
-          in.tensile_strength *= factor;
-          in.cohesion *= factor;
-        }
         // the law: whether the bond holds, the loads it applies, its energy terms
+        const BondStep in = bond_step(law, B, k, kin, l, dt);
         const BondResponse out = bond.template update<Track>(B, k, in);
         if constexpr (Track) {
-          lost += out.slip;
-          released += out.released;
+          g.lost += out.slip;
+          g.released += out.released;
         }
+
+        // breakage bookkeeping
         const BondStatus st = out.status;
         const bool newly = st != BondStatus::intact && B.status[k] == BondStatus::intact;
-        if (st != BondStatus::intact && out.still_acting) {
-          // a broken bond that still acts (a flat joint still pressed) goes on below: its springs
-          // go on as the interface's displacements; it counts as broken
-          if (newly) {
-            B.status[k] = st;
-            B.break_time[k] = now;
-            ++newly_broken;
-          }
-        } else if (st != BondStatus::intact) {
+        if (newly) {
+          B.status[k] = st;
+          B.break_time[k] = now;
+          ++g.newly_broken;
+        }
+        if (st != BondStatus::intact && !out.still_acting) {
+          // retired: it keeps the loads it failed under (for output) and no longer acts; a broken
+          // bond that still acts (a flat joint still pressed) goes on below instead
           if (!B.acting.empty()) B.acting[k] = 0;
-          if (Bond::releases_springs_at_break && track && newly) {
-            // Strain energy released: per spring F_prev F_fail / (2 k), the geometric mean of the
-            // energies of the last intact step (whose force acted) and the failing one (whose
-            // did not). It is what the spring took from the particles, as the leapfrog applied
-            // its forces, and did not give back: the last force F_prev acted through half the
-            // failing step's increment, U_prev + F_prev du / 2 = F_prev (F_prev + k du) / (2 k).
-            // It differs from U_fail = F_fail^2 / (2 k) by F_fail du / 2 (du/u of U_fail).
-            // The vectors' previous values are taken before the contact-plane rotation of this
-            // step (a rotation of order dt, second order in the dot product).
-            released += 0.5 * (B.normal_force[k] * fn_l / s.kn_area[l] + dot(load(B.shear_force[k]), fs_l) / s.ks_area[l] +
-                               B.twist_moment[k] * mt_l / s.ks_polar[l] +
-                               dot(load(B.bending_moment[k]), mb_l) / s.kn_inertia[l]);
-          }
-          // the bond keeps the loads it failed under (for output); it no longer acts
+          if (Bond::releases_springs_at_break && track && newly) g.released += released_at_break(B, k, in);
           if (damped) bond_damp_force_[k].setZero();  // this step's dashpot force goes with the contact
-          if (newly) {
-            B.status[k] = st;
-            B.break_time[k] = now;
-            ++newly_broken;
-          }
-          B.normal_force[k] = fn_l;
-          store(B.shear_force[k], fs_l);
-          store(B.bending_moment[k], mb_l);
-          B.twist_moment[k] = mt_l;
+          store_springs(B, k, in);
           if (q != Bonds::no_pair) {
             // the pair becomes an ordinary contact; this step's contact force goes through its slot
-            const S3 nfc = cross(nrm_l, fc);
-            fa += fc;
-            ta += ca_l * nfc + mr;
-            store(nl.slot_force_j[q], -fc);
-            store(nl.slot_torque_j[q], cb_l * nfc - mr);
+            const S3 nfc = cross(nrm_l, pc.force);
+            g.force += pc.force;
+            g.torque += ca_l * nfc + pc.rolling;
+            store(nl.slot_force_j[q], -pc.force);
+            store(nl.slot_torque_j[q], cb_l * nfc - pc.rolling);
             nl.state[q] = gap_l < 0.0 ? pair_in_contact : 0;
             B.pair[k] = Bonds::no_pair;
             if (damped) {
-              const S3 nfd = cross(nrm_l, fdc);
-              fda += fdc;
-              tda += ca_l * nfd;
-              store(pair_damp_force_j_[q], -fdc);
+              const S3 nfd = cross(nrm_l, pc.damping);
+              g.damp_force += pc.damping;
+              g.damp_torque += ca_l * nfd;
+              store(pair_damp_force_j_[q], -pc.damping);
               store(pair_damp_torque_j_[q], cb_l * nfd);
             }
           }
           continue;
         }
-        store(B.shear_force[k], fs_l);
-        store(B.bending_moment[k], mb_l);
-        B.twist_moment[k] = mt_l;
-        B.normal_force[k] = fn_l;
-        if (track) strain_bonds += out.strain;
-        const S3 f = out.normal * nrm_l + out.shear + fc;
+
+        // the gather: a's side here, b's through the bond's slot
+        store_springs(B, k, in);
+        if (track) g.strain_bonds += out.strain;
+        const S3 f = out.normal * nrm_l + out.shear + pc.force;
         const S3 moment = out.twist * nrm_l + out.bending;
         const S3 nf = cross(nrm_l, f);
-        fa += f;
-        ta += ca_l * nf + moment + mr;
+        g.force += f;
+        g.torque += ca_l * nf + moment + pc.rolling;
         store(B.slot_force_b[k], -f);
-        store(B.slot_torque_b[k], cb_l * nf - moment - mr);
+        store(B.slot_torque_b[k], cb_l * nf - moment - pc.rolling);
         if (damped) {
-          dissipated += 0.5 * dt * dot(fdc, vrel_l);
-          store(bond_damp_force_[k], fdc);
+          g.dissipated += 0.5 * dt * dot(pc.damping, vrel_l);
+          store(bond_damp_force_[k], pc.damping);
         }
       }
     };
@@ -715,19 +784,20 @@ void Simulation::compute_bonds(const Contact& contact, const Bond& bond) {
       }
     }
     if (have_pending) two_bonds(pending, pending, 1);
-    p_.force[a] += Vec3(fa.x, fa.y, fa.z);
-    p_.torque[a] += Vec3(ta.x, ta.y, ta.z);
+    p_.force[a] += Vec3(g.force.x, g.force.y, g.force.z);
+    p_.torque[a] += Vec3(g.torque.x, g.torque.y, g.torque.z);
     if (damped) {
-      damp_force_[a] += Vec3(fda.x, fda.y, fda.z);
-      damp_torque_[a] += Vec3(tda.x, tda.y, tda.z);
-      damped_[a] += dissipated;
+      damp_force_[a] += Vec3(g.damp_force.x, g.damp_force.y, g.damp_force.z);
+      damp_torque_[a] += Vec3(g.damp_torque.x, g.damp_torque.y, g.damp_torque.z);
+      damped_[a] += g.dissipated;
     }
     if (track) {
-      friction_[a] += lost;
-      bond_broken_energy_[a] += released;
-      bond_strain_[a] = strain_bonds;
-      contact_strain_[a] += strain_contacts;
+      friction_[a] += g.lost;
+      bond_broken_energy_[a] += g.released;
+      bond_strain_[a] = g.strain_bonds;
+      contact_strain_[a] += g.strain_contacts;
     }
+    newly_broken += g.newly_broken;
   }
   broken_ += newly_broken;
 }

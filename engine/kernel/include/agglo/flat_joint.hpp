@@ -218,8 +218,8 @@ struct FlatJointModel {
         fj.axis[k] = (seed - seed.dot(nrm) * nrm).normalized();
         // slit elements, drawn per element from the pair's indices (the same for any run order)
         for (int e = 0; e < joint.elements; ++e) {
-          const std::uint64_t key = mix64((static_cast<std::uint64_t>(bonds.a[k]) << 32 ^ bonds.b[k]) * 8 + e + 0x5117);
-          if (uniform_open01(key) < slit_fraction) fj.bonded[k] = static_cast<std::uint8_t>(fj.bonded[k] & ~(1u << e));
+          const std::uint64_t draw = mix64((static_cast<std::uint64_t>(bonds.a[k]) << 32 ^ bonds.b[k]) * 8 + e + 0x5117);
+          if (uniform_open01(draw) < slit_fraction) fj.bonded[k] = static_cast<std::uint8_t>(fj.bonded[k] & ~(1u << e));
         }
         if (fj.bonded[k] == 0) fj.bonded[k] = 1;  // a joint needs one bonded element to be a bond
         if (bonds.status[k] != BondStatus::intact) fj.bonded[k] = 0;
