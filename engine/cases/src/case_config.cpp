@@ -35,7 +35,7 @@ std::string where(const std::string& file, const toml::node& n, const std::strin
   return s.str();
 }
 
-enum class Range { any, positive, non_negative, unit_interval, unit_open_closed, poisson, angle_0_90 };
+using Range = ParameterRange;  // the ranges of material.hpp, for every key
 
 // A TOML integer or float as a double: toml++'s value<double>() is empty for an integer that a
 // double cannot hold exactly (2^53 + 1, 2^63 - 1), which threw "bad optional access".
@@ -151,18 +151,8 @@ class Reader {
   }
 
   void check_range(const toml::node& n, const std::string& key, double v, Range range) const {
-    bool ok = std::isfinite(v);
-    const char* expected = "a finite number";
-    switch (range) {
-      case Range::any: break;
-      case Range::positive: ok = ok && v > 0; expected = "> 0"; break;
-      case Range::non_negative: ok = ok && v >= 0; expected = ">= 0"; break;
-      case Range::unit_interval: ok = ok && v >= 0 && v < 1; expected = "in [0, 1)"; break;
-      case Range::unit_open_closed: ok = ok && v > 0 && v <= 1; expected = "in (0, 1]"; break;
-      case Range::poisson: ok = ok && v > -1 && v < 0.5; expected = "in (-1, 0.5)"; break;
-      case Range::angle_0_90: ok = ok && v >= 0 && v < 90; expected = "in [0, 90) degrees"; break;
-    }
-    if (!ok) {
+    std::string expected;
+    if (!in_range(v, range, &expected)) {
       std::ostringstream s;
       s.precision(17);
       s << where(file_, n, key) << " = " << v << " is out of range (must be " << expected << ")";
@@ -275,19 +265,6 @@ toml::table parse_file(const std::string& path) {
   }
 }
 
-Range to_range(ParameterRange r) {
-  switch (r) {
-    case ParameterRange::any: return Range::any;
-    case ParameterRange::positive: return Range::positive;
-    case ParameterRange::non_negative: return Range::non_negative;
-    case ParameterRange::unit_interval: return Range::unit_interval;
-    case ParameterRange::unit_open_closed: return Range::unit_open_closed;
-    case ParameterRange::poisson: return Range::poisson;
-    case ParameterRange::angle_0_90: return Range::angle_0_90;
-  }
-  return Range::any;
-}
-
 // The material's keys, as material_parameters() declares them, and the checks that hold for
 // configs only (a density typed in g/cm^3, an installation gap that bonds far neighbours).
 void read_material(Reader& r, Material& m) {
@@ -296,7 +273,7 @@ void read_material(Reader& r, Material& m) {
     switch (p.kind) {
       case ParameterKind::number: {
         double v = p.get_number(m);
-        r.number(key, v, to_range(p.range));
+        r.number(key, v, p.range);
         p.set_number(m, v);
         break;
       }
