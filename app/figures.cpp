@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "agglo/case_images.hpp"
+#include "agglo/csv.hpp"
 #include "agglo/json.hpp"
 #include "agglo/render.hpp"
 #include "agglo/series_reader.hpp"
@@ -50,14 +51,6 @@ SizeCurve size_curve(const FragmentReport& r) {
 
 namespace {
 
-std::vector<std::string> csv_cells(std::string line) {
-  if (!line.empty() && line.back() == '\r') line.pop_back();
-  std::vector<std::string> cells;
-  std::stringstream s(line);
-  for (std::string cell; std::getline(s, cell, ',');) cells.push_back(cell);
-  return cells;
-}
-
 template <typename T>
 T csv_number(const std::string& path, std::size_t line, const std::vector<std::string>& names,
              const std::vector<std::string>& cells, std::size_t column) {
@@ -76,11 +69,10 @@ T csv_number(const std::string& path, std::size_t line, const std::vector<std::s
 }  // namespace
 
 FragmentRows read_fragments_csv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open");
-  std::string line;
-  std::getline(in, line);
-  const std::vector<std::string> names = csv_cells(line);
+  CsvReader csv(path, path);
+  CsvLine line;
+  if (!csv.next(line)) throw InputError(path + ": empty, expected a header");
+  const std::vector<std::string> names = line.cells;
   const auto column = [&](const std::string& n) {
     const auto it = std::find(names.begin(), names.end(), n);
     if (it == names.end()) throw InputError(path + ":1: no column " + n);
@@ -88,12 +80,10 @@ FragmentRows read_fragments_csv(const std::string& path) {
   };
   const std::size_t dc = column("equivalent_diameter"), mc = column("mass"), pc = column("particles");
   FragmentRows rows;
-  for (std::size_t line_no = 2; std::getline(in, line); ++line_no) {
-    const std::vector<std::string> cells = csv_cells(line);
-    if (cells.empty()) continue;
-    rows.diameter.push_back(csv_number<double>(path, line_no, names, cells, dc));
-    rows.mass.push_back(csv_number<double>(path, line_no, names, cells, mc));
-    rows.particles.push_back(csv_number<std::int64_t>(path, line_no, names, cells, pc));
+  while (csv.next(line)) {
+    rows.diameter.push_back(csv_number<double>(path, line.number, names, line.cells, dc));
+    rows.mass.push_back(csv_number<double>(path, line.number, names, line.cells, mc));
+    rows.particles.push_back(csv_number<std::int64_t>(path, line.number, names, line.cells, pc));
   }
   return rows;
 }

@@ -4,7 +4,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
+#include "agglo/csv.hpp"
 #include "agglo/particles_csv.hpp"
 #include "agglo/summary_file.hpp"
 #include "helpers.hpp"
@@ -181,4 +183,32 @@ TEST(SummaryFile, ReadsKeysAtTheirDepthWithEscapesWhateverTheOrder) {
   EXPECT_FALSE(cut.completed());
   EXPECT_FALSE(read_summary_file(dir / "none.json").found);
   std::filesystem::remove_all(dir);
+}
+
+TEST(CsvReader, FieldsAsSpreadsheetsWriteThem) {
+  // A byte-order mark, CRLF, a comment and a blank line, spaces around fields, a quoted field
+  // holding a comma and a doubled quote, an empty field: the cells and their start columns
+  // counted by hand.
+  std::istringstream in("\xEF\xBB\xBF" "a, b ,c\r\n# a comment\r\n\r\n1,\"x, \"\"y\"\"\",\r\n");
+  CsvReader csv(in, "t.csv");
+  CsvLine line;
+  ASSERT_TRUE(csv.next(line));
+  EXPECT_EQ(line.number, 1u);
+  EXPECT_EQ(line.cells, (std::vector<std::string>{"a", "b", "c"}));
+  EXPECT_EQ(line.columns, (std::vector<int>{1, 3, 7}));
+  ASSERT_TRUE(csv.next(line));
+  EXPECT_EQ(line.number, 4u);
+  EXPECT_EQ(line.cells, (std::vector<std::string>{"1", "x, \"y\"", ""}));
+  EXPECT_EQ(line.columns, (std::vector<int>{1, 3, 14}));
+  EXPECT_FALSE(csv.next(line));
+  std::istringstream open_quote("a,b\n1,\"2\n");
+  CsvReader bad(open_quote, "u.csv");
+  ASSERT_TRUE(bad.next(line));
+  try {
+    bad.next(line);
+    ADD_FAILURE() << "an open quote was accepted";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "u.csv:2:3: unterminated quote");
+  }
+  EXPECT_THROW(CsvReader("/nonexistent/agglo.csv", "particle file x"), InputError);
 }

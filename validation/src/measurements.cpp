@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "agglo/csv.hpp"
 #include "agglo/json.hpp"
 #include "agglo/shapes.hpp"
 #include "agglo/types.hpp"
@@ -59,45 +60,6 @@ std::string Conditions::key() const {
 
 namespace {
 
-// Splits a CSV line (comma separated, optional double quotes around a field, "" inside quotes
-// for a quote); `starts` gets the 1-based column of each field.
-std::vector<std::string> split_csv(const std::string& line, std::vector<int>& starts, const std::string& where) {
-  std::vector<std::string> out;
-  starts.clear();
-  std::string cur;
-  bool quoted = false;
-  int start = 1;
-  for (std::size_t i = 0; i <= line.size(); ++i) {
-    const char ch = i < line.size() ? line[i] : ',';
-    if (quoted) {
-      if (i == line.size()) throw InputError(where + ":" + std::to_string(start) + ": unterminated quote");
-      if (ch == '"') {
-        if (i + 1 < line.size() && line[i + 1] == '"') {
-          cur += '"';
-          ++i;
-        } else {
-          quoted = false;
-        }
-      } else {
-        cur += ch;
-      }
-    } else if (ch == '"' && cur.empty()) {
-      quoted = true;
-    } else if (ch == ',') {
-      // trim spaces
-      const auto b = cur.find_first_not_of(" \t");
-      const auto e = cur.find_last_not_of(" \t");
-      out.push_back(b == std::string::npos ? "" : cur.substr(b, e - b + 1));
-      starts.push_back(start);
-      cur.clear();
-      start = static_cast<int>(i) + 2;
-    } else {
-      cur += ch;
-    }
-  }
-  return out;
-}
-
 bool parse_number(const std::string& s, double& v) {
   if (s.empty()) return false;
   const char* b = s.data();
@@ -124,20 +86,17 @@ const std::vector<std::string>& known_shapes() {
 MeasurementSet parse_measurements(const std::string& text, const std::string& name) {
   MeasurementSet set;
   set.file = name;
-  // every CSV Excel writes starts with a UTF-8 byte-order mark
-  std::istringstream in(text.rfind("\xEF\xBB\xBF", 0) == 0 ? text.substr(3) : text);
-  std::string line;
+  std::istringstream in(text);
+  CsvReader csv(in, name);
+  CsvLine line;
   int line_no = 0;
   std::vector<std::string> header;
   std::vector<int> header_cols;
   auto at = [&](int col) { return name + ":" + std::to_string(line_no) + ":" + std::to_string(col); };
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    const auto first = line.find_first_not_of(" \t");
-    if (first == std::string::npos || line[first] == '#') continue;  // blank or comment
-    std::vector<int> cols;
-    const std::vector<std::string> fields = split_csv(line, cols, name + ":" + std::to_string(line_no));
+  while (csv.next(line)) {
+    line_no = static_cast<int>(line.number);
+    const std::vector<int>& cols = line.columns;
+    const std::vector<std::string>& fields = line.cells;
     if (header.empty()) {
       header = fields;
       header_cols = cols;

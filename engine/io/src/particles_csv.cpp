@@ -10,29 +10,11 @@
 #include <vector>
 
 #include "agglo/cell_grid.hpp"
+#include "agglo/csv.hpp"
 
 namespace agglo {
 
 namespace {
-
-std::string trim(std::string_view s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string_view::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r");
-  return std::string(s.substr(b, e - b + 1));
-}
-
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> out;
-  std::size_t pos = 0;
-  for (;;) {
-    const auto comma = line.find(',', pos);
-    out.push_back(trim(std::string_view(line).substr(pos, comma == std::string::npos ? std::string::npos : comma - pos)));
-    if (comma == std::string::npos) break;
-    pos = comma + 1;
-  }
-  return out;
-}
 
 // A field as an error message shows it: at most 40 characters, control bytes (a NUL) as '?'.
 std::string shown(const std::string& cell) {
@@ -44,21 +26,11 @@ std::string shown(const std::string& cell) {
 }  // namespace
 
 Particles read_particles_csv(const std::string& path, double density) {
-  std::ifstream in(path);
-  if (!in) throw InputError("particle file " + path + ": cannot be opened");
-  std::string line;
-  std::size_t line_no = 0;
-  // skip blank and comment lines before the header
-  while (std::getline(in, line)) {
-    ++line_no;
-    // every CSV Excel writes starts with a UTF-8 byte-order mark
-    if (line_no == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
-    const std::string t = trim(line);
-    if (!t.empty() && t[0] != '#') break;
-  }
-  if (in.eof() && trim(line).empty())
-    throw InputError("particle file " + path + ": empty, expected a header x,y,z,radius");
-  const std::vector<std::string> header = split(line);
+  CsvReader csv(path, "particle file " + path);
+  CsvLine line;
+  if (!csv.next(line)) throw InputError("particle file " + path + ": empty, expected a header x,y,z,radius");
+  const std::vector<std::string> header = line.cells;
+  std::size_t line_no = line.number;
   static constexpr std::array<const char*, 10> names = {"x", "y", "z", "radius", "vx", "vy", "vz", "wx", "wy", "wz"};
   std::array<int, 10> column;
   column.fill(-1);
@@ -77,11 +49,9 @@ Particles read_particles_csv(const std::string& path, double density) {
                        "' (need x,y,z,radius; optional vx,vy,vz,wx,wy,wz)");
 
   Particles p;
-  while (std::getline(in, line)) {
-    ++line_no;
-    const std::string t = trim(line);
-    if (t.empty() || t[0] == '#') continue;
-    const std::vector<std::string> cells = split(line);
+  while (csv.next(line)) {
+    line_no = line.number;
+    const std::vector<std::string>& cells = line.cells;
     if (cells.size() != header.size()) {
       std::ostringstream s;
       s << "particle file " << path << ":" << line_no << ": " << cells.size() << " columns, header has " << header.size();
