@@ -230,10 +230,7 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   write_file_atomically((fs::path(out_dir) / "case.resolved.toml").string(), provenance_comment() + resolved_toml(c));
 
   ImpactSetup setup = prepare_impact(c);
-  const TimeStepEstimate est = Simulation::estimate_critical_step(setup.particles, setup.bonds, setup.walls,
-                                                                  c.material, setup.options.impact_speed);
-  std::string warning;
-  setup.options.time_step = resolve_time_step(c.time.step, c.time.safety, est, &warning);
+  setup.options.time_step = c.time.step;  // the Simulation estimates the critical step and resolves it
   log.precision(4);
   if (setup.packed) {
     const SpecimenReport& sr = setup.specimen;
@@ -247,16 +244,17 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
     log << "agglo: specimen porosity " << sr.porosity << ", mean bonded coordination "
         << mean_coordination(setup.bonds, setup.particles.size()) << "\n";
   }
-  log << "agglo: " << setup.particles.size() << " particles, " << setup.bonds.size() << " bonds\n"
-      << "agglo: critical time step " << est.critical << " s (" << (est.rotational ? "rotational" : "translational")
-      << ", particle " << est.particle << "); time step " << setup.options.time_step << " s";
-  if (c.time.step <= 0.0) log << " (auto, safety " << c.time.safety << ")";
-  log << "\n";
-  if (!warning.empty()) log << "agglo: warning: " << warning << "\n";
+  log << "agglo: " << setup.particles.size() << " particles, " << setup.bonds.size() << " bonds\n";
 
   Simulation sim(std::move(setup.particles), std::move(setup.bonds), std::move(setup.walls), c.material,
                  setup.options);
   const double dt = sim.time_step();
+  const TimeStepEstimate& est = sim.critical_step();
+  log << "agglo: critical time step " << est.critical << " s (" << (est.rotational ? "rotational" : "translational")
+      << ", particle " << est.particle << "); time step " << dt << " s";
+  if (c.time.step <= 0.0) log << " (auto, safety " << c.time.safety << ")";
+  log << "\n";
+  if (!sim.time_step_warning().empty()) log << "agglo: warning: " << sim.time_step_warning() << "\n";
   const std::uint64_t steps = checked_step_count(c.impact.duration, dt, "impact.duration", c.limits);
   const auto series_every = c.output.series_interval > 0.0
                                 ? std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(c.output.series_interval / dt)))

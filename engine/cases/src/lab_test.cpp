@@ -146,9 +146,7 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
   so.safety = c.time.safety;
   so.impact_speed = r.platen_speed;
   so.runaway_speed = c.time.runaway_speed;
-  const TimeStepEstimate est = Simulation::estimate_critical_step(p, bonds, walls, material, so.impact_speed);
-  std::string warning;
-  so.time_step = resolve_time_step(c.time.step, c.time.safety, est, &warning);
+  so.time_step = c.time.step;  // the Simulation estimates the critical step and resolves it
 
   // the particles of the middle third of the height carry the lateral strain
   std::vector<Index> middle;
@@ -180,9 +178,7 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
         << r.local_damping;
     if (t.platen == "curved") log << ", ISRM curved jaws of radius " << t.jaw_radius_ratio * 0.5 * r.diameter << " m";
     if (tension) log << "; grips of " << grip_bottom.size() << " and " << grip_top.size() << " particles pulled apart";
-    log << "\n"
-        << "agglo: critical time step " << est.critical << " s; time step " << so.time_step << " s\n";
-    if (!warning.empty()) log << "agglo: warning: " << warning << "\n";
+    log << "\n";
   }
 
   // each bond's midpoint height at the start, against the middle of the platen gap
@@ -192,6 +188,10 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
     bond_height[k] = std::abs(0.5 * (p.position[bonds.a[k]].z() + p.position[bonds.b[k]].z()) - gap_middle);
 
   Simulation sim(std::move(p), std::move(bonds), std::move(walls), material, so);
+  if (hooks.log) {
+    *hooks.log << "agglo: critical time step " << sim.critical_step().critical << " s; time step " << sim.time_step() << " s\n";
+    if (!sim.time_step_warning().empty()) *hooks.log << "agglo: warning: " << sim.time_step_warning() << "\n";
+  }
   if (tension) {
     sim.drive(grip_bottom, -r.platen_speed * Vec3::UnitZ());
     sim.drive(grip_top, r.platen_speed * Vec3::UnitZ());

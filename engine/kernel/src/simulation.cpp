@@ -161,7 +161,7 @@ Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls
   std::visit([&](const auto& law) { law.prepare(bonds_, p_); }, bond_law_);
 
   critical_ = estimate_critical_step(p_, bonds_, walls_, material_, options.impact_speed);
-  dt_ = resolve_time_step(options.time_step, options.safety, critical_, nullptr);
+  dt_ = resolve_time_step(options.time_step, options.safety, critical_, &time_step_warning_);
 
   double mean_radius = 0.0;
   for (double r : p_.radius) mean_radius += r;

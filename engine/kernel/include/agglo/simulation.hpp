@@ -89,6 +89,8 @@ class Simulation {
   [[nodiscard]] std::uint64_t step_count() const { return step_; }
   [[nodiscard]] double time_step() const { return dt_; }
   [[nodiscard]] const TimeStepEstimate& critical_step() const { return critical_; }
+  // Why the step given in the options is above safety * critical ("" when it is not, or auto).
+  [[nodiscard]] const std::string& time_step_warning() const { return time_step_warning_; }
 
   [[nodiscard]] const Particles& particles() const { return p_; }
   [[nodiscard]] Particles& particles() { return p_; }
@@ -168,6 +170,7 @@ class Simulation {
 
   double dt_ = 0.0;
   TimeStepEstimate critical_;
+  std::string time_step_warning_;
   std::uint64_t step_ = 0;
   std::size_t broken_ = 0;
   double runaway_speed_ = 0.0;
