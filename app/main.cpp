@@ -25,6 +25,7 @@
 #include "agglo/output_error.hpp"
 #include "agglo/provenance.hpp"
 #include "agglo/series_h5.hpp"
+#include "calibrate.hpp"
 #include "figures.hpp"
 #include "keys.hpp"
 #include "movie.hpp"

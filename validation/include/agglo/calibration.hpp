@@ -112,9 +112,4 @@ struct CalibrationResult {
 CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start, const CalibrationOptions& o,
                             const LabSpecimens* tension = nullptr);
 
-// `agglo calibrate`: reads the cases, calibrates, runs the Brazilian case with the result and
-// writes material.toml, calibration.json, iterations.csv and the final stress-strain records
-// into the calibration folder (`out_override` replaces [calibration] out). Returns 0.
-int run_calibration(const std::string& path, const std::string& out_override, std::ostream& log);
-
 }  // namespace agglo
