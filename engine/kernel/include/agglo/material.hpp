@@ -1,5 +1,6 @@
 #pragma once
-// Material parameters, SI units, with the defaults documented in docs/config.md.
+// Material parameters, SI units; each declared once in material_parameters() (key, range, unit,
+// description), from which the config reader, validate() and docs/config.md take them.
 #include <functional>
 #include <optional>
 #include <string>
