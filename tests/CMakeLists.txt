@@ -7,6 +7,7 @@ add_executable(agglo_tests
   test_extensions.cpp
   test_energy_budget.cpp
   test_bond_laws.cpp
+  test_contact_law_conformance.cpp
 )
 target_link_libraries(agglo_tests PRIVATE agglo_engine agglo_fragments GTest::gtest GTest::gtest_main)
 include(GoogleTest)
