@@ -30,11 +30,11 @@ namespace {
 // The numbers and the status of a summary.json (read_summary_file).
 SimOutcome read_summary(const fs::path& p) {
   SimOutcome o;
-  if (!fs::exists(p)) {
+  const SummaryFile s = read_summary_file(p);
+  if (!s.found) {
     o.error = "no summary.json";
     return o;
   }
-  const SummaryFile s = read_summary_file(p);
   o.values = s.numbers;
   o.ok = s.completed();
   if (!o.ok) o.error = !s.parsed ? "summary.json is not a JSON object" : !s.error.empty() ? s.error : "not completed";

@@ -2,10 +2,22 @@
 // Small builders shared by the tests.
 #include <algorithm>
 #include <cmath>
+#include <variant>
+
+#include <gtest/gtest.h>
 
 #include "agglo/simulation.hpp"
 
 namespace agglo::test {
+
+// The alternatives of a std::variant as GoogleTest's type list: a typed test over a catalogue of
+// laws (BondLaw, ContactLaw) runs for every entry.
+template <class V>
+struct AlternativesOf;
+template <class... T>
+struct AlternativesOf<std::variant<T...>> {
+  using type = ::testing::Types<T...>;
+};
 
 inline Material elastic_linear(double modulus = 1e9, double density = 2500.0) {
   Material m;

@@ -20,13 +20,6 @@ using namespace agglo::test;
 
 namespace {
 
-template <class V>
-struct AlternativesOf;
-template <class... T>
-struct AlternativesOf<std::variant<T...>> {
-  using type = ::testing::Types<T...>;
-};
-
 // An elastic material that selects `Law`, with the parameters the law needs.
 template <class Law>
 Material conformance_material() {

@@ -18,13 +18,6 @@ using namespace agglo::test;
 
 namespace {
 
-template <class V>
-struct AlternativesOf;
-template <class... T>
-struct AlternativesOf<std::variant<T...>> {
-  using type = ::testing::Types<T...>;
-};
-
 // Undamped, E = 1 GPa (linear: E_c; Hertz-Mindlin: E, nu 0.3, e = 1), friction 0.5.
 template <class Law>
 Material contact_material() {

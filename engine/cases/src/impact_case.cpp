@@ -175,6 +175,16 @@ std::uint64_t checked_step_count(double duration, double dt, const std::string& 
   return static_cast<std::uint64_t>(steps);
 }
 
+void log_specimen(std::ostream& log, const SpecimenReport& sr, bool from_cache, const std::string& cache) {
+  if (from_cache)
+    log << "agglo: " << sr.shape << " reloaded from " << cache << "\n";
+  else
+    log << "agglo: packed " << sr.packed << " particles (porosity " << sr.packing_porosity << "), carved a "
+        << sr.shape << " of " << sr.carved << ", removed " << sr.floaters_removed << " floaters; mean overlap "
+        << sr.mean_overlap << (sr.locked_in_radius_factor < 1.0 ? " after shrinking the radii by a factor " : "")
+        << (sr.locked_in_radius_factor < 1.0 ? format_double(sr.locked_in_radius_factor) : std::string()) << "\n";
+}
+
 ImpactSetup prepare_impact(const CaseConfig& c) {
   ImpactSetup s;
   Specimen sp = case_specimen(c, &s.from_cache);
@@ -234,13 +244,7 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   log.precision(4);
   if (setup.packed) {
     const SpecimenReport& sr = setup.specimen;
-    if (setup.from_cache)
-      log << "agglo: " << sr.shape << " reloaded from " << c.specimen.cache << "\n";
-    else
-      log << "agglo: packed " << sr.packed << " particles (porosity " << sr.packing_porosity << "), carved a "
-          << sr.shape << " of " << sr.carved << ", removed " << sr.floaters_removed << " floaters; mean overlap "
-          << sr.mean_overlap << (sr.locked_in_radius_factor < 1.0 ? " after shrinking the radii by a factor " : "")
-          << (sr.locked_in_radius_factor < 1.0 ? format_double(sr.locked_in_radius_factor) : std::string()) << "\n";
+    log_specimen(log, sr, setup.from_cache, c.specimen.cache);
     log << "agglo: specimen porosity " << sr.porosity << ", mean bonded coordination "
         << mean_coordination(setup.bonds, setup.particles.size()) << "\n";
   }

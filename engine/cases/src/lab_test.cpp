@@ -344,13 +344,7 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
   bool from_cache = false;
   Specimen sp = lab_specimen(c, &from_cache);
   const SpecimenReport& sr = sp.report;
-  if (from_cache)
-    log << "agglo: " << sr.shape << " reloaded from " << c.specimen.cache << "\n";
-  else
-    log << "agglo: packed " << sr.packed << " particles (porosity " << sr.packing_porosity << "), carved a "
-        << sr.shape << " of " << sr.carved << ", removed " << sr.floaters_removed << " floaters; mean overlap "
-        << sr.mean_overlap << (sr.locked_in_radius_factor < 1.0 ? " after shrinking the radii by a factor " : "")
-        << (sr.locked_in_radius_factor < 1.0 ? format_double(sr.locked_in_radius_factor) : std::string()) << "\n";
+  log_specimen(log, sr, from_cache, c.specimen.cache);
   LabRunHooks hooks;
   hooks.log = &log;
   hooks.sinks = sinks;

@@ -34,6 +34,9 @@ Shape case_shape(const CaseConfig& c);
 // otherwise built and, with a cache path, saved there).
 Specimen case_specimen(const CaseConfig& c, bool* from_cache = nullptr);
 
+// The log line of how a case's specimen was made: reloaded from `cache`, or packed and carved.
+void log_specimen(std::ostream& log, const SpecimenReport& report, bool from_cache, const std::string& cache);
+
 // Builds the specimen, orients it for the impact mode, places it at the gap above the wall and
 // gives it the impact velocity.
 ImpactSetup prepare_impact(const CaseConfig& c);
