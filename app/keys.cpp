@@ -34,7 +34,8 @@ std::string doc_number(double v) {
 
 std::string doc_default(const MaterialParameter& p, const Material& m) {
   switch (p.kind) {
-    case ParameterKind::number: return doc_number(p.get_number(m));
+    case ParameterKind::number:
+      return p.optional && !is_set(p.get_number(m)) ? p.unset_means : doc_number(p.get_number(m));
     case ParameterKind::integer: return std::to_string(static_cast<long long>(p.get_number(m)));
     case ParameterKind::boolean: return p.get_number(m) != 0.0 ? "true" : "false";
     case ParameterKind::choice: return "`\"" + p.get_choice(m) + "\"`";

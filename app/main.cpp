@@ -231,6 +231,7 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
         .set("rosin_rammler_n", sizes.rosin_rammler_n)
         .set("specific_impact_energy", 0.5 * c.impact.velocity * c.impact.velocity)
         .set("mean_coordination", r.coordination)
+        .set("bond_effective_tensile_strength", c.material.bond.effective_tensile_strength())
         .set("images", static_cast<std::uint64_t>(images ? images->images() : 0))
         .set("render_seconds", images ? images->seconds() : 0.0)
         .set("render_wait_seconds", images ? images->wait_seconds() : 0.0)
@@ -248,14 +249,16 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
               sizes.t_resolved[k] ? sizes.t[k] : std::numeric_limits<double>::quiet_NaN());
       s.set("t_family", t);
     }
-    if (r.packed) {
-      agglo::JsonObject sp;
-      sp.set("packed_particles", static_cast<std::uint64_t>(r.specimen.packed))
-          .set("packing_porosity", r.specimen.packing_porosity)
-          .set("carved_particles", static_cast<std::uint64_t>(r.specimen.carved))
-          .set("floaters_removed", static_cast<std::uint64_t>(r.specimen.floaters_removed))
-          .set("porosity", r.specimen.porosity);
-      s.set("specimen", sp);
+    if (r.flat_joint.initial > 0) s.set("flat_joint_elements", agglo::flat_joint_json(r.flat_joint));
+    if (r.packed) s.set("specimen", agglo::specimen_json(r.specimen, r.from_cache));
+    if (r.settle.requested) {
+      agglo::JsonObject st;
+      st.set("settled", r.settle.settled)
+          .set("steps", static_cast<std::uint64_t>(r.settle.steps))
+          .set("unbalanced_force_ratio", r.settle.force_ratio)
+          .set("kinetic_energy", r.settle.kinetic_energy)
+          .set("bonds_broken", static_cast<std::uint64_t>(r.settle.bonds_broken));
+      s.set("settle", st);
     }
     s.set("units", agglo::summary_units());  // last: readers that take a key's first occurrence see the value
     agglo::write_file_atomically(summary_path, s.str() + "\n");
@@ -322,16 +325,25 @@ int pack(const std::string& case_path, const std::string& out, const std::vector
   const agglo::CaseConfig c = agglo::read_case_config(case_path, parse_sets(sets));
   if (c.specimen.shape == "particles") throw agglo::InputError(case_path + ": [specimen] shape is a particle file: nothing to pack");
   const auto start = std::chrono::steady_clock::now();
-  const agglo::Specimen sp = agglo::case_specimen(c);
+  bool from_cache = false;
+  const agglo::Specimen sp = agglo::case_specimen(c, &from_cache);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const agglo::Bonds b = agglo::install_bonds(sp.particles, c.material.bond, static_cast<std::uint64_t>(c.specimen.seed));
   const auto& r = sp.report;
-  std::printf("shape %s, equivalent diameter %g m\npacked %zu particles, porosity %.4f away from the walls\n"
-              "carved %zu, floaters removed %zu, left %zu\nporosity %.4f, bonds %zu, mean bonded coordination %.3f\n"
+  std::printf("shape %s, equivalent diameter %g m, genesis %s\n", r.shape.c_str(), c.specimen.equivalent_diameter,
+              r.genesis.c_str());
+  if (from_cache) {
+    std::printf("reloaded from %s\n", c.specimen.cache.c_str());
+  } else {
+    std::printf("packed %zu particles, porosity %.4f away from the walls\n", r.packed, r.packing_porosity);
+    if (r.genesis == "isotropic_stress")
+      std::printf("isotropic stress %.4g Pa, floaters grown %zu\n", r.isotropic_stress, r.floaters_grown);
+    std::printf("carved %zu, floaters removed %zu, left %zu\n", r.carved, r.floaters_removed, r.particles);
+  }
+  std::printf("solid fraction %.4f (porosity %.4f), contact coordination %.3f\nbonds %zu, mean bonded coordination %.3f\n"
               "built in %.2f s\n",
-              r.shape.c_str(), c.specimen.equivalent_diameter, r.packed, r.packing_porosity, r.carved,
-              r.floaters_removed, r.particles, r.porosity, b.size(), agglo::mean_coordination(b, sp.particles.size()),
-              seconds);
+              r.solid_fraction, r.porosity, r.contact_coordination, b.size(),
+              agglo::mean_coordination(b, sp.particles.size()), seconds);
   if (!out.empty()) {
     agglo::save_agglomerate(out, sp.particles, "packed by agglo pack from " + case_path);
     std::printf("wrote %s\n", out.c_str());

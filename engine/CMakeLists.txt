@@ -16,6 +16,7 @@ add_library(agglo_kernel
   kernel/src/neighbours.cpp
   kernel/src/simulation.cpp
   kernel/src/bond_laws.cpp
+  kernel/src/hertz_restitution.cpp
 )
 target_include_directories(agglo_kernel PUBLIC kernel/include)
 target_link_libraries(agglo_kernel PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)

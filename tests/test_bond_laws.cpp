@@ -185,3 +185,49 @@ TYPED_TEST(BondLawConformance, APairPulledApartBreaksOnceInTension) {
   EXPECT_LT(max_error, 1e-2 * input);
   EXPECT_NEAR(sim.kinetic_energy(), input - e.bond_broken, 1e-2 * input);
 }
+
+TYPED_TEST(BondLawConformance, TheTensionCutOffBreaksABondWhereItsMohrCoulombLineEnds) {
+  // Issue 17: with a steep friction angle the Mohr-Coulomb line tau_c = c - sigma tan phi
+  // reaches zero at c / tan phi, far below sigma_c, so sigma_c is inert and the failure is
+  // logged as shear. Hand-worked: sigma_c = 100 kPa, c = 50 kPa, phi = 60 degrees, so
+  // c / tan phi = 28.87 kPa. A pair pulled apart at 0.2 m/s (its kinetic energy three times what
+  // the bond stores at sigma_c), with a lateral 1 % so a small shear acts, breaks at 28.87 kPa
+  // either way: without the cut-off in shear (the line's end leaves no shear strength), with it
+  // in tension. The stress at failure is the bond's recorded normal force over its area (the
+  // flat joint's elements all carry the same normal stress), within 2 % (a step's stretch is
+  // under 1 % of the failure's; the shear adds no bending).
+  for (const bool cutoff : {false, true}) {
+    Material m = conformance_material<TypeParam>();
+    m.bond.tensile_strength = 1e5;
+    m.bond.cohesion = 5e4;
+    m.bond.friction_angle = 60.0;
+    m.bond.tension_cutoff = cutoff;
+    const double r = 1e-3;
+    Pair pair = bonded_pair(m, r, Vec3(0.2, 0.002, 0), Vec3::Zero(), Vec3::Zero());
+    SimulationOptions o;
+    o.time_step = 2e-9;
+    Simulation sim(std::move(pair.particles), std::move(pair.bonds), {}, m, o);
+    for (int s = 0; s < 20000 && sim.bonds_broken() == 0; ++s) sim.step();
+    const Bonds& b = sim.bonds();
+    ASSERT_EQ(sim.bonds_broken(), 1u) << "cut-off " << cutoff;
+    EXPECT_EQ(b.status[0], cutoff ? BondStatus::broken_tensile : BondStatus::broken_shear) << "cut-off " << cutoff;
+    const double area = M_PI * r * r;  // radius_multiplier 1, equal spheres
+    const double expected = 5e4 / std::tan(M_PI / 3.0);
+    EXPECT_NEAR(b.normal_force[0] / area, expected, 0.02 * expected) << "cut-off " << cutoff;
+    // element-level damage: the six elements of the flat joint all broke, in the bond's mode
+    const FlatJointDamage d = flat_joint_damage(b.flat_joint);
+    if constexpr (TypeParam::model == BondModel::flat_joint) {
+      EXPECT_EQ(d.initial, 6u);
+      EXPECT_EQ(cutoff ? d.broken_tensile : d.broken_shear, 6u) << "cut-off " << cutoff;
+      EXPECT_EQ(cutoff ? d.broken_shear : d.broken_tensile, 0u) << "cut-off " << cutoff;
+      EXPECT_DOUBLE_EQ(d.ratio(), 1.0);
+    } else {
+      EXPECT_EQ(d.initial, 0u);
+    }
+  }
+  Material m = conformance_material<TypeParam>();
+  m.bond.tensile_strength = 1e5;
+  m.bond.cohesion = 5e4;
+  m.bond.friction_angle = 60.0;
+  EXPECT_NEAR(m.bond.effective_tensile_strength(), 5e4 / std::tan(M_PI / 3.0), 1e-9);
+}

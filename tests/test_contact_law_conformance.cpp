@@ -140,3 +140,67 @@ TYPED_TEST(ContactLawConformance, TheShearForceStaysWithinCoulomb) {
   EXPECT_TRUE(touched);
   EXPECT_TRUE(slid);
 }
+
+TYPED_TEST(ContactLawConformance, TheWholeTangentialForceStaysWithinCoulombWithItsDashpots) {
+  // Issue 17: the shear dashpot added after the slip test took the tangential force to 9 mu F_n
+  // (linear, zeta 0.75) and 69 mu F_n (Hertz-Mindlin, e 0.5) in an oblique wall impact at 60
+  // degrees. With the dashpots on, at every step of that impact and of a glancing pair
+  // collision, the whole tangential force (spring + dashpot) is within mu times the whole normal
+  // force (dashpot included, the force the wall reports), to 1e-12 for rounding, and the cap is
+  // reached. For the linear law the energy budget still closes (its error below 1e-3 of the
+  // input: the integrator's O((omega dt)^2), the capped spring only takes energy out); Mindlin's
+  // spring, whose stiffness changes with the overlap, is not rescaled with it yet (issue 17), and
+  // its budget misses a share of an oblique impact's energy, so it is not asserted here.
+  Material m = contact_material<TypeParam>();
+  m.damping.viscous_ratio = 0.75;
+  m.contact.restitution = 0.5;
+  const double mu = m.contact.friction;
+  {
+    const double r = 1e-3, speed = 1.0, angle = 60.0 * M_PI / 180.0;
+    Particles p;
+    p.add(Vec3(0, 0, r + 1e-7), r, m.density, speed * Vec3(std::sin(angle), 0, -std::cos(angle)), Vec3::Zero());
+    SimulationOptions o;
+    o.time_step = 5e-9;
+    o.impact_speed = speed;
+    o.track_energy = true;
+    Simulation sim(std::move(p), Bonds{}, floor_wall(), m, o);
+    bool slid = false;
+    double worst = 0.0;
+    for (int s = 0; s < 20000; ++s) {
+      sim.step();
+      const Vec3 f = sim.wall_force_vector(0);
+      const double fn = sim.wall_force(0);
+      const double ft = (f - f.dot(Vec3::UnitZ()) * Vec3::UnitZ()).norm();
+      if (fn <= 0.0) {
+        EXPECT_EQ(ft, 0.0) << "step " << s;
+        continue;
+      }
+      EXPECT_LE(ft, mu * fn * (1.0 + 1e-12)) << "wall, step " << s;
+      slid = slid || ft > 0.999 * mu * fn;
+      worst = std::max(worst, std::abs(sim.energy_budget().error(sim.kinetic_energy())));
+    }
+    EXPECT_TRUE(slid);
+    if constexpr (TypeParam::model == ContactModel::linear) {
+      EXPECT_LT(worst, 1e-3 * sim.energy_budget().input());
+    }
+  }
+  {
+    Simulation sim = colliding_pair(m, nearly_touching(0.3e-3), Vec3(-0.5, 0.4, 0), Vec3(0, 0, 2000.0));
+    bool slid = false;
+    for (int s = 0; s < 5000; ++s) {
+      sim.step();
+      const Particles& p = sim.particles();
+      // the whole normal force on b along the contact normal of the step, from its geometry: the
+      // force's own normal part is what the law capped against (the normal turns by ~1e-6 a step,
+      // so the end-of-step line of centres is used with the same 1e-9 slack the pair test needs)
+      const Vec3 n = (p.position[1] - p.position[0]).normalized();
+      const Vec3 f = p.force[1];
+      const double fn = f.dot(n);
+      const double fs = (f - fn * n).norm();
+      if (f.norm() == 0.0) continue;
+      EXPECT_LE(fs, mu * std::abs(fn) * (1.0 + 1e-9) + 1e-12 * f.norm()) << "pair, step " << s;
+      slid = slid || fs > 0.999 * mu * std::abs(fn);
+    }
+    EXPECT_TRUE(slid);
+  }
+}

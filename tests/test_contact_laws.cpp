@@ -152,27 +152,48 @@ TEST(LocalDamping, BounceLosesTheEnergyOfPfcLocalDamping) {
   EXPECT_NEAR(r.rebound_speed, e, 0.005 * e);
 }
 
-TEST(HertzContact, RestitutionDampingIsSpeedIndependentAndNearTheRequestedValue) {
-  // With c = 2 sqrt(5/6) |beta| sqrt(S m*) and S ~ sqrt(delta), the dimensionless equation of
-  // a Hertz collision does not depend on the impact speed: the rebound ratio must be the same at
-  // 0.5 and 4 m/s (0.5 %, the step resolution). For light damping it is close to the requested
-  // e (5 %); for heavy damping it exceeds it, because the dashpot is clipped at zero force at
-  // the end of the contact (no attraction), so only the light-damping values are pinned here.
-  double previous = 0.0;
-  for (double e : {0.5, 0.8, 0.9, 0.95}) {
+namespace {
+// Two spheres head-on along x, closing at `speed` (each at half of it), stepped until they have
+// parted: the relative rebound speed over the closing speed.
+double pair_restitution(const Material& m, double ra, double rb, double speed, double dt) {
+  Particles p;
+  p.add({0, 0, 0}, ra, m.density, Vec3(0.5 * speed, 0, 0), Vec3::Zero());
+  p.add({ra + rb + 1e-7, 0, 0}, rb, m.density, Vec3(-0.5 * speed, 0, 0), Vec3::Zero());
+  SimulationOptions o;
+  o.time_step = dt;
+  o.impact_speed = speed;
+  Simulation sim(std::move(p), Bonds{}, {}, m, o);
+  for (int k = 0; k < 100000; ++k) {
+    sim.step();
+    const auto& q = sim.particles();
+    if ((q.position[1] - q.position[0]).norm() > ra + rb + 2e-7 && q.velocity[1].x() > q.velocity[0].x()) break;
+  }
+  const auto& q = sim.particles();
+  return (q.velocity[1].x() - q.velocity[0].x()) / speed;
+}
+}  // namespace
+
+TEST(HertzContact, TheRequestedRestitutionIsDeliveredAtAnySpeedAtAWallAndBetweenSpheres) {
+  // Issue 17: with Tsuji's damping factor and the no-attraction clamp, e = 0.3 came back as 0.40
+  // and 0.1 as 0.25. The factor is now solved for the clamped collision (hertz_damping_factor);
+  // measured here in the engine, by a second method (the explicit integrator resolving the
+  // contact in ~2,000 steps, against the RK4 of the solver): the rebound of a sphere on a wall
+  // at 0.5 and 4 m/s and the relative rebound of two spheres of different sizes (R 5 and 3 mm,
+  // pair moduli) both return the requested e within 1 %, from 0.1 to 0.9.
+  for (double e : {0.1, 0.2, 0.3, 0.5, 0.7, 0.9}) {
     Material m = hertz(63e9, 0.23, 2500.0);
     m.contact.restitution = e;
-    const auto slow = drop_on_wall(m, 5e-3, 0.5, hertz_analytic(63e9, 0.23, 2500.0, 5e-3, 0.5).contact_time / 2000.0);
-    const auto fast = drop_on_wall(m, 5e-3, 4.0, hertz_analytic(63e9, 0.23, 2500.0, 5e-3, 4.0).contact_time / 2000.0);
-    const double e_slow = slow.rebound_speed / 0.5, e_fast = fast.rebound_speed / 4.0;
-    EXPECT_NEAR(e_slow, e_fast, 0.005 * e_fast) << "e = " << e;
-    if (e >= 0.8) {
-      EXPECT_NEAR(e_fast, e, 0.05 * e) << "e = " << e;
+    m.contact.friction = 0.0;
+    for (double v : {0.5, 4.0}) {
+      const auto r = drop_on_wall(m, 5e-3, v, hertz_analytic(63e9, 0.23, 2500.0, 5e-3, v).contact_time / 2000.0);
+      EXPECT_NEAR(r.rebound_speed / v, e, 0.01 * e) << "wall, e = " << e << ", v = " << v;
     }
-    EXPECT_GT(e_fast, previous) << "rebound must grow with e";
-    EXPECT_LT(e_fast, 1.0);
-    previous = e_fast;
+    // the pair: head-on, 2 m/s closing; the contact lasts about as long as the wall's
+    const double dt = hertz_analytic(63e9, 0.23, 2500.0, 3e-3, 2.0).contact_time / 2000.0;
+    EXPECT_NEAR(pair_restitution(m, 5e-3, 3e-3, 2.0, dt), e, 0.01 * e) << "pair, e = " << e;
   }
+  EXPECT_NEAR(hertz_restitution(0.0), 1.0, 1e-6);
+  for (double e : {0.1, 0.5, 0.9}) EXPECT_NEAR(hertz_restitution(hertz_damping_factor(e)), e, 1e-6);
 }
 
 TEST(Walls, AMovingWallHitsAParticleAtRestLikeAnInfiniteMass) {
@@ -259,4 +280,106 @@ TEST(Friction, SlidingOnTheWallDeceleratesAtMuG) {
   const auto& w = sim.particles().angular_velocity[0];
   EXPECT_NEAR(sim.particles().velocity[0].x(), 5.0 / 7.0 * v0, 0.01 * v0);
   EXPECT_NEAR(w.y() * radius, 5.0 / 7.0 * v0, 0.01 * v0);
+}
+
+namespace {
+// A sphere dropped on the floor wall at `speed`, stepped until it has left the wall (its
+// surface 1 um above it, moving up) or at most `steps`: the rebound speed. (drop_on_wall stops
+// when the wall force falls to zero, which a pulling dashpot reaches before the surfaces part.)
+double rebound_after_separation(const Material& m, double radius, double speed, double dt, int steps = 200000) {
+  Particles p;
+  p.add({0, 0, radius + 1e-9}, radius, m.density, {0, 0, -speed});
+  SimulationOptions o;
+  o.time_step = dt;
+  o.impact_speed = speed;
+  Simulation sim(std::move(p), Bonds{}, floor_wall(), m, o);
+  for (int s = 0; s < steps; ++s) {
+    sim.step();
+    const auto& q = sim.particles();
+    if (q.position[0].z() > radius + 1e-6 && q.velocity[0].z() > 0.0) break;
+  }
+  return sim.particles().velocity[0].z();
+}
+}  // namespace
+
+TEST(LinearContact, TheDashpotModesAndTheSplitRatiosGiveTheirRestitutions) {
+  // Issue 17. A linear spring-dashpot whose dashpot acts in full while the surfaces overlap
+  // (PFC's default mode) is the damped oscillator: the contact ends at zero overlap after half a
+  // damped period with e = exp(-zeta pi / sqrt(1 - zeta^2)), 0.0282 at zeta = 0.75 (1 %, the
+  // step resolution). The no-tension mode (the default) ends the contact when spring + dashpot
+  // reach zero, earlier, with e = 0.195 at zeta = 0.75 (the issue's measurement; 2 %). The
+  // normal ratio alone sets a head-on restitution: zeta_n = 0.1 with zeta_s = 0 and the shared
+  // ratio 0 gives the zeta = 0.1 oscillator's e (full mode, 1 %).
+  Material m = elastic_linear(2e9, 1500.0);
+  m.contact.friction = 0.0;
+  const double radius = 1e-3;
+  const double mass = 4.0 / 3.0 * M_PI * 1500.0 * radius * radius * radius;
+  const double tc = M_PI * std::sqrt(mass / (M_PI * radius * 2e9));
+  auto oscillator = [](double zeta) { return std::exp(-zeta * M_PI / std::sqrt(1.0 - zeta * zeta)); };
+  m.damping.viscous_ratio = 0.75;
+  m.damping.dashpot_mode = DashpotMode::full;
+  EXPECT_NEAR(rebound_after_separation(m, radius, 1.0, tc / 4000.0), oscillator(0.75), 0.01 * oscillator(0.75));
+  m.damping.dashpot_mode = DashpotMode::no_tension;
+  EXPECT_NEAR(rebound_after_separation(m, radius, 1.0, tc / 4000.0), 0.195, 0.02 * 0.195);
+  m.damping.viscous_ratio = 0.0;
+  m.damping.viscous_ratio_normal = 0.1;
+  m.damping.viscous_ratio_shear = 0.0;
+  m.damping.dashpot_mode = DashpotMode::full;
+  EXPECT_NEAR(rebound_after_separation(m, radius, 1.0, tc / 4000.0), oscillator(0.1), 0.01 * oscillator(0.1));
+}
+
+TEST(Walls, TheWallsOwnContactParametersActAtTheWallOnly) {
+  // Issue 17, [material.wall]. Linear: a wall modulus 4 E_c quarters the wall's compliance,
+  // k_n = pi R E_w, so the undamped contact lasts pi sqrt(m / k_n), half the particles' own
+  // (1 %). Hertz-Mindlin: an elastic wall of E_w, nu_w makes E* = 1 / ((1 - nu^2)/E +
+  // (1 - nu_w^2)/E_w) (Johnson 1985): glass on steel, peak force and contact time within 1 % of
+  // Hertz's with that E*; the wall's restitution 0.3 returns 0.3 at the wall (1 %) while a pair
+  // keeps the particles' 0.8. Friction: a sphere sliding on a wall of mu_w = 0.1 (particles 0.5)
+  // rolls at 5/7 v0 after t = 2 v0 / (7 mu_w g), not after the particles' shorter time (1 %).
+  {
+    Material m = elastic_linear(2e9, 1500.0);
+    m.wall.effective_modulus = 8e9;
+    const double radius = 1e-3;
+    const double mass = 4.0 / 3.0 * M_PI * 1500.0 * radius * radius * radius;
+    const double tc = M_PI * std::sqrt(mass / (M_PI * radius * 8e9));
+    const auto r = drop_on_wall(m, radius, 1.0, tc / 2000.0);
+    EXPECT_NEAR(r.contact_time, tc, 0.01 * tc);
+  }
+  {
+    Material m = hertz(63e9, 0.23, 2500.0);  // glass
+    m.wall.youngs_modulus = 210e9;          // steel
+    m.wall.poisson_ratio = 0.30;
+    const double e_star = 1.0 / ((1.0 - 0.23 * 0.23) / 63e9 + (1.0 - 0.09) / 210e9);
+    // hertz_analytic takes E and nu with E* = E / (1 - nu^2): nu = 0 passes E* itself
+    const HertzAnalytic a = hertz_analytic(e_star, 0.0, 2500.0, 5e-3, 2.0);
+    const auto r = drop_on_wall(m, 5e-3, 2.0, a.contact_time / 2000.0);
+    EXPECT_NEAR(r.peak_force, a.force_max, 0.01 * a.force_max);
+    EXPECT_NEAR(r.contact_time, a.contact_time, 0.01 * a.contact_time);
+  }
+  {
+    Material m = hertz(63e9, 0.23, 2500.0);
+    m.contact.restitution = 0.8;
+    m.contact.friction = 0.0;
+    m.wall.restitution = 0.3;
+    const double t = hertz_analytic(63e9, 0.23, 2500.0, 5e-3, 1.0).contact_time / 2000.0;
+    EXPECT_NEAR(drop_on_wall(m, 5e-3, 1.0, t).rebound_speed, 0.3, 0.01 * 0.3);
+    EXPECT_NEAR(pair_restitution(m, 5e-3, 5e-3, 1.0, t), 0.8, 0.01 * 0.8);
+  }
+  {
+    Material m = elastic_linear(2e9, 1500.0);
+    m.contact.friction = 0.5;
+    m.wall.friction = 0.1;
+    m.damping.viscous_ratio = 0.5;
+    const double radius = 1e-3, v0 = 0.1;
+    Particles p;
+    p.add({0, 0, radius}, radius, m.density, {v0, 0, 0});
+    SimulationOptions o;
+    o.safety = 0.1;
+    Simulation sim(std::move(p), Bonds{}, floor_wall(), m, o);
+    sim.set_gravity({0, 0, -9.81});
+    const double t_roll = 2.0 * v0 / (7.0 * 0.1 * 9.81);
+    sim.run(static_cast<std::uint64_t>(0.5 * t_roll / sim.time_step()));
+    // half way: v = v0 - mu_w g t
+    EXPECT_NEAR(sim.particles().velocity[0].x(), v0 - 0.1 * 9.81 * 0.5 * t_roll, 0.01 * v0);
+  }
 }

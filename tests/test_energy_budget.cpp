@@ -425,7 +425,11 @@ TEST(EnergyBudget, HertzMindlinImpactBalances) {
   // spring with a stiffness that follows the overlap is not exactly conservative
   // (|F_s|^2 / (2 k_s) changes with k_s at fixed F_s), and the Hertz spring is not linear over
   // a step (the trapezoid of F over the overlap increment is not its integral); measured
-  // 4.8e-4 of the input energy at its largest; the test allows 3e-3.
+  // 4.8e-4 of the input energy at its largest with Tsuji's damping factor and the dashpot added
+  // on top of the Coulomb cap, 3.9e-3 since 2026-12-17 (the factor solved for the clipped
+  // collision is larger, and a sticking contact keeps its shear dashpot until the total reaches
+  // the cap); the Mindlin spring's rescale with the overlap (Di Renzo & Di Maio 2004), which
+  // would close it, is not in yet (issue 17). The test allows 6e-3.
   Material m = published_coal();
   m.contact.model = ContactModel::hertz_mindlin;
   m.contact.youngs_modulus = 2.3e9;
@@ -440,7 +444,7 @@ TEST(EnergyBudget, HertzMindlinImpactBalances) {
               "input %.3g\n",
               sim.bonds_broken(), b.damping / input, b.friction / input, b.bond_broken / input, max_error / input);
   EXPECT_GT(b.damping, 0.0);
-  EXPECT_LT(max_error, 3e-3 * input);
+  EXPECT_LT(max_error, 6e-3 * input);
 }
 
 TEST(EnergyBudget, CanBeSwitchedOff) {

@@ -455,6 +455,15 @@ class PackedSpecimen(unittest.TestCase):
             self.assertGreater(sp["packing_porosity"], 0.35)
             self.assertLess(sp["packing_porosity"], 0.41)
             self.assertAlmostEqual(s["mean_coordination"], 2 * s["bonds_initial"] / s["particles"], places=12)
+            # how dense it is (issue 17): the bonded coordination is the bonds' own count, the
+            # solid fraction the complement of the porosity, the losses the carved less the kept
+            self.assertEqual(sp["genesis"], "relaxed")
+            self.assertAlmostEqual(sp["bonded_coordination"], s["mean_coordination"], places=12)
+            self.assertAlmostEqual(sp["solid_fraction"], 1.0 - sp["porosity"], places=12)
+            self.assertEqual(sp["particles_lost"], sp["carved_particles"] - s["particles"])
+            self.assertGreaterEqual(sp["solid_fraction"], 0.5)
+            self.assertGreaterEqual(sp["bonded_coordination"], 5.0)
+            self.assertLessEqual(sp["contact_coordination"], sp["bonded_coordination"])
             with h5py.File(case.dir / "packed.h5", "r") as f:
                 self.assertEqual(f["/particles/position"].shape, (s["particles"], 3))
             # the second run reloads the cache and gives the same result bit for bit
@@ -469,6 +478,43 @@ class PackedSpecimen(unittest.TestCase):
             r3 = run(["run", str(case.case), "--out", str(case.dir / "third"), "--set", "specimen.seed=2"])
             self.assertEqual(r3.returncode, 0, r3.stderr)
             self.assertIn("packed", r3.stderr)
+        finally:
+            case.close()
+
+    def test_a_hollow_specimen_is_refused_with_its_cause(self):
+        # issue 17: a 6 mm sphere with a 3 um installation gap kept 9 of 132 particles and ran
+        case = self.case("sphere", "face")
+        try:
+            r = run(["run", str(case.case), "--out", str(case.out), "--set", "specimen.equivalent_diameter=6e-3",
+                     "--set", "material.bond.installation_gap=3e-6", "--set", "specimen.cache=''"])
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("is not dense", r.stderr)
+            self.assertIn('specimen.genesis = "isotropic_stress"', r.stderr)
+        finally:
+            case.close()
+
+    def test_an_oblique_settled_impact_keeps_coulomb_at_the_wall(self):
+        # issue 17: the wall's tangential force (series.h5) never exceeds mu times its normal
+        # force at any sample, every step sampled (1e-9 for rounding); the settled state is
+        # recorded and the launch starts at the impact velocity
+        case = self.case("cube", "edge")
+        try:
+            r = run(["run", str(case.case), "--out", str(case.out), "--set", "impact.angle=50",
+                     "--set", "impact.settle=true", "--set", "impact.duration=6e-5"])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            s = json.loads((case.out / "summary.json").read_text())
+            self.assertTrue(s["settle"]["settled"])
+            self.assertLess(s["settle"]["unbalanced_force_ratio"], 1e-4)
+            self.assertEqual(s["settle"]["bonds_broken"], 0)
+            self.assertIn("settled in", r.stderr)
+            with h5py.File(case.out / "series.h5", "r") as f:
+                g = f["/series"]
+                fn, ft = g["wall_force"][:], g["wall_force_tangential"][:]
+                self.assertEqual(g["wall_force_tangential"].attrs["units"].decode() if isinstance(
+                    g["wall_force_tangential"].attrs["units"], bytes) else g["wall_force_tangential"].attrs["units"], "N")
+            self.assertGreater(ft.max(), 0.0)
+            for a, b in zip(ft, fn):
+                self.assertLessEqual(a, 0.3 * b * (1 + 1e-9) + 1e-15)
         finally:
             case.close()
 
@@ -730,7 +776,13 @@ class LabTests(unittest.TestCase):
     def test_brazilian_reports_two_f_over_pi_d_t(self):
         case = self.case("disc", "brazilian")
         try:
+            # the 5 x 2.5 mm disc of ~46 spheres checks the formulas, not the material: it is not
+            # dense (solid fraction 0.49, bonded coordination 4.8) and is refused unless told
             r = case.run()
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("the disc is not dense", r.stderr)
+            r = case.run("--set", "specimen.min_solid_fraction=0.45", "--set", "specimen.min_coordination=4.5",
+                         "--overwrite")
             self.assertEqual(r.returncode, 0, r.stderr)
             s = json.loads((case.out / "summary.json").read_text())
             self.assertEqual(s["thickness"], 0.0025)  # default diameter / 2

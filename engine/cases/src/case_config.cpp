@@ -309,6 +309,10 @@ void read_material(Reader& r, Material& m) {
     throw InputError(r.location(*n, "material.bond.installation_gap") + " = " + format_double(m.bond.installation_gap) +
                      " m is beyond " + format_double(max_installation_gap) +
                      " m: a gap that wide bonds particles that are far apart (it is a gap between surfaces, not a distance between centres)");
+  if (const toml::node* n = r.node("material.bond.installation_gap_ratio"); n && m.bond.installation_gap_ratio > 1.0)
+    throw InputError(r.location(*n, "material.bond.installation_gap_ratio") + " = " +
+                     format_double(m.bond.installation_gap_ratio) +
+                     " is beyond 1: a gap wider than the smaller radius bonds particles that are far apart");
 }
 
 // Inserts `key = value` (value in TOML syntax, or a bare string) into the tree.
@@ -469,6 +473,12 @@ CaseConfig read_case_root(const toml::table& root, const std::string& path, std:
     throw InputError(r.location(*n, "specimen.locked_in_overlap") + " = " + format_double(s.locked_in_overlap) +
                      " is above the packing's own overlaps (about 2e-3): use a value below 0.01, or 0 for the packing as it is");
   if (s.min_neighbours < 0) throw InputError(path + ": [specimen] min_neighbours must be >= 0");
+  if (r.string("specimen.genesis", s.genesis) && s.genesis != "relaxed" && s.genesis != "isotropic_stress")
+    throw InputError(r.location(*r.node("specimen.genesis"), "specimen.genesis") + " = \"" + s.genesis +
+                     "\" is not one of relaxed|isotropic_stress");
+  r.number("specimen.isotropic_stress", s.isotropic_stress, Range::positive);
+  r.number("specimen.min_solid_fraction", s.min_solid_fraction, Range::unit_interval);
+  r.number("specimen.min_coordination", s.min_coordination, Range::non_negative);
   std::string cache;
   if (r.string("specimen.cache", cache)) s.cache = cache.empty() ? std::string() : resolve(cache);  // "" = no cache
   if (s.radius_max < s.radius_min) {
@@ -498,6 +508,9 @@ CaseConfig read_case_root(const toml::table& root, const std::string& path, std:
     throw InputError(r.location(*n, "impact.rotation_angle") + " = " + format_double(im.rotation_angle) +
                      " degrees is out of range (must be in [-360, 360])");
   r.boolean("impact.random_orientation", im.random_orientation);
+  r.boolean("impact.settle", im.settle);
+  r.number("impact.settle_ratio", im.settle_ratio, Range::positive);
+  r.integer("impact.settle_steps", im.settle_steps, 1, 100000000);
 
   auto& t = c.test;
   std::string kind;
@@ -766,12 +779,17 @@ std::string resolved_toml(const CaseConfig& c) {
 }
 
 std::string material_toml(const Material& m) {
-  std::ostringstream s;
+  std::ostringstream out;
   for (const MaterialTable& t : material_tables()) {
-    s << (t.prefix.empty() ? "[material]\n" : "\n[material." + t.prefix + "]\n");
+    // unset optional keys are left out (and a table with nothing set), so the resolved case
+    // reads back the same and the config hash of a case that sets none stays what it was
+    std::ostringstream s;
+    bool any = false;
     for (const MaterialParameter& p : material_parameters()) {
       const auto dot = p.key.rfind('.');
       if ((dot == std::string::npos ? std::string() : p.key.substr(0, dot)) != t.prefix) continue;
+      if (p.kind == ParameterKind::number && p.optional && !is_set(p.get_number(m))) continue;
+      any = true;
       s << p.key.substr(dot == std::string::npos ? 0 : dot + 1) << " = ";
       switch (p.kind) {
         case ParameterKind::number: s << fmt(p.get_number(m)); break;
@@ -781,8 +799,9 @@ std::string material_toml(const Material& m) {
       }
       s << "\n";
     }
+    if (any || t.prefix.empty()) out << (t.prefix.empty() ? "[material]\n" : "\n[material." + t.prefix + "]\n") << s.str();
   }
-  return s.str();
+  return out.str();
 }
 
 namespace {
@@ -799,7 +818,11 @@ std::string resolved_rest(const CaseConfig& c, const std::string& head) {
     << "overlap_tolerance = " << fmt(sp.overlap_tolerance) << "\n"
     << "porosity = " << fmt(sp.porosity) << "\n"
     << "min_neighbours = " << sp.min_neighbours << "\n"
-    << "locked_in_overlap = " << fmt(sp.locked_in_overlap) << "\n";
+    << "locked_in_overlap = " << fmt(sp.locked_in_overlap) << "\n"
+    << "genesis = " << quoted(sp.genesis) << "\n"
+    << "isotropic_stress = " << fmt(sp.isotropic_stress) << "\n"
+    << "min_solid_fraction = " << fmt(sp.min_solid_fraction) << "\n"
+    << "min_coordination = " << fmt(sp.min_coordination) << "\n";
   if (!sp.cache.empty()) s << "cache = " << quoted(fs::absolute(sp.cache).lexically_normal().string()) << "\n";
   const auto& im = c.impact;
   s << "\n[impact]\n"
@@ -812,7 +835,10 @@ std::string resolved_rest(const CaseConfig& c, const std::string& head) {
     << "rotation_axis = [" << fmt(im.rotation_axis[0]) << ", " << fmt(im.rotation_axis[1]) << ", "
     << fmt(im.rotation_axis[2]) << "]\n"
     << "rotation_angle = " << fmt(im.rotation_angle) << "\n"
-    << "random_orientation = " << (im.random_orientation ? "true" : "false") << "\n";
+    << "random_orientation = " << (im.random_orientation ? "true" : "false") << "\n"
+    << "settle = " << (im.settle ? "true" : "false") << "\n"
+    << "settle_ratio = " << fmt(im.settle_ratio) << "\n"
+    << "settle_steps = " << im.settle_steps << "\n";
   const auto& t = c.test;
   s << "\n[test]\n"
     << "kind = " << quoted(to_string(t.kind)) << "\n"

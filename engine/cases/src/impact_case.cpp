@@ -28,6 +28,11 @@ SpecimenOptions specimen_options(const CaseConfig& c) {
   o.density = c.material.density;
   o.modulus = contact_stiffness_modulus(c.material);
   o.installation_gap = c.material.bond.installation_gap;
+  o.installation_gap_ratio = c.material.bond.installation_gap_ratio;
+  o.genesis = c.specimen.genesis == "isotropic_stress" ? Genesis::isotropic_stress : Genesis::relaxed;
+  o.isotropic_stress = c.specimen.isotropic_stress;
+  o.min_solid_fraction = c.specimen.min_solid_fraction;
+  o.min_coordination = c.specimen.min_coordination;
   o.min_neighbours = static_cast<int>(c.specimen.min_neighbours);
   o.locked_in_overlap = c.specimen.locked_in_overlap;
   o.seed = static_cast<std::uint64_t>(c.specimen.seed);
@@ -50,6 +55,9 @@ std::string describe(const Shape& shape, const SpecimenOptions& o) {
     << "; min_neighbours " << o.min_neighbours << "; seed " << o.seed;
   // only when set, so the caches of earlier specimens stay valid
   if (o.locked_in_overlap > 0.0) s << "; locked_in_overlap " << format_double(o.locked_in_overlap);
+  if (o.installation_gap_ratio > 0.0) s << "; installation_gap_ratio " << format_double(o.installation_gap_ratio);
+  if (o.genesis != Genesis::relaxed)
+    s << "; genesis " << to_string(o.genesis) << "; isotropic_stress " << format_double(o.isotropic_stress);
   return s.str();
 }
 }  // namespace
@@ -81,10 +89,9 @@ Specimen case_specimen(const CaseConfig& c, bool* from_cache) {
     sp.shape = shape;
     sp.particles = load_agglomerate(cache, c.material.density);
     sp.report.shape = shape.name;
-    sp.report.particles = sp.particles.size();
-    double volume = 0.0;
-    for (double r : sp.particles.radius) volume += 4.0 / 3.0 * pi * r * r * r;
-    sp.report.porosity = 1.0 - volume / shape.volume;
+    sp.report.genesis = to_string(o.genesis);
+    measure_specimen(sp.report, sp.particles, shape, o);
+    check_dense(sp.report, o);
     if (from_cache) *from_cache = true;
     return sp;
   }
@@ -185,6 +192,86 @@ void log_specimen(std::ostream& log, const SpecimenReport& sr, bool from_cache, 
         << (sr.locked_in_radius_factor < 1.0 ? format_double(sr.locked_in_radius_factor) : std::string()) << "\n";
 }
 
+SettleReport settle_agglomerate(Particles& particles, Bonds& bonds, const Material& material,
+                                const SimulationOptions& options, double ratio, std::uint64_t max_steps) {
+  SettleReport r;
+  r.requested = true;
+  Material m = material;
+  m.damping.local = 0.7;  // PFC's default for quasi-static cycling (P&C 2004, sec. 2.1)
+  for (std::size_t i = 0; i < particles.size(); ++i) {
+    particles.velocity[i].setZero();
+    particles.angular_velocity[i].setZero();
+  }
+  SimulationOptions so = options;
+  so.track_energy = false;
+  const std::size_t broken_before = bonds.broken_count();
+  Simulation sim(std::move(particles), std::move(bonds), {}, m, so);
+  auto force_ratio = [&] {
+    const Particles& p = sim.particles();
+    const Bonds& b = sim.bonds();
+    double unbalanced = 0.0, load = 0.0;
+    std::size_t intact = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) unbalanced += p.force[i].norm();
+    for (std::size_t k = 0; k < b.size(); ++k)
+      if (b.status[k] == BondStatus::intact) {
+        load += std::abs(b.normal_force[k]) + b.shear_force[k].norm();
+        ++intact;
+      }
+    unbalanced /= static_cast<double>(std::max<std::size_t>(1, p.size()));
+    load /= static_cast<double>(std::max<std::size_t>(1, intact));
+    return load > 0.0 ? unbalanced / load : (unbalanced > 0.0 ? std::numeric_limits<double>::infinity() : 0.0);
+  };
+  const std::uint64_t chunk = 50;
+  while (r.steps < max_steps) {
+    const std::uint64_t n = std::min(chunk, max_steps - r.steps);
+    sim.run(n);
+    r.steps += n;
+    r.force_ratio = force_ratio();
+    if (r.force_ratio < ratio) {
+      r.settled = true;
+      break;
+    }
+  }
+  r.kinetic_energy = sim.kinetic_energy();
+  particles = sim.particles();
+  bonds = sim.bonds();
+  r.bonds_broken = bonds.broken_count() - broken_before;
+  for (std::size_t i = 0; i < particles.size(); ++i) {
+    particles.velocity[i].setZero();
+    particles.angular_velocity[i].setZero();
+  }
+  return r;
+}
+
+JsonObject specimen_json(const SpecimenReport& sr, bool from_cache) {
+  JsonObject o;
+  o.set("genesis", sr.genesis)
+      .set("packed_particles", static_cast<std::uint64_t>(sr.packed))
+      .set("packing_porosity", sr.packing_porosity)
+      .set("isotropic_stress", sr.isotropic_stress)
+      .set("floaters_grown", static_cast<std::uint64_t>(sr.floaters_grown))
+      .set("carved_particles", static_cast<std::uint64_t>(sr.carved))
+      .set("floaters_removed", static_cast<std::uint64_t>(sr.floaters_removed))
+      .set("particles_lost", static_cast<std::uint64_t>(sr.particles_lost))
+      .set("mean_overlap", sr.mean_overlap)
+      .set("locked_in_radius_factor", sr.locked_in_radius_factor)
+      .set("porosity", sr.porosity)
+      .set("solid_fraction", sr.solid_fraction)
+      .set("contact_coordination", sr.contact_coordination)
+      .set("bonded_coordination", sr.bonded_coordination)
+      .set("from_cache", from_cache);
+  return o;
+}
+
+JsonObject flat_joint_json(const FlatJointDamage& d) {
+  JsonObject o;
+  o.set("initial", static_cast<std::uint64_t>(d.initial))
+      .set("broken_tensile", static_cast<std::uint64_t>(d.broken_tensile))
+      .set("broken_shear", static_cast<std::uint64_t>(d.broken_shear))
+      .set("damage_ratio", d.ratio());
+  return o;
+}
+
 ImpactSetup prepare_impact(const CaseConfig& c) {
   ImpactSetup s;
   Specimen sp = case_specimen(c, &s.from_cache);
@@ -209,6 +296,14 @@ ImpactSetup prepare_impact(const CaseConfig& c) {
   }
   s.particles = std::move(sp.particles);
   s.bonds = install_bonds(s.particles, c.material.bond, static_cast<std::uint64_t>(c.specimen.seed));
+  s.options.time_step = c.time.step;
+  s.options.safety = c.time.safety;
+  s.options.runaway_speed = c.time.runaway_speed;
+  // settled at rest before the launch, so no relaxation transient of the packing's locked-in
+  // overlaps rings through the bonds during the impact (the summary records the settled state)
+  if (c.impact.settle)
+    s.settle = settle_agglomerate(s.particles, s.bonds, c.material, s.options, c.impact.settle_ratio,
+                                  static_cast<std::uint64_t>(c.impact.settle_steps));
 
   // lowest particle surface at z = gap above the wall
   double lowest = std::numeric_limits<double>::infinity();
@@ -249,6 +344,24 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
         << mean_coordination(setup.bonds, setup.particles.size()) << "\n";
   }
   log << "agglo: " << setup.particles.size() << " particles, " << setup.bonds.size() << " bonds\n";
+  const SettleReport& settle = setup.settle;
+  std::vector<std::string> settle_warnings;
+  if (settle.requested) {
+    log << "agglo: settled in " << settle.steps << " steps (unbalanced force ratio " << settle.force_ratio
+        << ", kinetic energy " << settle.kinetic_energy << " J, " << settle.bonds_broken << " bonds broken)\n";
+    if (!settle.settled) {
+      std::ostringstream m;
+      m << "the agglomerate did not settle within impact.settle_steps = " << c.impact.settle_steps
+        << " (unbalanced force ratio " << settle.force_ratio << " > impact.settle_ratio = " << c.impact.settle_ratio
+        << ")";
+      settle_warnings.push_back(m.str());
+    }
+    if (settle.bonds_broken > 0)
+      settle_warnings.push_back(std::to_string(settle.bonds_broken) +
+                                " bonds broke while the agglomerate settled: the packing's locked-in overlaps load "
+                                "them beyond their strength (lower specimen.locked_in_overlap)");
+    for (const auto& w : settle_warnings) log << "agglo: warning: " << w << "\n";
+  }
 
   Simulation sim(std::move(setup.particles), std::move(setup.bonds), std::move(setup.walls), c.material,
                  setup.options);
@@ -259,6 +372,15 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   if (c.time.step <= 0.0) log << " (auto, safety " << c.time.safety << ")";
   log << "\n";
   if (!sim.time_step_warning().empty()) log << "agglo: warning: " << sim.time_step_warning() << "\n";
+  {
+    const BondParameters& bp = c.material.bond;
+    const double effective = bp.effective_tensile_strength();
+    log << "agglo: effective bond tensile strength " << effective / 1e6 << " MPa";
+    if (effective < bp.tensile_strength)
+      log << " (c-bar / tan phi-bar, below sigma-bar_c = " << bp.tensile_strength / 1e6 << " MPa; tension cut-off "
+          << (bp.tension_cutoff ? "on" : "off: such failures are labelled shear") << ")";
+    log << "\n";
+  }
   const std::uint64_t steps = checked_step_count(c.impact.duration, dt, "impact.duration", c.limits);
   const auto series_every = c.output.series_interval > 0.0
                                 ? std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(c.output.series_interval / dt)))
@@ -278,7 +400,8 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
                                      "bond_broken_energy",
                                      "wall_work",
                                      "input_energy",
-                                     "energy_error"};
+                                     "energy_error",
+                                     "wall_force_tangential"};
   const std::size_t first_extra = columns.size();
   for (const auto& e : extra_series) columns.push_back(e.name);
   SeriesWriter series((fs::path(out_dir) / "series.h5").string(), columns);
@@ -291,6 +414,10 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   series.set_attribute("wall_force", "description",
                        "normal force of the particles on the wall z = 0, compressive positive; with a sampling "
                        "interval, the largest over the interval");
+  series.set_attribute("wall_force_tangential", "units", "N");
+  series.set_attribute("wall_force_tangential", "description",
+                       "magnitude of the in-plane force of the particles on the wall z = 0 at the sample's step; "
+                       "Coulomb's limit holds it below friction x wall_force");
   series.set_attribute("kinetic_energy", "units", "J");
   series.set_attribute("kinetic_energy", "description", "translational plus rotational kinetic energy");
   series.set_attribute("bonds_broken", "units", "1");
@@ -341,6 +468,13 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
     row[10] = budget.wall_work + budget.external_work;
     row[11] = budget.input();
     row[12] = budget.error(kinetic);
+    if (has_wall) {
+      const Vec3 f = sim.wall_force_vector(0);
+      const Vec3 n = sim.walls()[0].normal;
+      row[13] = (f - f.dot(n) * n).norm();
+    } else {
+      row[13] = 0.0;
+    }
     for (std::size_t k = 1; k < first_extra; ++k)
       if (!std::isfinite(row[k])) {
         std::ostringstream m;
@@ -390,6 +524,7 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   r.bonds_broken = sim.bonds_broken();
   r.bonds_broken_tensile = b.broken_count(BondStatus::broken_tensile);
   r.bonds_broken_shear = b.broken_count(BondStatus::broken_shear);
+  r.flat_joint = flat_joint_damage(b.flat_joint);
   r.damage_ratio = sim.damage_ratio();
   r.steps = sim.step_count();
   r.time_step = dt;
@@ -400,6 +535,9 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   r.sphericity = setup.sphericity;
   r.specimen = setup.specimen;
   r.coordination = mean_coordination(sim.bonds(), sim.particles().size());
+  r.settle = settle;
+  r.from_cache = setup.from_cache;
+  r.warnings.insert(r.warnings.end(), settle_warnings.begin(), settle_warnings.end());
   r.energy_balance_error = max_input_energy > 0.0 ? max_energy_error / max_input_energy : 0.0;
   if (r.energy_balance_error > energy_balance_bound) {
     std::ostringstream m;

@@ -318,6 +318,7 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
   r.bonds_broken = sim.bonds_broken();
   r.bonds_broken_tensile = sim.bonds().broken_count(BondStatus::broken_tensile);
   r.bonds_broken_shear = sim.bonds().broken_count(BondStatus::broken_shear);
+  r.flat_joint = flat_joint_damage(sim.bonds().flat_joint);
   r.steps = sim.step_count();
   r.simulated_time = sim.time();
   r.timers = sim.timers();
@@ -426,6 +427,7 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
       .set("bonds_broken_shear", static_cast<std::uint64_t>(r.bonds_broken_shear))
       .set("damage_ratio", r.bonds_initial ? static_cast<double>(r.bonds_broken) / static_cast<double>(r.bonds_initial) : 0.0)
       .set("mean_coordination", r.coordination)
+      .set("bond_effective_tensile_strength", c.material.bond.effective_tensile_strength())
       .set("peak_cracks", static_cast<std::uint64_t>(r.peak_cracks))
       .set("peak_cracks_near_platens", r.peak_cracks_near_platens)
       .set("samples", static_cast<std::uint64_t>(r.curve.size()))
@@ -439,16 +441,8 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
       .set("particle_steps_per_second",
            r.loop_seconds > 0 ? static_cast<double>(r.particles) * static_cast<double>(r.steps) / r.loop_seconds : 0.0)
       .set("phase_seconds", timers);
-  JsonObject spj;
-  spj.set("packed_particles", static_cast<std::uint64_t>(sr.packed))
-      .set("packing_porosity", sr.packing_porosity)
-      .set("carved_particles", static_cast<std::uint64_t>(sr.carved))
-      .set("floaters_removed", static_cast<std::uint64_t>(sr.floaters_removed))
-      .set("mean_overlap", sr.mean_overlap)
-      .set("locked_in_radius_factor", sr.locked_in_radius_factor)
-      .set("porosity", sr.porosity)
-      .set("from_cache", from_cache);
-  s.set("specimen", spj);
+  if (r.flat_joint.initial > 0) s.set("flat_joint_elements", flat_joint_json(r.flat_joint));
+  s.set("specimen", specimen_json(sr, from_cache));
   s.set("units", summary_units());  // last: readers that take a key's first occurrence see the value
   write_file_atomically((fs::path(out_dir) / "summary.json").string(), s.str() + "\n");
   log.precision(4);
@@ -460,6 +454,9 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
         << r.tensile_strength / 1e6 << " MPa (peak force " << r.peak_force << " N)";
   log << "; " << r.bonds_broken_tensile << " tensile and " << r.bonds_broken_shear << " shear cracks; " << r.steps
       << " steps in " << r.loop_seconds << " s (" << r.stop_reason << "); wrote " << out_dir << "\n";
+  if (r.flat_joint.initial > 0)
+    log << "agglo: flat-joint elements: " << r.flat_joint.broken_tensile << " tensile and " << r.flat_joint.broken_shear
+        << " shear breaks of " << r.flat_joint.initial << " bonded (element damage " << r.flat_joint.ratio() << ")\n";
   if (r.kind == TestKind::brazilian && r.peak_cracks > 0 && r.peak_cracks_near_platens > 0.5)
     log << "agglo: warning: " << static_cast<int>(std::lround(100.0 * r.peak_cracks_near_platens)) << " % of the "
         << r.peak_cracks << " bonds broken up to the peak lay next to a platen: the disc crushed under its loading "

@@ -86,7 +86,9 @@ JsonObject summary_units() {
       {"grip_fraction", "1"}, {"initial_platen_separation", "m"}, {"strain_rate", "1/s"}, {"platen_speed", "m/s"},
       {"local_damping", "1"}, {"peak_cracks", "1"}, {"peak_cracks_near_platens", "1"}, {"samples", "1"},
       {"packed_particles", "1"}, {"packing_porosity", "1"}, {"carved_particles", "1"}, {"floaters_removed", "1"},
-      {"mean_overlap", "1"}, {"locked_in_radius_factor", "1"}, {"porosity", "1"}};
+      {"mean_overlap", "1"}, {"locked_in_radius_factor", "1"}, {"porosity", "1"}, {"isotropic_stress", "Pa"},
+      {"floaters_grown", "1"}, {"particles_lost", "1"}, {"solid_fraction", "1"}, {"contact_coordination", "1"},
+      {"bonded_coordination", "1"}, {"bond_effective_tensile_strength", "Pa"}, {"initial", "1"}, {"broken_tensile", "1"}, {"broken_shear", "1"}, {"unbalanced_force_ratio", "1"}, {"kinetic_energy", "J"}};
   JsonObject o;
   for (const auto& [key, unit] : units) o.set(key, unit);
   return o;

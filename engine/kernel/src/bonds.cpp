@@ -90,7 +90,7 @@ Bonds install_bonds(const Particles& p, const BondParameters& bp, std::uint64_t 
   double max_radius = 0.0;
   for (double r : p.radius) max_radius = std::max(max_radius, r);
   detail::CellGrid grid;
-  grid.build(p.position, 2.0 * max_radius + bp.installation_gap);
+  grid.build(p.position, 2.0 * max_radius + bp.installation_gap_of(max_radius, max_radius));
 
   // Strengths keyed by the pair (a, b), not by install order, so a bond keeps its strength
   // however the list is built. Different streams for the two strengths.
@@ -110,7 +110,7 @@ Bonds install_bonds(const Particles& p, const BondParameters& bp, std::uint64_t 
     partners.clear();
     grid.for_each_candidate(i, [&](Index j) {
       const double gap = (p.position[j] - p.position[i]).norm() - p.radius[i] - p.radius[j];
-      if (gap < bp.installation_gap) partners.push_back(j);
+      if (gap < bp.installation_gap_of(p.radius[i], p.radius[j])) partners.push_back(j);
     });
     std::sort(partners.begin(), partners.end());
     for (Index j : partners) {

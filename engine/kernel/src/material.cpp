@@ -49,6 +49,16 @@ MaterialParameter number(std::string key, R range, std::string unit, std::string
   return p;
 }
 
+// An optional double member (NaN while unset, `means` standing for it).
+template <class F>
+MaterialParameter optional_number(std::string key, R range, std::string unit, std::string means, std::string description,
+                                  F member) {
+  MaterialParameter p = number(std::move(key), range, std::move(unit), std::move(description), member);
+  p.optional = true;
+  p.unset_means = std::move(means);
+  return p;
+}
+
 std::vector<std::string> keys_of(const std::vector<LawEntry>& laws) {
   std::vector<std::string> keys;
   for (const LawEntry& e : laws) keys.push_back(e.key);
@@ -89,6 +99,18 @@ std::vector<MaterialParameter> make_parameters() {
                      "μ_r of the rolling resistance at unbonded contacts (0 = none): k_r = 2.25 k_n μ_r² R*², \\|M_r\\| ≤ μ_r R* F_n; "
                      "see [models/rolling_resistance.md](models/rolling_resistance.md)",
                      [](Material& m) -> double& { return m.contact.rolling_friction; }));
+  {
+    MaterialParameter p;
+    p.key = "bond.tension_cutoff";
+    p.kind = ParameterKind::boolean;
+    p.unit = "—";
+    p.description = "the tension cut-off of the parallel bond and the flat joint's elements: tensile limit min(σ̄_c, c̄ / tan φ̄), "
+                    "a failure there tensile (off: σ̄_c, and beyond c̄ / tan φ̄ every failure is shear); see "
+                    "[models/parallel_bond.md](models/parallel_bond.md)";
+    p.get_number = [](const Material& m) { return m.bond.tension_cutoff ? 1.0 : 0.0; };
+    p.set_number = [](Material& m, double v) { m.bond.tension_cutoff = v != 0.0; };
+    t.push_back(std::move(p));
+  }
   {
     MaterialParameter p;
     p.key = "contact.rolling_at_walls";
@@ -132,6 +154,10 @@ std::vector<MaterialParameter> make_parameters() {
   t.push_back(number("bond.installation_gap", R::non_negative, "m",
                      "a bond joins every pair whose surface gap is below this; a config may give at most 1e-3",
                      [](Material& m) -> double& { return m.bond.installation_gap; }));
+  t.push_back(number("bond.installation_gap_ratio", R::non_negative, "—",
+                     "the gap relative to the radii, added to `installation_gap`: a pair bonds below installation_gap + "
+                     "ratio × min(R_a, R_b) (set installation_gap = 0 for a purely relative gap); at most 1",
+                     [](Material& m) -> double& { return m.bond.installation_gap_ratio; }));
   {
     MaterialParameter p;
     p.key = "bond.strength_distribution";
@@ -174,10 +200,52 @@ std::vector<MaterialParameter> make_parameters() {
                      "friction only), drawn per element",
                      [](Material& m) -> double& { return m.bond.flat_joint_slit_fraction; }));
 
-  t.push_back(number("damping.viscous_ratio", R::non_negative, "—", "ζ of the `linear` contact dashpots, c = 2ζ√(m* k)",
+  t.push_back(number("damping.viscous_ratio", R::non_negative, "—",
+                     "ζ of the `linear` contact dashpots, c = 2ζ√(m* k), normal and shear",
                      [](Material& m) -> double& { return m.damping.viscous_ratio; }));
+  t.push_back(optional_number("damping.viscous_ratio_normal", R::non_negative, "—", "`viscous_ratio`",
+                              "ζ_n of the `linear` law's normal dashpot alone",
+                              [](Material& m) -> double& { return m.damping.viscous_ratio_normal; }));
+  t.push_back(optional_number("damping.viscous_ratio_shear", R::non_negative, "—", "`viscous_ratio`",
+                              "ζ_s of the `linear` law's shear dashpot alone",
+                              [](Material& m) -> double& { return m.damping.viscous_ratio_shear; }));
+  {
+    MaterialParameter p;
+    p.key = "damping.dashpot_mode";
+    p.kind = ParameterKind::choice;
+    p.choices = {"no_tension", "full"};
+    p.unit = "—";
+    p.description = "the `linear` law's normal dashpot: `no_tension` clips spring + dashpot at zero (the dashpot never "
+                    "pulls: ζ = 0.75 gives e = 0.195), `full` lets it pull while the surfaces overlap (PFC's default "
+                    "dashpot mode: e = exp(−ζπ/√(1−ζ²)), 0.028 at ζ = 0.75); see [models/contact_linear.md](models/contact_linear.md)";
+    p.get_choice = [](const Material& m) { return std::string(m.damping.dashpot_mode == DashpotMode::full ? "full" : "no_tension"); };
+    p.set_choice = [](Material& m, const std::string& v) {
+      m.damping.dashpot_mode = v == "full" ? DashpotMode::full : DashpotMode::no_tension;
+    };
+    t.push_back(std::move(p));
+  }
   t.push_back(number("damping.local", R::unit_interval, "—", "PFC local damping α in [0, 1), for quasi-static runs",
                      [](Material& m) -> double& { return m.damping.local; }));
+
+  const std::string own = "the particles'";
+  t.push_back(optional_number("wall.friction", R::non_negative, "—", own, "μ at particle–wall contacts",
+                              [](Material& m) -> double& { return m.wall.friction; }));
+  t.push_back(optional_number("wall.effective_modulus", R::positive, "Pa", own,
+                              "`linear`: E_c of particle–wall contacts (k_n = π R E_c)",
+                              [](Material& m) -> double& { return m.wall.effective_modulus; }));
+  t.push_back(optional_number("wall.youngs_modulus", R::positive, "Pa", "rigid",
+                              "`hertz_mindlin`: the wall's E; the contact's E* = 1 / ((1 − ν²)/E + (1 − ν_w²)/E_w) "
+                              "(rigid: E/(1 − ν²))",
+                              [](Material& m) -> double& { return m.wall.youngs_modulus; }));
+  t.push_back(optional_number("wall.poisson_ratio", R::poisson, "—", "the particles'",
+                              "`hertz_mindlin`: the wall's ν_w, with `youngs_modulus`",
+                              [](Material& m) -> double& { return m.wall.poisson_ratio; }));
+  t.push_back(optional_number("wall.viscous_ratio", R::non_negative, "—", own + " (`damping.viscous_ratio_*`)",
+                              "`linear`: ζ of particle–wall dashpots, normal and shear",
+                              [](Material& m) -> double& { return m.wall.viscous_ratio; }));
+  t.push_back(optional_number("wall.restitution", R::unit_open_closed, "—", own,
+                              "`hertz_mindlin`: the normal restitution of a particle–wall impact",
+                              [](Material& m) -> double& { return m.wall.restitution; }));
   return t;
 }
 
@@ -189,6 +257,7 @@ const std::vector<MaterialTable>& material_tables() {
       {"contact", "unbonded contacts, particle–particle and particle–wall"},
       {"bond", "the bonds: parallel bonds (Potyondy & Cundall 2004) or flat joints (Potyondy 2012)"},
       {"damping", ""},
+      {"wall", "particle–wall contacts (the impact target, platens), each unset key the particles' own"},
   };
   return tables;
 }
@@ -202,6 +271,7 @@ void validate(const Material& m) {
   for (const MaterialParameter& p : material_parameters()) {
     if (p.kind == ParameterKind::number) {
       const double v = p.get_number(m);
+      if (p.optional && !is_set(v)) continue;
       std::string expected;
       if (!in_range(v, p.range, &expected)) {
         std::ostringstream s;

@@ -49,16 +49,21 @@ TouchingPairs touching_pairs(const Particles& p) {
 
 }  // namespace
 
-std::vector<int> neighbour_counts(const Particles& p, double gap) {
+const char* to_string(Genesis genesis) {
+  return genesis == Genesis::isotropic_stress ? "isotropic_stress" : "relaxed";
+}
+
+std::vector<int> neighbour_counts(const Particles& p, double gap, double gap_ratio) {
   double max_radius = 0.0;
   for (double r : p.radius) max_radius = std::max(max_radius, r);
   detail::CellGrid grid;
-  grid.build(p.position, 2.0 * max_radius + gap);
+  grid.build(p.position, 2.0 * max_radius + std::max(0.0, gap + gap_ratio * max_radius));
   std::vector<int> count(p.size(), 0);
   for (std::size_t ii = 0; ii < p.size(); ++ii) {
     const auto i = static_cast<Index>(ii);
     grid.for_each_candidate(i, [&](Index j) {
-      if ((p.position[j] - p.position[i]).norm() - p.radius[i] - p.radius[j] < gap) {
+      if ((p.position[j] - p.position[i]).norm() - p.radius[i] - p.radius[j] <
+          gap + gap_ratio * std::min(p.radius[i], p.radius[j])) {
         ++count[i];
         ++count[j];
       }
@@ -89,6 +94,46 @@ Particles subset(const Particles& p, const std::vector<char>& keep) {
 }
 }  // namespace
 
+void measure_specimen(SpecimenReport& r, const Particles& p, const Shape& shape, const SpecimenOptions& o) {
+  double volume = 0.0;
+  for (double radius : p.radius) volume += 4.0 / 3.0 * pi * radius * radius * radius;
+  r.particles = p.size();
+  r.porosity = 1.0 - volume / shape.volume;
+  r.solid_fraction = volume / shape.volume;
+  auto mean = [](const std::vector<int>& v) {
+    double sum = 0.0;
+    for (int x : v) sum += x;
+    return v.empty() ? 0.0 : sum / static_cast<double>(v.size());
+  };
+  r.contact_coordination = mean(neighbour_counts(p, 0.0));
+  r.bonded_coordination = mean(neighbour_counts(p, o.installation_gap, o.installation_gap_ratio));
+}
+
+void check_dense(const SpecimenReport& r, const SpecimenOptions& o) {
+  const bool solid = r.solid_fraction >= o.min_solid_fraction;
+  const bool coordinated = r.bonded_coordination >= o.min_coordination;
+  if (solid && coordinated) return;
+  std::ostringstream m;
+  m << "specimen: the " << r.shape << " is not dense: ";
+  if (!solid) m << "solid fraction " << format_double(r.solid_fraction) << " < " << format_double(o.min_solid_fraction);
+  if (!solid && !coordinated) m << " and ";
+  if (!coordinated)
+    m << "mean bonded coordination " << format_double(r.bonded_coordination) << " < "
+      << format_double(o.min_coordination);
+  m << " (" << r.particles << " particles kept of " << r.carved << " carved, " << r.particles_lost
+    << " lost as floaters; contact coordination " << format_double(r.contact_coordination) << "; genesis \""
+    << r.genesis << "\", material.bond.installation_gap = " << format_double(o.installation_gap) << " m";
+  if (o.installation_gap_ratio > 0.0) m << " + " << format_double(o.installation_gap_ratio) << " R";
+  m << "). ";
+  if (o.genesis == Genesis::relaxed)
+    m << "The relaxed packing is not jammed: its contacts are too few for a small installation gap. Use "
+         "specimen.genesis = \"isotropic_stress\" (Potyondy & Cundall's genesis), or raise the installation gap";
+  else
+    m << "Too few particles for their size (the surface's share of them is large), or an installation gap "
+         "that is too small: raise specimen.equivalent_diameter or the installation gap";
+  throw InputError(m.str());
+}
+
 Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
   if (o.min_neighbours < 0)
     throw InputError("specimen: min_neighbours = " + std::to_string(o.min_neighbours) + " must be >= 0");
@@ -115,6 +160,7 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
       container.walls.push_back(Wall{centre + half[k] * n, -n, Vec3::Zero()});
     }
     container.volume = (2.0 * half).prod();
+    container.surface_area = 8.0 * (half.x() * half.y() + half.y() * half.z() + half.z() * half.x());
     container.interior_volume = [half](double depth) {
       const Vec3 inner = 2.0 * (half - Vec3::Constant(depth));
       return (inner.array() > 0.0).all() ? inner.prod() : 0.0;
@@ -130,6 +176,7 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
       container.walls.push_back(Wall{centre + half * n, -n, Vec3::Zero()});
     }
     container.volume = std::pow(2.0 * half, 3);
+    container.surface_area = 24.0 * half * half;
     container.interior_volume = [half](double depth) { return depth < half ? std::pow(2.0 * (half - depth), 3) : 0.0; };
   } else {
     const double inradius = shape.faces.front().offset;
@@ -137,6 +184,7 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
     for (const auto& f : shape.faces) container.walls.push_back(Wall{centre + r * f.normal, -f.normal, Vec3::Zero()});
     const double volume = shape.volume * std::pow(r / inradius, 3);
     container.volume = volume;
+    container.surface_area = 3.0 * volume / r;  // its faces all touch the sphere of radius r: V = A r / 3
     container.interior_volume = [volume, r](double depth) { return depth < r ? volume * std::pow((r - depth) / r, 3) : 0.0; };
   }
   if (!shape.cylinder) {
@@ -153,10 +201,16 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
   po.density = o.density;
   po.modulus = o.modulus;
   po.seed = o.seed;
+  po.genesis = o.genesis;
+  po.isotropic_stress = o.isotropic_stress;
+  po.min_contacts = o.min_neighbours;
+  s.report.genesis = to_string(o.genesis);
   PackingResult packed = pack_container(container, po);
   s.report.packed = packed.particles.size();
   s.report.packing_porosity = packed.interior_porosity;
   s.report.packing_mean_overlap = packed.mean_overlap;
+  s.report.isotropic_stress = packed.isotropic_stress;
+  s.report.floaters_grown = packed.floaters_grown;
 
   std::vector<char> keep(packed.particles.size());
   for (std::size_t i = 0; i < keep.size(); ++i) keep[i] = shape.contains(packed.particles.position[i]) ? 1 : 0;
@@ -168,7 +222,7 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
 
   // Floaters: removing one can leave a neighbour short, so repeat until none is left.
   for (;;) {
-    const std::vector<int> count = neighbour_counts(carved, o.installation_gap);
+    const std::vector<int> count = neighbour_counts(carved, o.installation_gap, o.installation_gap_ratio);
     std::vector<char> stay(carved.size());
     std::size_t removed = 0;
     for (std::size_t i = 0; i < carved.size(); ++i) {
@@ -184,8 +238,11 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
     m << "specimen: floater removal left no particle of the " << s.report.carved << " carved in the " << shape.name
       << ": every one had fewer than specimen.min_neighbours = " << o.min_neighbours
       << " neighbours within material.bond.installation_gap = " << format_double(o.installation_gap)
-      << " m (the packing's porosity is " << format_double(packed.interior_porosity)
-      << "; lower min_neighbours or porosity, or raise the installation gap)";
+      << " m (the packing's porosity is " << format_double(packed.interior_porosity) << "): the specimen is not dense. "
+      << (o.genesis == Genesis::relaxed
+              ? "The relaxed packing is not jammed: use specimen.genesis = \"isotropic_stress\" (Potyondy & Cundall's "
+                "genesis), lower min_neighbours, or raise the installation gap"
+              : "Lower min_neighbours, or raise the installation gap");
     throw InputError(m.str());
   }
   // The packing's overlaps press the specimen apart once it is carved; the bonds then carry that
@@ -212,10 +269,9 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
   } else {
     s.report.mean_overlap = touching.mean_overlap(1.0);
   }
-  double volume = 0.0;
-  for (double r : carved.radius) volume += 4.0 / 3.0 * pi * r * r * r;
-  s.report.particles = carved.size();
-  s.report.porosity = 1.0 - volume / shape.volume;
+  s.report.particles_lost = s.report.carved - carved.size();
+  measure_specimen(s.report, carved, shape, o);
+  check_dense(s.report, o);
   s.particles = std::move(carved);
   return s;
 }

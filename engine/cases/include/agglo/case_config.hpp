@@ -22,6 +22,10 @@ struct SpecimenConfig {
   double porosity = 0.38;          // packing target before carving
   std::int64_t min_neighbours = 3; // fewer neighbours within the installation gap: a floater
   double locked_in_overlap = 0.0;  // mean overlap / smaller radius left before bonding; 0 = as packed
+  std::string genesis = "relaxed";  // "relaxed" or "isotropic_stress" (Potyondy & Cundall 2004)
+  double isotropic_stress = 1e5;   // Pa, installed by the isotropic_stress genesis
+  double min_solid_fraction = 0.5; // a packed specimen below is refused (not dense)
+  double min_coordination = 5.0;   // mean bonded coordination below: refused
   std::string cache;               // agglomerate file reused if built alike, else written
   // cylinder and disc (laboratory specimens); resolved: height = 2 diameter and thickness =
   // diameter / 2 when not given
@@ -59,6 +63,11 @@ struct ImpactConfig {
   std::array<double, 3> rotation_axis = {0.0, 0.0, 1.0};  // extra rotation after the mode's
   double rotation_angle = 0.0;                             // degrees
   bool random_orientation = false;  // a uniform random rotation from the seed instead of the mode
+  // Settle the bonded agglomerate before the launch: cycled with local damping 0.7 (no wall)
+  // until the mean unbalanced force is below settle_ratio x the mean bond load.
+  bool settle = false;
+  double settle_ratio = 1e-4;
+  std::int64_t settle_steps = 50000;  // at most; a specimen not settled by then is a warning
 };
 
 struct TimeConfig {

@@ -14,6 +14,29 @@
 
 namespace agglo {
 
+// How the bonded agglomerate was settled before the launch ([impact] settle).
+struct SettleReport {
+  bool requested = false;
+  bool settled = false;              // the ratio was reached within settle_steps
+  std::uint64_t steps = 0;
+  double force_ratio = 0.0;          // mean unbalanced force / mean bond load at the end
+  double kinetic_energy = 0.0;       // J, at the end (the velocities are then set to zero)
+  std::size_t bonds_broken = 0;      // while settling (locked-in loads above the strength)
+};
+
+// Cycles the bonded agglomerate with PFC local damping 0.7, no wall and no gravity, until the
+// mean unbalanced force is below `ratio` x the mean load of the intact bonds (PFC's "solve
+// ratio"), or `max_steps`; leaves it at rest with the bonds' loads of the settled state.
+SettleReport settle_agglomerate(Particles& particles, Bonds& bonds, const Material& material,
+                                const SimulationOptions& options, double ratio, std::uint64_t max_steps);
+
+// The specimen object of summary.json: how the packed specimen was made and how dense it is.
+class JsonObject;
+JsonObject specimen_json(const SpecimenReport& report, bool from_cache);
+// summary.json's flat_joint_elements: elements bonded at the start, broken in tension and in
+// shear, and their damage ratio (broken / initially bonded).
+JsonObject flat_joint_json(const FlatJointDamage& damage);
+
 struct ImpactSetup {
   Particles particles;
   Bonds bonds;
@@ -23,6 +46,7 @@ struct ImpactSetup {
   SpecimenReport specimen;    // how it was built (packed shapes)
   bool from_cache = false;    // reloaded from [specimen] cache
   double sphericity = 1.0;
+  SettleReport settle;        // with [impact] settle
 };
 
 // The packed shape of a case: one of the six at its equivalent diameter, a cylinder (axis z) or
@@ -77,6 +101,9 @@ struct RunSummary {
   bool packed = false;
   SpecimenReport specimen;
   double coordination = 0.0;  // mean bonded coordination at the start
+  bool from_cache = false;    // the specimen was reloaded from [specimen] cache
+  SettleReport settle;
+  FlatJointDamage flat_joint;  // element-level damage (flat joints; zero counts otherwise)
   // max over the series samples of |energy_error| / the largest input_energy (series.h5)
   double energy_balance_error = 0.0;
   std::vector<std::string> warnings;  // what the summary and stderr must tell (energy balance)

@@ -53,6 +53,7 @@ struct LabResult {
   double platen_speed = 0.0;    // m/s, each platen
   double local_damping = 0.0;
   std::size_t particles = 0, bonds_initial = 0, bonds_broken = 0, bonds_broken_tensile = 0, bonds_broken_shear = 0;
+  FlatJointDamage flat_joint;  // element-level damage (flat joints; zero counts otherwise)
   double coordination = 0.0;
   // Where the specimen failed: of the bonds broken up to the peak, the fraction whose midpoint
   // (at the start) lay in the outer 15 % of the platen separation at either end. A Brazilian

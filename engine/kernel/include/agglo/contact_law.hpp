@@ -63,9 +63,21 @@ struct ContactWork {
 };
 
 namespace detail {
-// Coulomb-limited incremental shear spring with a dashpot that acts while sticking.
-// `shear` is the elastic shear force on a (history), already rotated into the contact plane.
-// With `work`, also returns the dashpot part of the force and the energy lost in slip.
+// Coulomb-limited incremental shear spring with a shear dashpot. `shear` is the elastic shear
+// force on a (history), already rotated into the contact plane. With `work`, also returns the
+// dashpot part of the force and the energy lost in slip.
+//
+// Coulomb's limit holds for the whole tangential force, spring and dashpot: |F_t| <= mu |F_n|
+// with F_n the whole normal force (dashpot included, after the no-attraction clamp), the force
+// the wall reports. The contact sticks while the trial total F_s + c_s v_s is within the limit;
+// otherwise it slides: the dashpot drops out (PFC's sliding contact) and the spring is scaled
+// along itself onto the limit if it exceeds it, F_s = min(1, mu |F_n| / |F_s|) F_s, so the total
+// never exceeds the limit. (Capping the spring alone against the elastic normal force and adding
+// the dashpot on top, as before 2026-12-17, took the total to 9 mu F_n in an oblique wall impact.
+// LAMMPS pair granular instead sets the spring to the limit less the dashpot; that rescale can
+// turn the spring against the slip and store energy the motion never gave: in a breaking impact
+// of the test suite friction_dissipated went to -3 x the input energy. Scaling the spring along
+// itself only ever takes energy out.)
 //
 // Slip energy. The method is the one that closes the leapfrog's energy budget: the spring
 // takes the work 1/2 (F_prev + F_new) . du of the step's shear increment du = dt v_s (the
@@ -73,38 +85,35 @@ namespace detail {
 // |F|^2 / (2 k_s); what it took and did not store is the energy lost,
 //   D = 1/2 (F_prev + F_new) . du - (|F_new|^2 - |F_prev|^2) / (2 k_s)
 //     = (1 - lambda) F_trial . (F_prev + F_new) / (2 k_s),   F_new = lambda F_trial,
-// zero while sticking (lambda = 1). For a steady slide it is mu F_n times the slip length
+// zero while the spring is not capped (lambda = 1). For a steady slide it is mu F_n times the slip length
 // of the step; when the limit falls with F_n and nothing slides it is the drop of the stored
-// shear energy. (The "limited force times slip (|F_trial| - mu F_n) / k_s" form differs from
-// it only at the first slipping step, by half the increment.)
+// shear energy. The dashpot's work, c_s v_s . du while it acts, is damping.
 [[gnu::always_inline]] inline Vec3 shear_and_total_force(const ContactPoint& c, double normal_force_elastic,
                                   double normal_damping, double shear_stiffness,
                                   double shear_damping, double friction, Vec3& shear,
-                                  double dt, ContactWork* work = nullptr) {
+                                  double dt, ContactWork* work = nullptr, bool no_tension = true) {
   // Force on a along n is negative (repulsive); damping opposes the relative normal motion.
   double normal_force = normal_force_elastic + normal_damping * c.normal_velocity;
-  normal_force = std::min(normal_force, 0.0);  // a dashpot must not pull surfaces together
+  // no_tension: a dashpot must not pull surfaces together (else PFC's full dashpot mode)
+  if (no_tension) normal_force = std::min(normal_force, 0.0);
   const Vec3 previous = shear;
   shear += shear_stiffness * dt * c.shear_velocity;
-  const double limit = friction * -normal_force_elastic;
-  const double s2 = shear.squaredNorm();
-  Vec3 shear_total;
-  if (s2 > limit * limit) {  // sliding: Coulomb, dashpot inactive (as in PFC)
-    const double lambda = limit / std::sqrt(s2);
-    const Vec3 trial = shear;
-    shear *= lambda;
-    shear_total = shear;
-    if (work) {
-      work->damping = (normal_force - normal_force_elastic) * c.normal;
-      work->slip = (1.0 - lambda) * trial.dot(previous + shear) / (2.0 * shear_stiffness);
-    }
-  } else {
-    shear_total = shear + shear_damping * c.shear_velocity;
-    if (work) {
-      work->damping = (normal_force - normal_force_elastic) * c.normal + shear_damping * c.shear_velocity;
-      work->slip = 0.0;
+  Vec3 dashpot = shear_damping * c.shear_velocity;
+  const double limit = friction * std::max(0.0, -normal_force);  // a pulling dashpot leaves no friction
+  double slip = 0.0;
+  if ((shear + dashpot).squaredNorm() > limit * limit) {  // sliding: no dashpot, the spring capped
+    dashpot.setZero();
+    const double s2 = shear.squaredNorm();
+    if (s2 > limit * limit) {
+      const double lambda = limit / std::sqrt(s2);
+      const Vec3 trial = shear;
+      shear *= lambda;
+      slip = (1.0 - lambda) * trial.dot(previous + shear) / (2.0 * shear_stiffness);
     }
   }
+  const Vec3 shear_total = shear + dashpot;
+  if (work) work->slip = slip;
+  if (work) work->damping = (normal_force - normal_force_elastic) * c.normal + dashpot;
   return normal_force * c.normal + shear_total;
 }
 }  // namespace detail
@@ -119,36 +128,47 @@ struct LinearContactLaw {
   // the modulus that sets the contact's stiffness (packing, the time step estimated before packing)
   static double stiffness_modulus(const Material& m) { return m.contact.effective_modulus; }
 
-  double modulus;
+  double modulus, wall_modulus;    // Pa, E_c between particles and at a wall
   double inverse_stiffness_ratio;
-  double friction;
-  double viscous_ratio;
+  double friction, wall_friction;
+  double normal_ratio, shear_ratio, wall_normal_ratio, wall_shear_ratio;  // zeta of the dashpots
+  bool no_tension;                 // damping.dashpot_mode = "no_tension"
 
   explicit LinearContactLaw(const Material& m)
       : modulus(m.contact.effective_modulus),
+        wall_modulus(or_else(m.wall.effective_modulus, m.contact.effective_modulus)),
         inverse_stiffness_ratio(1.0 / m.contact.stiffness_ratio),
         friction(m.contact.friction),
-        viscous_ratio(m.damping.viscous_ratio) {}
+        wall_friction(or_else(m.wall.friction, m.contact.friction)),
+        normal_ratio(m.damping.normal_ratio()),
+        shear_ratio(m.damping.shear_ratio()),
+        wall_normal_ratio(or_else(m.wall.viscous_ratio, m.damping.normal_ratio())),
+        wall_shear_ratio(or_else(m.wall.viscous_ratio, m.damping.shear_ratio())),
+        no_tension(m.damping.dashpot_mode == DashpotMode::no_tension) {}
 
   [[nodiscard]] double normal_stiffness(const ContactPoint& c) const {
     const double r = c.radius_min();
-    return pi * r * r * modulus / c.radius_sum();
+    return pi * r * r * (c.wall ? wall_modulus : modulus) / c.radius_sum();
   }
 
-  [[nodiscard]] bool has_damping() const { return viscous_ratio > 0.0; }
+  [[nodiscard]] bool has_damping() const {
+    return normal_ratio > 0.0 || shear_ratio > 0.0 || wall_normal_ratio > 0.0 || wall_shear_ratio > 0.0;
+  }
 
   // Force on a for contact `c`; updates the shear history. `wall` is unused (the geometry
-  // already carries the wall's A and L).
+  // already carries the wall's A and L, and its flag picks the wall's parameters).
   [[gnu::always_inline]] Vec3 force(const ContactPoint& c, bool /*wall*/, Vec3& shear, double dt, ContactWork* work = nullptr) const {
     const double kn = normal_stiffness(c);
     const double ks = kn * inverse_stiffness_ratio;
+    const double zn = c.wall ? wall_normal_ratio : normal_ratio, zs = c.wall ? wall_shear_ratio : shear_ratio;
     double cn = 0.0, cs = 0.0;
-    if (viscous_ratio > 0.0) {
+    if (zn > 0.0 || zs > 0.0) {
       const double m = c.mass_eff();
-      cn = 2.0 * viscous_ratio * std::sqrt(m * kn);
-      cs = 2.0 * viscous_ratio * std::sqrt(m * ks);
+      cn = 2.0 * zn * std::sqrt(m * kn);
+      cs = 2.0 * zs * std::sqrt(m * ks);
     }
-    const Vec3 f = detail::shear_and_total_force(c, -kn * c.overlap, cn, ks, cs, friction, shear, dt, work);
+    const Vec3 f = detail::shear_and_total_force(c, -kn * c.overlap, cn, ks, cs, c.wall ? wall_friction : friction, shear,
+                                                 dt, work, no_tension);
     if (work) work->strain = 0.5 * kn * c.overlap * c.overlap + 0.5 * shear.squaredNorm() / ks;
     return f;
   }
@@ -183,9 +203,20 @@ struct LinearContactLaw {
   }
 };
 
+// The normal restitution of a Hertz collision whose dashpot is c = g sqrt(S m*), S = dF_n/d delta,
+// with the no-attraction clamp (the force never pulls). With S ~ sqrt(delta) the equation of
+// the collision, scaled, depends on g alone: not on the speed, the moduli, the radii, the masses,
+// nor on whether it is a pair or a wall. Integrated numerically (RK4, to ~1e-7).
+double hertz_restitution(double damping_factor);
+// The g that gives `restitution` with the clamp: solved once by bisection on hertz_restitution
+// and remembered (thread safe). Tsuji et al.'s g = 2 sqrt(5/6) |ln e| / sqrt(ln^2 e + pi^2)
+// gives it only without the clamp: with it, e = 0.3 came back as 0.40 and 0.1 as 0.25.
+double hertz_damping_factor(double restitution);
+
 // Hertz normal force F_n = 4/3 E* sqrt(R*) delta^{3/2} with Mindlin's tangential stiffness
-// 8 G* sqrt(R* delta); damping from restitution e: c = 2 sqrt(5/6) |beta| sqrt(S m*),
-// beta = ln e / sqrt(ln^2 e + pi^2) (Tsuji et al. 1992 form, as in EDEM/LIGGGHTS).
+// 8 G* sqrt(R* delta); damping from restitution e: c = g sqrt(S m*) with g from
+// hertz_damping_factor, the Tsuji et al. 1992 form (as in EDEM/LIGGGHTS) solved so that the
+// clamped collision delivers e (Tsuji's own g is its lower bound, exact for e -> 1).
 // Two like spheres: E* = E / (2 (1 - nu^2)), G* = G / (2 (2 - nu)); rigid wall: E* = E/(1-nu^2),
 // G* = G/(2 - nu), G = E / (2 (1 + nu)).
 struct HertzMindlinContactLaw {
@@ -196,28 +227,30 @@ struct HertzMindlinContactLaw {
   static double stiffness_modulus(const Material& m) { return m.contact.youngs_modulus; }
 
   double e_star_pair, g_star_pair, e_star_wall, g_star_wall;
-  double friction;
-  double damping_factor;  // 2 sqrt(5/6) |beta|
+  double friction, wall_friction;
+  double damping_factor, wall_damping_factor;  // g of c = g sqrt(S m*): hertz_damping_factor(e)
 
-  explicit HertzMindlinContactLaw(const Material& m) : friction(m.contact.friction) {
+  explicit HertzMindlinContactLaw(const Material& m)
+      : friction(m.contact.friction), wall_friction(or_else(m.wall.friction, m.contact.friction)) {
     const double e = m.contact.youngs_modulus;
     const double nu = m.contact.poisson_ratio;
     const double g = e / (2.0 * (1.0 + nu));
-    e_star_wall = e / (1.0 - nu * nu);
-    g_star_wall = g / (2.0 - nu);
-    e_star_pair = 0.5 * e_star_wall;
-    g_star_pair = 0.5 * g_star_wall;
-    const double restitution = m.contact.restitution;
-    if (restitution >= 1.0) {
-      damping_factor = 0.0;
-    } else {
-      const double ln_e = std::log(restitution);
-      const double beta = ln_e / std::sqrt(ln_e * ln_e + pi * pi);
-      damping_factor = 2.0 * std::sqrt(5.0 / 6.0) * std::abs(beta);
+    e_star_pair = 0.5 * e / (1.0 - nu * nu);
+    g_star_pair = 0.5 * g / (2.0 - nu);
+    if (is_set(m.wall.youngs_modulus)) {  // an elastic wall: the compliances add (Johnson 1985, eq. 4.22)
+      const double ew = m.wall.youngs_modulus, nuw = or_else(m.wall.poisson_ratio, nu);
+      const double gw = ew / (2.0 * (1.0 + nuw));
+      e_star_wall = 1.0 / ((1.0 - nu * nu) / e + (1.0 - nuw * nuw) / ew);
+      g_star_wall = 1.0 / ((2.0 - nu) / g + (2.0 - nuw) / gw);
+    } else {  // rigid
+      e_star_wall = e / (1.0 - nu * nu);
+      g_star_wall = g / (2.0 - nu);
     }
+    damping_factor = hertz_damping_factor(m.contact.restitution);
+    wall_damping_factor = hertz_damping_factor(or_else(m.wall.restitution, m.contact.restitution));
   }
 
-  [[nodiscard]] bool has_damping() const { return damping_factor > 0.0; }
+  [[nodiscard]] bool has_damping() const { return damping_factor > 0.0 || wall_damping_factor > 0.0; }
 
   [[gnu::always_inline]] Vec3 force(const ContactPoint& c, bool wall, Vec3& shear, double dt, ContactWork* work = nullptr) const {
     const double es = wall ? e_star_wall : e_star_pair;
@@ -227,12 +260,13 @@ struct HertzMindlinContactLaw {
     const double sn = 2.0 * es * root;  // dF_n / d delta
     const double st = 8.0 * gs * root;  // Mindlin tangential stiffness
     double cn = 0.0, cs = 0.0;
-    if (damping_factor > 0.0) {
+    const double factor = wall ? wall_damping_factor : damping_factor;
+    if (factor > 0.0) {
       const double m = c.mass_eff();
-      cn = damping_factor * std::sqrt(sn * m);
-      cs = damping_factor * std::sqrt(st * m);
+      cn = factor * std::sqrt(sn * m);
+      cs = factor * std::sqrt(st * m);
     }
-    const Vec3 f = detail::shear_and_total_force(c, fn_elastic, cn, st, cs, friction, shear, dt, work);
+    const Vec3 f = detail::shear_and_total_force(c, fn_elastic, cn, st, cs, wall ? wall_friction : friction, shear, dt, work);
     if (work)
       work->strain = (8.0 / 15.0) * es * root * c.overlap * c.overlap + (st > 0.0 ? 0.5 * shear.squaredNorm() / st : 0.0);
     return f;

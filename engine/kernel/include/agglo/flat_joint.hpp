@@ -51,6 +51,8 @@ struct FlatJointLoads {
   // energy budget (J): lost in the broken elements' slip this step, released by the elements
   // that broke this step, and stored in the joint after the step
   double slip = 0.0, released = 0.0, strain = 0.0;
+  // bit e set when element e broke this step in tension, or in shear
+  std::uint8_t broke_tensile = 0, broke_shear = 0;
 };
 
 // The whole joint's springs: k-bar_n A, k-bar_s A, k-bar_s J.
@@ -64,6 +66,7 @@ struct FlatJointLaw {
   double friction = 0.0;     // mu of the broken elements (the contacts' friction)
   double moment_factor = 1.0;
   double tan_friction_angle = 0.0;
+  bool tension_cutoff = false;  // an element's tensile limit min(sigma_c, c / tan phi), as the parallel bond's
 
   [[nodiscard]] std::uint8_t all_bonded() const {
     return static_cast<std::uint8_t>((1u << elements) - 1u);
@@ -92,6 +95,9 @@ struct FlatJointLaw {
     const double tau = shear_force.norm() / area +
                        moment_factor * std::abs(twist_moment) * radius / (0.5 * area * radius * radius);
     BondStatus last = BondStatus::intact;
+    const double tensile_limit = tension_cutoff && tan_friction_angle > 0.0
+                                     ? std::min(tensile_strength, cohesion / tan_friction_angle)
+                                     : tensile_strength;
     for (int e = 0; e < count; ++e) {
       const auto bit = static_cast<std::uint8_t>(1u << e);
       if (!(bonded & bit)) {
@@ -100,11 +106,13 @@ struct FlatJointLaw {
       }
       const double sigma = fne[e] / element_area;
       BondStatus mode = BondStatus::intact;
-      if (sigma >= tensile_strength) mode = BondStatus::broken_tensile;
+      if (sigma >= tensile_limit) mode = BondStatus::broken_tensile;
       else if (tau > std::max(0.0, cohesion - sigma * tan_friction_angle)) mode = BondStatus::broken_shear;
       if (mode == BondStatus::intact) continue;
       bonded = static_cast<std::uint8_t>(bonded & ~bit);
       last = mode;
+      if (mode == BondStatus::broken_tensile) out.broke_tensile = static_cast<std::uint8_t>(out.broke_tensile | bit);
+      else out.broke_shear = static_cast<std::uint8_t>(out.broke_shear | bit);
       // an opening element's normal spring lets go; its shear goes on as its own history
       if (fne[e] > 0.0) out.released += 0.5 * fne[e] * fne[e] / kn_e;
       if (k.ks_polar > 0.0) out.released += 0.5 * twist_moment * twist_moment / k.ks_polar / count;  // its twist share
@@ -202,6 +210,7 @@ struct FlatJointModel {
     joint.friction = m.contact.friction;
     joint.moment_factor = m.bond.moment_factor;
     joint.tan_friction_angle = std::tan(m.bond.friction_angle * pi / 180.0);
+    joint.tension_cutoff = m.bond.tension_cutoff;
   }
 
   // Each flat joint starts whole (but for its slits), its axis any direction in the interface
@@ -231,6 +240,9 @@ struct FlatJointModel {
     }
     if (fj.shear.size() != m * static_cast<std::size_t>(joint.elements))
       fj.shear.assign(m * static_cast<std::size_t>(joint.elements), Vec3::Zero());
+    if (fj.initial.size() != m) fj.initial = fj.bonded;
+    if (fj.broken_tensile.size() != m) fj.broken_tensile.assign(m, 0);
+    if (fj.broken_shear.size() != m) fj.broken_shear.assign(m, 0);
   }
 
   template <bool Track>
@@ -253,6 +265,11 @@ struct FlatJointModel {
       out.slip = loads.slip;
       out.released = loads.released;
       out.strain = loads.strain;
+    }
+    if (loads.broke_tensile | loads.broke_shear) {
+      FlatJointState& fj = bonds.flat_joint;
+      fj.broken_tensile[k] = static_cast<std::uint8_t>(fj.broken_tensile[k] | loads.broke_tensile);
+      fj.broken_shear[k] = static_cast<std::uint8_t>(fj.broken_shear[k] | loads.broke_shear);
     }
     out.normal = loads.normal;
     out.twist = loads.twist;

@@ -1,7 +1,10 @@
 #pragma once
 // Material parameters, SI units; each declared once in material_parameters() (key, range, unit,
 // description), from which the config reader, validate() and docs/config.md take them.
+#include <algorithm>
+#include <cmath>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -44,7 +47,25 @@ struct BondParameters {
   double cohesion_std = 0.0;         // Pa
   double friction_angle = 28.0;      // degrees, phi-bar
   double moment_factor = 1.0;        // beta-bar, weight of the moment terms in the stresses
-  double installation_gap = 1e-4;    // m, bonds where surface gap < this
+  // The tension cut-off: the tensile limit is min(sigma-bar_c, c-bar / tan phi-bar), where the
+  // Mohr-Coulomb line reaches zero shear strength, and a failure there is tensile. Off: the
+  // limit is sigma-bar_c and a bond beyond c-bar / tan phi-bar fails in shear at any shear.
+  bool tension_cutoff = false;
+  double installation_gap = 1e-4;    // m, bonds where surface gap < this (+ the ratio's part)
+  // The gap relative to the radii, added to installation_gap: a pair bonds where its surface gap
+  // is below installation_gap + installation_gap_ratio x min(R_a, R_b), so a sweep of particle
+  // sizes keeps its coordination (installation_gap = 0 for a purely relative gap).
+  double installation_gap_ratio = 0.0;
+  // Where a bond of the mean strengths fails in tension: min(sigma-bar_c, c-bar / tan phi-bar),
+  // the end of its Mohr-Coulomb line if that comes first (with tension_cutoff it is the tensile
+  // limit; without, any shear breaks the bond there).
+  [[nodiscard]] double effective_tensile_strength() const {
+    const double t = std::tan(friction_angle * 3.14159265358979323846 / 180.0);
+    return t > 0.0 ? std::min(tensile_strength, cohesion / t) : tensile_strength;
+  }
+  [[nodiscard]] double installation_gap_of(double radius_a, double radius_b) const {
+    return installation_gap + installation_gap_ratio * (radius_a < radius_b ? radius_a : radius_b);
+  }
   // Distribution of both strengths: "normal" (mean, std: P&C 2004) or "weibull" (mean and
   // modulus m, scale = mean / Gamma(1 + 1/m)); see docs/models/bond_strength_weibull.md.
   std::string strength_distribution = "normal";
@@ -66,9 +87,36 @@ struct BondParameters {
   double flat_joint_slit_fraction = 0.0;  // phi_S, in [0, 1)
 };
 
+// An optional number: NaN while unset (then what its description says stands in for it).
+inline constexpr double unset = std::numeric_limits<double>::quiet_NaN();
+[[nodiscard]] inline bool is_set(double v) { return !std::isnan(v); }
+[[nodiscard]] inline double or_else(double v, double fallback) { return is_set(v) ? v : fallback; }
+
+// How the linear law's normal dashpot meets the no-attraction rule (PFC's dashpot modes).
+enum class DashpotMode {
+  no_tension,  // the normal force (spring + dashpot) is clipped at zero: the dashpot never pulls
+  full,        // the dashpot acts in full while the surfaces overlap, pulling as they part
+};
+
 struct DampingParameters {
-  double viscous_ratio = 0.0;  // zeta of the linear contact dashpots
+  double viscous_ratio = 0.0;  // zeta of the linear contact dashpots, normal and shear
+  // The normal and shear ratios apart; unset: viscous_ratio for both.
+  double viscous_ratio_normal = unset, viscous_ratio_shear = unset;
+  DashpotMode dashpot_mode = DashpotMode::no_tension;
   double local = 0.0;          // PFC local non-viscous damping alpha
+  [[nodiscard]] double normal_ratio() const { return or_else(viscous_ratio_normal, viscous_ratio); }
+  [[nodiscard]] double shear_ratio() const { return or_else(viscous_ratio_shear, viscous_ratio); }
+};
+
+// The particle-wall contact's own parameters (a steel target is not coal); each unset stands
+// for the particles' own (ContactParameters, DampingParameters).
+struct WallParameters {
+  double friction = unset;           // Coulomb coefficient at the walls
+  double effective_modulus = unset;  // Pa, the linear law's E_c at a wall (k_n = pi R E_c)
+  double youngs_modulus = unset;     // Pa, Hertz-Mindlin: the wall's E (the wall is rigid while unset)
+  double poisson_ratio = unset;      // Hertz-Mindlin: the wall's nu, with youngs_modulus
+  double viscous_ratio = unset;      // the linear law's zeta at a wall (normal and shear)
+  double restitution = unset;        // Hertz-Mindlin: the normal restitution of a wall impact
 };
 
 struct Material {
@@ -76,6 +124,7 @@ struct Material {
   ContactParameters contact;
   BondParameters bond;
   DampingParameters damping;
+  WallParameters wall;
 };
 
 // The densities of real solids, kg/m^3 (cork ~120 to osmium 22,600): a config's density outside
@@ -103,6 +152,8 @@ struct MaterialParameter {
   std::string key;          // "density", "contact.friction", "bond.tensile_strength"
   ParameterKind kind = ParameterKind::number;
   ParameterRange range = ParameterRange::any;  // number
+  bool optional = false;    // number: may be unset (NaN), then `unset_means` stands for it
+  std::string unset_means;  // the docs' default of an unset optional number
   long long min = 0, max = 0;                  // integer: inclusive bounds
   std::vector<std::string> choices;            // choice
   std::string unit;         // SI; "—" when dimensionless

@@ -24,6 +24,7 @@ struct ParallelBondLaw {
   double rate_coefficient;         // C of the strength's rate dependence (0 = none)
   double rate_reference;           // 1/s, the rate below which strength is static
   double rate_time_constant;       // s, of the low-pass filter on the bond's strain rate
+  bool tension_cutoff;             // tensile limit min(sigma-bar_c, c-bar / tan phi-bar)
 
   explicit ParallelBondLaw(const BondParameters& p)
       : modulus(p.effective_modulus),
@@ -33,7 +34,17 @@ struct ParallelBondLaw {
         tan_friction_angle(std::tan(p.friction_angle * pi / 180.0)),
         rate_coefficient(p.rate_coefficient),
         rate_reference(p.rate_reference),
-        rate_time_constant(p.rate_time_constant) {}
+        rate_time_constant(p.rate_time_constant),
+        tension_cutoff(p.tension_cutoff) {}
+
+  // The tensile limit of a bond of strengths (sigma_c, c): with the cut-off, the stress where
+  // its Mohr-Coulomb line tau_c = c - sigma tan phi reaches zero, if that is lower. Beyond it the
+  // bond has no shear strength left, so the line's end is a tensile strength (Hoek & Martin 2014,
+  // the tension cut-off of the Mohr-Coulomb criterion).
+  [[nodiscard]] double tensile_limit(double tensile_strength, double cohesion) const {
+    if (!tension_cutoff || !(tan_friction_angle > 0.0)) return tensile_strength;
+    return std::min(tensile_strength, cohesion / tan_friction_angle);
+  }
 
   // One step of the bond's filtered strain rate: an exponential moving average of the signed
   // normal strain rate `rate` (v_rel . n / L) with time constant tau (backward Euler, stable for
@@ -94,7 +105,7 @@ struct ParallelBondLaw {
   // Maximum tensile and shear stresses on the bond periphery (P&C 2004 eq. 7, tension
   // positive), then failure in the order tensile, shear (Mohr–Coulomb, tau_c = c - sigma_n
   // tan phi, never below zero):
-  //   tensile if sigma = F_n/A + beta |M_b| R/I >= sigma_c,
+  //   tensile if sigma = F_n/A + beta |M_b| R/I >= sigma_c (tensile_limit with the cut-off),
   //   shear   if tau = |F_s|/A + beta |M_t| R/J > tau_c.
   // The vectors enter as squared norms and the tests are rearranged so the common intact case
   // needs no square root.
@@ -102,7 +113,7 @@ struct ParallelBondLaw {
                                    double twist_moment, double bending_moment_squared, double tensile_strength,
                                    double cohesion) const {
     const double sigma_n = normal_force * s.inverse_area;
-    const double tensile_slack = tensile_strength - sigma_n;  // what bending may still add
+    const double tensile_slack = tensile_limit(tensile_strength, cohesion) - sigma_n;  // what bending may still add
     const double bending = moment_factor * s.radius_over_inertia;
     if (tensile_slack <= 0.0 || bending * bending * bending_moment_squared >= tensile_slack * tensile_slack)
       return BondStatus::broken_tensile;
