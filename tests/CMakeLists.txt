@@ -19,11 +19,12 @@ target_link_libraries(agglo_specimen_tests PRIVATE agglo_engine GTest::gtest GTe
 add_test(NAME specimen_tests COMMAND agglo_specimen_tests)
 set_tests_properties(specimen_tests PROPERTIES TIMEOUT 900)
 # The genesis tests pack their own specimens (P&C's genesis, the settled agglomerate): apart from
-# the specimen tests, so the two run side by side.
+# the specimen tests, so the two run side by side. About 2 minutes alone, 9 beside the specimen
+# tests on two cores (the 12 mm sphere's box of 8,000 spheres brought to its isotropic stress).
 add_executable(agglo_genesis_tests test_genesis.cpp)
 target_link_libraries(agglo_genesis_tests PRIVATE agglo_engine GTest::gtest GTest::gtest_main)
 add_test(NAME genesis_tests COMMAND agglo_genesis_tests)
-set_tests_properties(genesis_tests PROPERTIES TIMEOUT 600)
+set_tests_properties(genesis_tests PROPERTIES TIMEOUT 1500)
 # The laboratory-test and calibration tests share their small packed cylinders: one process.
 add_executable(agglo_lab_tests test_lab.cpp)
 target_link_libraries(agglo_lab_tests PRIVATE agglo_validation agglo_engine GTest::gtest GTest::gtest_main)
