@@ -317,10 +317,7 @@ ImpactSetup prepare_impact(const CaseConfig& c) {
     s.particles.velocity[i] += impact_velocity;  // the file's own velocities are kept
   }
   if (c.impact.wall) s.walls.push_back(Wall{Vec3::Zero(), Vec3::UnitZ(), Vec3::Zero()});
-  s.options.time_step = c.time.step;
-  s.options.safety = c.time.safety;
   s.options.impact_speed = c.impact.velocity;
-  s.options.runaway_speed = c.time.runaway_speed;
   s.options.track_energy = true;  // the energy budget of series.h5
   return s;
 }

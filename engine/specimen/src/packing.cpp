@@ -106,7 +106,6 @@ PackingResult pack_box(const Vec3& lo, const Vec3& hi, const PackingOptions& o) 
   c.hi = hi;
   const Vec3 size = hi - lo;
   c.volume = size.prod();
-  c.surface_area = 2.0 * (size.x() * size.y() + size.y() * size.z() + size.z() * size.x());
   c.interior_volume = [size](double depth) {
     const Vec3 inner = size - Vec3::Constant(2.0 * depth);
     return (inner.array() > 0.0).all() ? inner.prod() : 0.0;
@@ -144,7 +143,6 @@ PackingResult pack_container(const PackingContainer& c, const PackingOptions& o)
         << "contact modulus, " << 0.01 * o.modulus << " Pa)";
       throw InputError(s.str());
     }
-    if (!(c.surface_area > 0.0)) throw InputError("packing: the container's surface_area is not set");
   }
 
   // radii uniform in [radius_min, radius_max] until the solid volume is reached

@@ -160,7 +160,6 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
       container.walls.push_back(Wall{centre + half[k] * n, -n, Vec3::Zero()});
     }
     container.volume = (2.0 * half).prod();
-    container.surface_area = 8.0 * (half.x() * half.y() + half.y() * half.z() + half.z() * half.x());
     container.interior_volume = [half](double depth) {
       const Vec3 inner = 2.0 * (half - Vec3::Constant(depth));
       return (inner.array() > 0.0).all() ? inner.prod() : 0.0;
@@ -176,7 +175,6 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
       container.walls.push_back(Wall{centre + half * n, -n, Vec3::Zero()});
     }
     container.volume = std::pow(2.0 * half, 3);
-    container.surface_area = 24.0 * half * half;
     container.interior_volume = [half](double depth) { return depth < half ? std::pow(2.0 * (half - depth), 3) : 0.0; };
   } else {
     const double inradius = shape.faces.front().offset;
@@ -184,7 +182,6 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
     for (const auto& f : shape.faces) container.walls.push_back(Wall{centre + r * f.normal, -f.normal, Vec3::Zero()});
     const double volume = shape.volume * std::pow(r / inradius, 3);
     container.volume = volume;
-    container.surface_area = 3.0 * volume / r;  // its faces all touch the sphere of radius r: V = A r / 3
     container.interior_volume = [volume, r](double depth) { return depth < r ? volume * std::pow((r - depth) / r, 3) : 0.0; };
   }
   if (!shape.cylinder) {

@@ -112,8 +112,10 @@ namespace detail {
     }
   }
   const Vec3 shear_total = shear + dashpot;
-  if (work) work->slip = slip;
-  if (work) work->damping = (normal_force - normal_force_elastic) * c.normal + dashpot;
+  if (work) {
+    work->slip = slip;
+    work->damping = (normal_force - normal_force_elastic) * c.normal + dashpot;
+  }
   return normal_force * c.normal + shear_total;
 }
 }  // namespace detail

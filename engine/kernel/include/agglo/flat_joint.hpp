@@ -95,9 +95,8 @@ struct FlatJointLaw {
     const double tau = shear_force.norm() / area +
                        moment_factor * std::abs(twist_moment) * radius / (0.5 * area * radius * radius);
     BondStatus last = BondStatus::intact;
-    const double tensile_limit = tension_cutoff && tan_friction_angle > 0.0
-                                     ? std::min(tensile_strength, cohesion / tan_friction_angle)
-                                     : tensile_strength;
+    const double tensile_limit =
+        tension_cutoff ? mohr_coulomb_tensile_limit(tensile_strength, cohesion, tan_friction_angle) : tensile_strength;
     for (int e = 0; e < count; ++e) {
       const auto bit = static_cast<std::uint8_t>(1u << e);
       if (!(bonded & bit)) {

@@ -1,6 +1,7 @@
 #pragma once
 // The per-bond state of the flat-joint law (flat_joint.hpp) beyond the springs every bond has:
 // kept in Bonds (Bonds::flat_joint) so that it travels with the bonds (tests, restarts).
+#include <bit>
 #include <cstdint>
 #include <vector>
 
@@ -27,7 +28,7 @@ struct FlatJointDamage {
 
 inline FlatJointDamage flat_joint_damage(const FlatJointState& s) {
   FlatJointDamage d;
-  auto bits = [](std::uint8_t x) { return static_cast<std::size_t>(__builtin_popcount(x)); };
+  auto bits = [](std::uint8_t x) { return static_cast<std::size_t>(std::popcount(x)); };
   for (std::size_t k = 0; k < s.initial.size(); ++k) d.initial += bits(s.initial[k]);
   for (std::size_t k = 0; k < s.broken_tensile.size(); ++k) d.broken_tensile += bits(s.broken_tensile[k]);
   for (std::size_t k = 0; k < s.broken_shear.size(); ++k) d.broken_shear += bits(s.broken_shear[k]);

@@ -34,6 +34,14 @@ struct ContactParameters {
   bool rolling_at_walls = false;     // also at particle-wall contacts (platens, the impact wall)
 };
 
+// The tensile stress where a bond's Mohr-Coulomb line tau_c = c - sigma tan phi reaches zero
+// shear strength, if that comes before sigma_c: min(sigma_c, c / tan phi) (sigma_c for phi = 0).
+// The tension cut-off's limit (parallel bond, flat-joint elements) and the reported effective
+// tensile strength.
+[[nodiscard]] inline double mohr_coulomb_tensile_limit(double tensile_strength, double cohesion, double tan_friction_angle) {
+  return tan_friction_angle > 0.0 ? std::min(tensile_strength, cohesion / tan_friction_angle) : tensile_strength;
+}
+
 struct BondParameters {
   // The bond law; unset: flat joints when flat_joint_elements > 0, else parallel bonds (the
   // meaning flat_joint_elements had before the key existed). See bond_model().
@@ -60,8 +68,7 @@ struct BondParameters {
   // the end of its Mohr-Coulomb line if that comes first (with tension_cutoff it is the tensile
   // limit; without, any shear breaks the bond there).
   [[nodiscard]] double effective_tensile_strength() const {
-    const double t = std::tan(friction_angle * 3.14159265358979323846 / 180.0);
-    return t > 0.0 ? std::min(tensile_strength, cohesion / t) : tensile_strength;
+    return mohr_coulomb_tensile_limit(tensile_strength, cohesion, std::tan(friction_angle * 3.14159265358979323846 / 180.0));
   }
   [[nodiscard]] double installation_gap_of(double radius_a, double radius_b) const {
     return installation_gap + installation_gap_ratio * (radius_a < radius_b ? radius_a : radius_b);

@@ -42,8 +42,7 @@ struct ParallelBondLaw {
   // bond has no shear strength left, so the line's end is a tensile strength (Hoek & Martin 2014,
   // the tension cut-off of the Mohr-Coulomb criterion).
   [[nodiscard]] double tensile_limit(double tensile_strength, double cohesion) const {
-    if (!tension_cutoff || !(tan_friction_angle > 0.0)) return tensile_strength;
-    return std::min(tensile_strength, cohesion / tan_friction_angle);
+    return tension_cutoff ? mohr_coulomb_tensile_limit(tensile_strength, cohesion, tan_friction_angle) : tensile_strength;
   }
 
   // One step of the bond's filtered strain rate: an exponential moving average of the signed

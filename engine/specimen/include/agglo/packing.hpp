@@ -51,7 +51,6 @@ struct PackingContainer {
   std::vector<Wall> walls;
   Vec3 lo, hi;            // m, bounding box (where initial centres are drawn)
   double volume = 0.0;    // m^3
-  double surface_area = 0.0;  // m^2, of the walls' faces (the pressure is their force over it)
   // volume of the points at least `depth` inside every wall
   std::function<double(double)> interior_volume;
 };

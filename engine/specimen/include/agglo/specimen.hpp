@@ -34,12 +34,6 @@ struct SpecimenOptions {
   double min_coordination = 5.0;
 };
 
-// Whether the pair's surface gap counts for the bonds (and the floaters): the rule of
-// install_bonds, gap < installation_gap + installation_gap_ratio x min(R_a, R_b).
-[[nodiscard]] inline double pair_installation_gap(const SpecimenOptions& o, double ra, double rb) {
-  return o.installation_gap + o.installation_gap_ratio * (ra < rb ? ra : rb);
-}
-
 [[nodiscard]] const char* to_string(Genesis genesis);
 
 struct SpecimenReport {
