@@ -136,6 +136,76 @@ TEST(Objectivity, RigidSpinOfABondedPairAcrossAGapCreatesNoShearOrMoment) {
   EXPECT_LT(max_m, 1e-2 * centripetal * radius);
 }
 
+namespace {
+
+// A bonded pair along x launched as a rigid body turning at `tumble` about z (across the bond)
+// and `spin` about x (along it), for `turns` tumbles at `safety` x the critical step; returns
+// the largest relative drift of the mechanical energy (kinetic + bond strain, no damping) and the
+// largest shear force. The bond starts stretched by the tumble's centripetal force,
+// k-bar_n A delta = m w^2 (d + delta) / 2, so that a pure tumble is a steady rotation (an unloaded
+// start breathes, and the breathing slows and speeds the orbit while the spins stay put: real shear).
+struct TumbleResult {
+  double energy_drift = 0.0;
+  double max_shear = 0.0, centripetal = 0.0;
+};
+
+TumbleResult tumbling_pair(double tumble, double spin, int turns, double safety) {
+  Material m = elastic_linear(1e9, 1000.0);
+  m.bond.installation_gap = 0.1e-3;
+  const double radius = 1e-3, gap = 0.05e-3, d = 2 * radius + gap;
+  const Vec3 omega(spin, 0, tumble);
+  Particles p;
+  for (double side : {-0.5, 0.5}) p.add(Vec3(side * d, 0, 0), radius, m.density, Vec3::Zero(), omega);
+  Bonds b = install_bonds(p, m.bond, 1);
+  EXPECT_EQ(b.size(), 1u);
+  const double kn_area = m.bond.effective_modulus / (2 * radius) * std::acos(-1.0) * radius * radius;
+  const double mass = p.mass[0], w2 = tumble * tumble;
+  const double delta = mass * w2 * d / 2 / (kn_area - mass * w2 / 2);
+  for (std::size_t i = 0; i < 2; ++i) {
+    p.position[i] *= (d + delta) / d;
+    p.velocity[i] = omega.cross(p.position[i]);
+  }
+  SimulationOptions o;
+  o.safety = safety;
+  Simulation sim(std::move(p), std::move(b), {}, m, o);
+  TumbleResult out;
+  out.centripetal = mass * w2 * (d + delta) / 2;
+  const double e0 = sim.energy().total();
+  const auto steps = static_cast<long>(turns * 2 * std::acos(-1.0) / tumble / sim.time_step());
+  for (long s = 0; s < steps; ++s) {
+    sim.step();
+    out.energy_drift = std::max(out.energy_drift, std::abs(sim.energy().total() / e0 - 1.0));
+    out.max_shear = std::max(out.max_shear, sim.bonds().shear_force[0].norm());
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(Objectivity, ASpinningTumblingBondedPairKeepsItsEnergy) {
+  // Tumbling about an axis across the bond and spinning about the bond itself at 2e4 rad/s each,
+  // for 20 tumbles, at 0.05 x the critical step (w dt = 8.4e-4 rad). The free pair precesses (its
+  // inertia about the bond is not the one across), so the bond carries real shear; nothing does
+  // work on it, so the kinetic + strain energy stays what it was. Measured: 3.9e-4 with the
+  // increments about the mid-step normal and the exact turn of the plane (contact_plane.hpp);
+  // 1.8e-2 with the end-of-step normal (the v_b - v_a = w x d_mid of the turn read as shear).
+  // What remains grows as dt^3 (8e-3 at twice the step): the tolerance 2e-3 is 5 x the measured
+  // drift and a ninth of the old one.
+  const TumbleResult r = tumbling_pair(2e4, 2e4, 20, 0.05);
+  EXPECT_LT(r.energy_drift, 2e-3);
+}
+
+TEST(Objectivity, ARigidlyTumblingBondedPairCarriesNoShear) {
+  // Tumbling alone at 2e4 rad/s (about a principal axis of the pair: a steady rigid rotation,
+  // the bond stretched for the centripetal force) the shear spring must stay unloaded for 20
+  // tumbles at the default step (w dt = 3.4e-3 rad a step). Measured ~1e-6 N (round-off
+  // accumulating) against a centripetal force of 1.7 N, with the end-of-step normal as with the
+  // mid-step one; a shear velocity of first order in w dt would load it by k_s A |d| (w dt)^2
+  // (0.02 N) a step. 1e-4 of the centripetal force.
+  const TumbleResult r = tumbling_pair(2e4, 0.0, 20, 0.2);
+  EXPECT_LT(r.max_shear, 1e-4 * r.centripetal);
+}
+
 #ifdef _OPENMP
 TEST(Determinism, OneAndTwoThreadsGiveBitIdenticalResults) {
   // An FCC ball of ~4,200 particles (above the parallel threshold) breaking on the wall: the

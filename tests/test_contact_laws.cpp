@@ -302,6 +302,46 @@ double rebound_after_separation(const Material& m, double radius, double speed, 
 }
 }  // namespace
 
+TEST(HertzContact, MindlinsSpringKeepsItsDisplacementAsTheContactUnloads) {
+  // A sticking Hertz-Mindlin contact loaded tangentially at a fixed overlap, then unloaded
+  // normally with no further tangential motion: the elastic tangential displacement u stays, so
+  // F_t = k_t u with k_t = 8 G* sqrt(R* delta) falls as sqrt(delta) (Mindlin & Deresiewicz; Di
+  // Renzo & Di Maio 2004). Loaded again, F_t stays (the new stiffness acts on new increments only).
+  // The energy the spring gives up, U_0 - U = |F_t|^2 / (2 k_t) at the start less at the end, is
+  // returned as lost. Round-off tolerances: the law is exact here.
+  Material m = hertz(70e9, 0.3, 2500.0);
+  m.contact.friction = 10.0;  // no slip
+  const HertzMindlinContactLaw law(m);
+  ContactPoint c = wall_contact(1e-3, 1e-5);
+  c.normal = Vec3(0, 0, -1);
+  const double delta0 = 1e-6, dt = 1e-8, v = 0.01;
+  const double kt0 = 8.0 * law.g_star_wall * std::sqrt(1e-3 * delta0);
+  c.overlap = c.overlap_previous = delta0;
+  c.normal_velocity = 0.0;
+  Vec3 shear = Vec3::Zero();
+  c.shear_velocity = Vec3(v, 0, 0);
+  for (int s = 0; s < 10; ++s) (void)law.force(c, true, shear, dt);
+  const double ft0 = shear.norm();
+  EXPECT_NEAR(ft0, kt0 * 10 * v * dt, 1e-12 * ft0);
+  c.shear_velocity.setZero();
+  double lost = 0.0;
+  for (int s = 1; s <= 10; ++s) {  // unload to a quarter of the overlap
+    c.overlap_previous = c.overlap;
+    c.overlap = delta0 * (1.0 - 0.075 * s);
+    ContactWork w;
+    (void)law.force(c, true, shear, dt, &w);
+    lost += w.slip;
+  }
+  EXPECT_NEAR(shear.norm(), ft0 * std::sqrt(0.25), 1e-12 * ft0);
+  const double kt = 8.0 * law.g_star_wall * std::sqrt(1e-3 * 0.25 * delta0);
+  EXPECT_NEAR(lost, 0.5 * ft0 * ft0 / kt0 - 0.5 * shear.squaredNorm() / kt, 1e-9 * ft0 * ft0 / kt0);
+  const double ft_unloaded = shear.norm();
+  c.overlap_previous = c.overlap;
+  c.overlap = delta0;  // reloaded
+  (void)law.force(c, true, shear, dt);
+  EXPECT_NEAR(shear.norm(), ft_unloaded, 1e-12 * ft0);
+}
+
 TEST(LinearContact, TheDashpotModesAndTheSplitRatiosGiveTheirRestitutions) {
   // Issue 17. A linear spring-dashpot whose dashpot acts in full while the surfaces overlap
   // (PFC's default mode) is the damped oscillator: the contact ends at zero overlap after half a

@@ -421,15 +421,12 @@ TEST(EnergyBudget, BreakingImpactBalancesWithinAPermille) {
 }
 
 TEST(EnergyBudget, HertzMindlinImpactBalances) {
-  // The same ball with Hertz-Mindlin contacts (restitution 0.5). Mindlin's incremental shear
-  // spring with a stiffness that follows the overlap is not exactly conservative
-  // (|F_s|^2 / (2 k_s) changes with k_s at fixed F_s), and the Hertz spring is not linear over
-  // a step (the trapezoid of F over the overlap increment is not its integral); measured
-  // 4.8e-4 of the input energy at its largest with Tsuji's damping factor and the dashpot added
-  // on top of the Coulomb cap, 3.9e-3 since 2026-12-17 (the factor solved for the clipped
-  // collision is larger, and a sticking contact keeps its shear dashpot until the total reaches
-  // the cap); the Mindlin spring's rescale with the overlap (Di Renzo & Di Maio 2004), which
-  // would close it, is not in yet (issue 17). The test allows 6e-3.
+  // The same ball with Hertz-Mindlin contacts (restitution 0.5). Mindlin's stiffness follows the
+  // overlap, so |F_s|^2 / (2 k_s) changes with k_s at a fixed F_s: 3.9e-3 of the input went
+  // unaccounted at its largest before the spring was rescaled as the contact unloads (Di Renzo &
+  // Di Maio 2004) and the change of its energy with k_s booked as lost (contact_law.hpp);
+  // measured 8.6e-5 since. What remains: the Hertz spring is not linear over a step (the
+  // trapezoid of F over the overlap increment is not its integral). The test allows 1e-3.
   Material m = published_coal();
   m.contact.model = ContactModel::hertz_mindlin;
   m.contact.youngs_modulus = 2.3e9;
@@ -444,7 +441,53 @@ TEST(EnergyBudget, HertzMindlinImpactBalances) {
               "input %.3g\n",
               sim.bonds_broken(), b.damping / input, b.friction / input, b.bond_broken / input, max_error / input);
   EXPECT_GT(b.damping, 0.0);
-  EXPECT_LT(max_error, 6e-3 * input);
+  EXPECT_LT(max_error, 1e-3 * input);
+}
+
+TEST(EnergyBudget, BondDashpotsDampTheBondsOscillationsAtTheirRatio) {
+  // A bonded pair, free in space, started with a stretch and a twist: the bond's normal and twist
+  // springs ring against the pair's reduced mass m* = m / 2 and reduced inertia I* = I / 2. With
+  // bond dashpots of ratio zeta each oscillation decays as a damped oscillator's: successive
+  // maxima of the same sign fall by exp(-2 pi zeta / sqrt(1 - zeta^2)) (0.533 at zeta = 0.1), and
+  // everything lost is booked as damping. The normal and twist modes do not couple (a straight
+  // pair). 2 % on the ratio: the peak of a sampled oscillation at ~60 steps a period.
+  Material m = elastic_linear(1e9, 1000.0);
+  m.bond.installation_gap = 0.1e-3;
+  m.bond.viscous_ratio_normal = 0.1;
+  m.bond.viscous_ratio_rotational = 0.1;
+  const double radius = 1e-3, d = 2 * radius + 0.05e-3;
+  Particles p;
+  p.add({-d / 2, 0, 0}, radius, m.density, Vec3::Zero(), Vec3::Zero());
+  p.add({d / 2, 0, 0}, radius, m.density, Vec3::Zero(), Vec3::Zero());
+  Bonds b = install_bonds(p, m.bond, 1);
+  ASSERT_EQ(b.size(), 1u);
+  p.position[1].x() += 1e-7;                 // stretch
+  p.angular_velocity[0] = Vec3(-50.0, 0, 0);  // twist (opposite spins about the bond)
+  p.angular_velocity[1] = Vec3(50.0, 0, 0);
+  SimulationOptions o;
+  o.track_energy = true;
+  Simulation sim(std::move(p), std::move(b), {}, m, o);
+  const double input = sim.energy_budget().input();
+  std::vector<double> fn_peaks, mt_peaks;
+  double fn1 = 0, fn2 = 0, mt1 = 0, mt2 = 0, max_error = 0;
+  for (int s = 0; s < 2000; ++s) {
+    sim.step();
+    const double fn = sim.bonds().normal_force[0], mt = sim.bonds().twist_moment[0];
+    if (s > 1 && fn1 > fn2 && fn1 > fn && fn1 > 0) fn_peaks.push_back(fn1);
+    if (s > 1 && mt1 > mt2 && mt1 > mt && mt1 > 0) mt_peaks.push_back(mt1);
+    fn2 = fn1, fn1 = fn, mt2 = mt1, mt1 = mt;
+    max_error = std::max(max_error, std::abs(sim.energy_budget().error(sim.energy())));
+  }
+  const double expected = std::exp(-2 * std::acos(-1.0) * 0.1 / std::sqrt(1 - 0.01));
+  ASSERT_GE(fn_peaks.size(), 3u);
+  ASSERT_GE(mt_peaks.size(), 3u);
+  EXPECT_NEAR(fn_peaks[2] / fn_peaks[1], expected, 0.02 * expected);
+  EXPECT_NEAR(mt_peaks[2] / mt_peaks[1], expected, 0.02 * expected);
+  const EnergyBudget e = sim.energy_budget();
+  EXPECT_GT(e.damping, 0.9 * input);  // rung down: nearly all of it dissipated by now
+  // the balance oscillates with the leapfrog's shadow energy, ~(w dt)^2 / 8 = 2.7e-3 of it at
+  // w dt = 0.146 for the normal mode (measured 3.5e-3)
+  EXPECT_LT(max_error, 1e-2 * input);
 }
 
 TEST(EnergyBudget, CanBeSwitchedOff) {

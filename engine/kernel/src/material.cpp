@@ -151,6 +151,16 @@ std::vector<MaterialParameter> make_parameters() {
                      [](Material& m) -> double& { return m.bond.friction_angle; }));
   t.push_back(number("bond.moment_factor", R::non_negative, "—", "β̄, weight of the moments in the bond stresses",
                      [](Material& m) -> double& { return m.bond.moment_factor; }));
+  t.push_back(number("bond.viscous_ratio_normal", R::non_negative, "—",
+                     "ζ̄_n of the bond's normal dashpot, c̄_n = 2ζ̄_n √(m* k̄_n A) (0 = none, the default); see "
+                     "[models/parallel_bond.md](models/parallel_bond.md)",
+                     [](Material& m) -> double& { return m.bond.viscous_ratio_normal; }));
+  t.push_back(number("bond.viscous_ratio_shear", R::non_negative, "—",
+                     "ζ̄_s of the bond's shear dashpot, c̄_s = 2ζ̄_s √(m* k̄_s A) (0 = none)",
+                     [](Material& m) -> double& { return m.bond.viscous_ratio_shear; }));
+  t.push_back(number("bond.viscous_ratio_rotational", R::non_negative, "—",
+                     "ζ̄_r of the bond's twist and bending dashpots, c̄ = 2ζ̄_r √(I* k̄ J) and 2ζ̄_r √(I* k̄_n I) (0 = none)",
+                     [](Material& m) -> double& { return m.bond.viscous_ratio_rotational; }));
   t.push_back(number("bond.installation_gap", R::non_negative, "m",
                      "a bond joins every pair whose surface gap is below this; a config may give at most 1e-3",
                      [](Material& m) -> double& { return m.bond.installation_gap; }));

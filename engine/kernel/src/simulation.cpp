@@ -182,6 +182,7 @@ Simulation::Simulation(Particles particles, Bonds bonds, std::vector<Wall> walls
     damp_force_.assign(n, Vec3::Zero());
     damp_torque_.assign(n, Vec3::Zero());
     bond_damp_force_.assign(bonds_.size(), Vec3::Zero());
+    bond_damp_moment_.assign(bonds_.size(), Vec3::Zero());
     damp_power_.assign(n, 0.0);
     damped_.assign(n, 0.0);
     friction_.assign(n, 0.0);
@@ -419,18 +420,26 @@ void Simulation::compute_contacts(const Law& law) {
       c.normal = nrm;
       c.overlap = rsum - dist;
       // arms to the contact point, taken in the middle of the overlap so that rigid-body
-      // motion produces no relative velocity
+      // motion produces no relative velocity; the increments about the mid-step normal
+      // (contact_plane.hpp), the shear one moved into the end-of-step plane
       const double ca = ri - 0.5 * c.overlap, cb = r[j] - 0.5 * c.overlap;
-      const Vec3 vrel = (v[j] - cb * w[j].cross(nrm)) - (vi + ca * wi.cross(nrm));
-      c.normal_velocity = vrel.dot(nrm);
-      c.shear_velocity = vrel - c.normal_velocity * nrm;
-      rotate_with_contact_plane(nl.shear[k], nrm, 0.5 * (wi + w[j]).dot(nrm) * dt);
+      const Vec3 dv = v[j] - vi;
+      const Vec3 n_mid = mid_step_normal(d, dv, dt);
+      const Vec3 vrel = dv - (cb * w[j] + ca * wi).cross(n_mid);
+      c.normal_velocity = vrel.dot(n_mid);
+      c.shear_velocity = in_plane(vrel - c.normal_velocity * n_mid, nrm);
+      const Vec3 d_prev = d - dt * dv;  // the last step's branch (the leapfrog's x_k - v dt)
+      const double dist_prev = d_prev.norm();
+      const Vec3 n_prev = d_prev / dist_prev;
+      c.overlap_previous = rsum - dist_prev;
+      const double spin = 0.5 * (wi + w[j]).dot(n_mid) * dt;
+      turn_with_contact_plane(nl.shear[k], n_prev, nrm, spin);
       ContactWork work;
       const Vec3 f = law.force(c, false, nl.shear[k], dt, track ? &work : nullptr);
       const Vec3 nf = nrm.cross(f);
       Vec3 mr = Vec3::Zero();  // rolling resistance (rolling_resistance.hpp), on i
       if (rolling.active()) {
-        rotate_with_contact_plane(nl.rolling[k], nrm, 0.5 * (wi + w[j]).dot(nrm) * dt);
+        turn_with_contact_plane(nl.rolling[k], n_prev, nrm, spin);
         // k_n the secant of the elastic normal force (constant for the linear law)
         const double kn = law.secant_normal_stiffness(c, false), fn = kn * c.overlap;
         mr = rolling.update(nl.rolling[k], nrm, dt * (wi - w[j]), kn, c.radius_eff(), fn, track ? &lost : nullptr);
@@ -506,8 +515,11 @@ BondOwner bond_owner(const Particles& p, std::size_t a) {
 // whole (P&C 2004 eqs. 8-11 in increments).
 struct BondPairKinematics {
   Index b0, b1;
-  V3<double2> nrm, vrel, vs;
-  double2 gap, ca, cb, spin;
+  V3<double2> nrm, nrm_prev, vrel, vs;  // normals at the end of this step and of the last one;
+                                        // relative velocity and its shear part (in the end plane)
+  double2 vn;                 // m/s, normal velocity (along the mid-step normal)
+  V3<double2> dw;             // rad/s, w_b - w_a
+  double2 gap, gap_prev, ca, cb, spin;  // m, surface gap now and at the last step
   BondSectionOf<double2> section;
   double2 inverse_kn_area{0.0, 0.0};  // with energy tracking only
   double2 fn, mt;
@@ -535,13 +547,23 @@ template <bool Track>
   q.gap = dist - o.r2 - rb;
   // contact point in the middle of the gap: rigid-body motion gives no relative velocity;
   // (v_b - c_b w_b x n) - (v_a + c_a w_a x n) = (v_b - v_a) - (c_b w_b + c_a w_a) x n
+  // The increments are taken about the mid-step normal (contact_plane.hpp) and moved into the
+  // end-of-step plane where the springs live.
   q.ca = o.r2 + 0.5 * q.gap;
   q.cb = rb + 0.5 * q.gap;
-  q.vrel = (load2(v[q.b0], v[q.b1]) - o.v2) - cross(q.cb * wb + q.ca * o.w2, q.nrm);
-  q.vs = q.vrel - dot(q.vrel, q.nrm) * q.nrm;
-  const V3<double2> dtheta = dt * (wb - o.w2);
-  const double2 dtheta_twist = dot(dtheta, q.nrm);
-  const V3<double2> dtheta_bend = dtheta - dtheta_twist * q.nrm;
+  const V3<double2> dv = load2(v[q.b0], v[q.b1]) - o.v2;
+  const V3<double2> n_mid = mid_step_normal(d, dv, dt);
+  const V3<double2> d_prev = d - dt * dv;  // the last step's branch (the leapfrog's x_k - v dt)
+  const double2 dist_prev = vsqrt(norm2(d_prev));
+  q.nrm_prev = (1.0 / dist_prev) * d_prev;
+  q.gap_prev = dist_prev - o.r2 - rb;
+  q.vrel = dv - cross(q.cb * wb + q.ca * o.w2, n_mid);
+  q.vn = dot(q.vrel, n_mid);
+  q.vs = in_plane(q.vrel - q.vn * n_mid, q.nrm);
+  q.dw = wb - o.w2;
+  const V3<double2> dtheta = dt * q.dw;
+  const double2 dtheta_twist = dot(dtheta, n_mid);
+  const V3<double2> dtheta_bend = in_plane(dtheta - dtheta_twist * n_mid, q.nrm);
   q.section = law.section(o.r2, rb, inverse * dist);
   const BondSectionOf<double2>& s = q.section;
   // the bond's strain energy (energy budget): 1 / (k-bar_n A), and the other springs from it
@@ -550,11 +572,11 @@ template <bool Track>
   // The normal force uses the total stretch, which equals the sum of the normal increments
   // (v_rel . n) dt exactly and keeps the spring conservative.
   q.fn = s.kn_area * (dist - double2{B.rest_length[k0], B.rest_length[k1]});
-  q.spin = 0.5 * dt * dot(o.w2 + wb, q.nrm);
+  q.spin = 0.5 * dt * dot(o.w2 + wb, n_mid);
   q.fs = load2(B.shear_force[k0], B.shear_force[k1]);
   q.mb = load2(B.bending_moment[k0], B.bending_moment[k1]);
-  rotate_with_contact_plane(q.fs, q.nrm, q.spin);
-  rotate_with_contact_plane(q.mb, q.nrm, q.spin);
+  turn_with_contact_plane(q.fs, q.nrm_prev, q.nrm, q.spin);
+  turn_with_contact_plane(q.mb, q.nrm_prev, q.nrm, q.spin);
   q.fs += (s.ks_area * dt) * q.vs;
   q.mb += s.kn_inertia * dtheta_bend;
   q.mt = double2{B.twist_moment[k0], B.twist_moment[k1]} + s.ks_polar * dtheta_twist;
@@ -578,13 +600,16 @@ template <class Contact, bool Track>
   const auto& r = p.radius;
   Vec3& history = nl.shear[q];
   if (kin.gap[l] < 0.0) {
-    const S3 nrm_l = lane(kin.nrm, l), vrel_l = lane(kin.vrel, l), vs_l = lane(kin.vs, l);
+    const S3 nrm_l = lane(kin.nrm, l), vs_l = lane(kin.vs, l);
     ContactPoint c = pair_contact(o.r, r[b], m[o.a], m[b]);
     c.normal = Vec3(nrm_l.x, nrm_l.y, nrm_l.z);
     c.overlap = -kin.gap[l];
-    c.normal_velocity = dot(vrel_l, nrm_l);
+    c.overlap_previous = -kin.gap_prev[l];
+    c.normal_velocity = kin.vn[l];
     c.shear_velocity = Vec3(vs_l.x, vs_l.y, vs_l.z);
-    rotate_with_contact_plane(history, c.normal, kin.spin[l]);
+    const S3 prev_l = lane(kin.nrm_prev, l);
+    const Vec3 n_prev(prev_l.x, prev_l.y, prev_l.z);
+    turn_with_contact_plane(history, n_prev, c.normal, kin.spin[l]);
     ContactWork work;
     out.force = load(contact.force(c, false, history, dt, Track ? &work : nullptr));
     if (Track) {
@@ -594,7 +619,7 @@ template <class Contact, bool Track>
     }
     if (rolling.active()) {  // the contact's rolling resistance, in parallel with the bond too
       Vec3& rolling_history = nl.rolling[q];
-      rotate_with_contact_plane(rolling_history, c.normal, kin.spin[l]);
+      turn_with_contact_plane(rolling_history, n_prev, c.normal, kin.spin[l]);
       const double kn_c = contact.secant_normal_stiffness(c, false), fn_c = kn_c * c.overlap;  // as above
       const Vec3 mr_v = rolling.update(rolling_history, c.normal, dt * (Vec3(o.w.x, o.w.y, o.w.z) - p.angular_velocity[b]),
                                        kn_c, c.radius_eff(), fn_c, Track ? &g.lost : nullptr);
@@ -618,6 +643,7 @@ template <class Contact, bool Track>
                                                  int l, double dt) {
   BondStep in;
   in.normal = lane(kin.nrm, l);
+  in.previous_normal = lane(kin.nrm_prev, l);
   in.shear_velocity = lane(kin.vs, l);
   in.spin = kin.spin[l];
   in.dt = dt;
@@ -631,7 +657,7 @@ template <class Contact, bool Track>
   in.cohesion = B.cohesion[k];
   if (law.rate_dependent()) {
     // the bond's own normal strain rate d delta_n / dt / L (L the rest length), filtered
-    const double rate = law.filtered_rate(B.strain_rate[k], dot(lane(kin.vrel, l), in.normal) / B.rest_length[k], dt);
+    const double rate = law.filtered_rate(B.strain_rate[k], kin.vn[l] / B.rest_length[k], dt);
     B.strain_rate[k] = rate;
     const double factor = law.strength_factor(std::abs(rate));
     in.tensile_strength *= factor;
@@ -676,7 +702,13 @@ void Simulation::compute_bonds(const Contact& contact, const Bond& bond) {
   const ParallelBondLaw& law = bond.springs;
   const RollingResistanceLaw rolling{material_.contact.rolling_friction};
   constexpr bool track = Track;
-  const bool damped = track && contact.has_damping();  // else the dashpot parts are all zero
+  // the bond's own dashpots (material.bond.viscous_ratio_*), on intact bonds
+  const BondParameters& bp = material_.bond;
+  const bool bond_dashpots = bp.has_dashpots();
+  const double two_zn = 2.0 * bp.viscous_ratio_normal, two_zs = 2.0 * bp.viscous_ratio_shear,
+               two_zr = 2.0 * bp.viscous_ratio_rotational;
+  // else the dashpot parts are all zero
+  const bool damped = track && (contact.has_damping() || bond_dashpots);
   std::size_t newly_broken = 0;
 #pragma omp parallel for schedule(static) if (ni > parallel_threshold) reduction(+ : newly_broken)
   for (std::int64_t ii = 0; ii < ni; ++ii) {
@@ -709,7 +741,8 @@ void Simulation::compute_bonds(const Contact& contact, const Bond& bond) {
         // the rotation per step, omega dt, in the spin part of v_rel, and of either sign).
         // (Branch-free: the slot holds zero where there was no dashpot force.)
         const S3 vrel_l = lane(kin.vrel, l);
-        if (damped) g.dissipated += 0.5 * dt * dot(load(bond_damp_force_[k]), vrel_l);
+        const S3 dw_l = lane(kin.dw, l);
+        if (damped) g.dissipated += 0.5 * dt * (dot(load(bond_damp_force_[k]), vrel_l) + dot(load(bond_damp_moment_[k]), dw_l));
 
         // the law: whether the bond holds, the loads it applies, its energy terms
         const BondStep in = bond_step(law, B, k, kin, l, dt);
@@ -732,7 +765,10 @@ void Simulation::compute_bonds(const Contact& contact, const Bond& bond) {
           // bond that still acts (a flat joint still pressed) goes on below instead
           if (!B.acting.empty()) B.acting[k] = 0;
           if (Bond::releases_springs_at_break && track && newly) g.released += released_at_break(B, k, in);
-          if (damped) bond_damp_force_[k].setZero();  // this step's dashpot force goes with the contact
+          if (damped) {  // this step's dashpot force goes with the contact
+            bond_damp_force_[k].setZero();
+            bond_damp_moment_[k].setZero();
+          }
           store_springs(B, k, in);
           if (q != Bonds::no_pair) {
             // the pair becomes an ordinary contact; this step's contact force goes through its slot
@@ -757,16 +793,32 @@ void Simulation::compute_bonds(const Contact& contact, const Bond& bond) {
         // the gather: a's side here, b's through the bond's slot
         store_springs(B, k, in);
         if (track) g.strain_bonds += out.strain;
-        const S3 f = out.normal * nrm_l + out.shear + pc.force;
-        const S3 moment = out.twist * nrm_l + out.bending;
+        // The bond's dashpots (intact bonds only: a broken flat joint that still acts is a contact),
+        // on the pair's reduced mass and moment of inertia (I = 2/5 m R^2 of each sphere).
+        S3 bond_damping{0, 0, 0}, damping_moment{0, 0, 0};
+        if (bond_dashpots && st == BondStatus::intact) {
+          const BondSection& sec = in.section;
+          const double ma = p_.mass[a], mb = p_.mass[b], rb = p_.radius[b];
+          const double m_eff = ma * mb / (ma + mb);
+          const double ia = 0.4 * ma * o.r * o.r, ib = 0.4 * mb * rb * rb, i_eff = ia * ib / (ia + ib);
+          const double twist = dot(dw_l, nrm_l);
+          bond_damping = (two_zn * std::sqrt(m_eff * sec.kn_area) * kin.vn[l]) * nrm_l +
+                         (two_zs * std::sqrt(m_eff * sec.ks_area)) * in.shear_velocity;
+          damping_moment = (two_zr * std::sqrt(i_eff * sec.ks_polar) * twist) * nrm_l +
+                           (two_zr * std::sqrt(i_eff * sec.kn_inertia)) * (dw_l - twist * nrm_l);
+        }
+        const S3 f = out.normal * nrm_l + out.shear + pc.force + bond_damping;
+        const S3 moment = out.twist * nrm_l + out.bending + damping_moment;
         const S3 nf = cross(nrm_l, f);
         g.force += f;
         g.torque += ca_l * nf + moment + pc.rolling;
         store(B.slot_force_b[k], -f);
         store(B.slot_torque_b[k], cb_l * nf - moment - pc.rolling);
         if (damped) {
-          g.dissipated += 0.5 * dt * dot(pc.damping, vrel_l);
-          store(bond_damp_force_[k], pc.damping);
+          const S3 damping = pc.damping + bond_damping;
+          g.dissipated += 0.5 * dt * (dot(damping, vrel_l) + dot(damping_moment, dw_l));
+          store(bond_damp_force_[k], damping);
+          store(bond_damp_moment_[k], damping_moment);
         }
       }
     };
@@ -841,17 +893,26 @@ void Simulation::compute_walls(const Law& law) {
         c.normal = -g.normal;  // from the particle towards the wall
         c.overlap = overlap;
         const double arm = h;     // the contact point lies on the surface
-        const Vec3 vrel = wall.velocity - (p_.velocity[i] + arm * p_.angular_velocity[i].cross(c.normal));
-        c.normal_velocity = vrel.dot(c.normal);
-        c.shear_velocity = vrel - c.normal_velocity * c.normal;
-        rotate_with_contact_plane(shear, c.normal, p_.angular_velocity[i].dot(c.normal) * dt);
+        // a jaw's normal turns as the particle moves along it: the increments about the
+        // mid-step normal (contact_plane.hpp); a plane's is fixed
+        const Vec3 n_mid = wall.jaw_radius > 0.0
+                               ? Vec3(-wall.normal_at(p_.position[i] - 0.5 * dt * p_.velocity[i], now - 0.5 * dt))
+                               : c.normal;
+        const Vec3 vrel = wall.velocity - (p_.velocity[i] + arm * p_.angular_velocity[i].cross(n_mid));
+        c.normal_velocity = vrel.dot(n_mid);
+        c.shear_velocity = in_plane(vrel - c.normal_velocity * n_mid, c.normal);
+        const double spin = p_.angular_velocity[i].dot(n_mid) * dt;
+        const Vec3 x_prev = p_.position[i] - dt * p_.velocity[i];  // the last step's centre
+        const Vec3 n_prev = wall.jaw_radius > 0.0 ? Vec3(-wall.normal_at(x_prev, now - dt)) : c.normal;
+        c.overlap_previous = p_.radius[i] - wall.gap(x_prev, now - dt).distance;
+        turn_with_contact_plane(shear, n_prev, c.normal, spin);
         ContactWork work;
         const Vec3 f = law.force(c, true, shear, dt, track ? &work : nullptr);
         p_.force[i] += f;
         p_.torque[i] += arm * c.normal.cross(f);
         if (rolling_at_walls) {  // the wall does not rotate: the relative rotation is the particle's
           Vec3& mr = wall_rolling_[i * nw + wi];
-          rotate_with_contact_plane(mr, c.normal, p_.angular_velocity[i].dot(c.normal) * dt);
+          turn_with_contact_plane(mr, n_prev, c.normal, spin);
           const double kn = law.secant_normal_stiffness(c, true), fn = kn * overlap;  // as at particle contacts
           p_.torque[i] += rolling.update(mr, c.normal, dt * p_.angular_velocity[i], kn, p_.radius[i], fn,
                                          track ? &friction_[i] : nullptr);

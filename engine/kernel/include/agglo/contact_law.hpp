@@ -14,6 +14,7 @@ namespace agglo {
 struct ContactPoint {
   Vec3 normal;          // unit, from a towards b
   double overlap;       // m, > 0 in contact
+  double overlap_previous;  // m, at the last step (the leapfrog's x - v dt; <= 0: not in contact)
   Vec3 shear_velocity;  // m/s, tangential velocity of b's surface point relative to a's
   double normal_velocity;  // m/s, (v_rel . n), positive when opening
   double radius_a, radius_b;  // m; radius_b unused at a wall
@@ -268,10 +269,34 @@ struct HertzMindlinContactLaw {
       cn = factor * std::sqrt(sn * m);
       cs = factor * std::sqrt(st * m);
     }
+    const double rescale_lost = rescale_with_contact_radius(c, gs, st, shear, work != nullptr);
     const Vec3 f = detail::shear_and_total_force(c, fn_elastic, cn, st, cs, wall ? wall_friction : friction, shear, dt, work);
-    if (work)
+    if (work) {
+      work->slip += rescale_lost;
       work->strain = (8.0 / 15.0) * es * root * c.overlap * c.overlap + (st > 0.0 ? 0.5 * shear.squaredNorm() / st : 0.0);
+    }
     return f;
+  }
+
+  // Mindlin's k_t = 8 G* a follows the contact radius a = sqrt(R* delta). When the overlap
+  // shrinks, the tangential force stored in the history is scaled with it, F_t k_t / k_t,prev, so
+  // that the elastic tangential displacement F_t / k_t is kept as the contact unloads (Di Renzo &
+  // Di Maio 2004, Chem. Eng. Sci. 59, 525-541, the no-slip unloading of Mindlin & Deresiewicz;
+  // LAMMPS pair granular's mindlin_rescale/force); on loading the force is kept and the new
+  // increments take the stiffer spring. Without it the force outlived the stiffness that carried
+  // it: the spring's energy |F_t|^2 / (2 k_t) grew as the contact opened, work no motion had done.
+  // The change of the spring's energy with k_t at the unchanged displacement is not given back
+  // to the normal motion (the normal force has no tangential term): it is returned as lost, so
+  // the energy budget books it (with the slip) instead of missing it.
+  [[gnu::always_inline]] double rescale_with_contact_radius(const ContactPoint& c, double gs, double st, Vec3& shear,
+                                                           bool track) const {
+    if (!(c.overlap_previous > 0.0)) return 0.0;  // a new contact: no history yet
+    const double s2 = shear.squaredNorm();
+    if (s2 == 0.0) return 0.0;
+    const double st_prev = 8.0 * gs * std::sqrt(c.radius_eff() * c.overlap_previous);
+    const double before = track ? 0.5 * s2 / st_prev : 0.0;
+    if (c.overlap < c.overlap_previous) shear *= st / st_prev;
+    return track ? before - 0.5 * shear.squaredNorm() / st : 0.0;
   }
 
   [[nodiscard]] ContactEnergy energy(const ContactPoint& c, bool wall, const Vec3& shear) const {

@@ -59,6 +59,16 @@ struct BondParameters {
   // Mohr-Coulomb line reaches zero shear strength, and a failure there is tensile. Off: the
   // limit is sigma-bar_c and a bond beyond c-bar / tan phi-bar fails in shear at any shear.
   bool tension_cutoff = false;
+  // Dashpots across an intact bond, beside its springs (LAMMPS bond_style bpm/rotational's
+  // damping, MUSEN's Kelvin bond), as fractions of the critical damping of the pair on each
+  // spring: c-bar_n = 2 zeta_n sqrt(m* k-bar_n A), c-bar_s likewise with k-bar_s A, and the
+  // twist and bending ones 2 zeta_r sqrt(I* k-bar_s J), 2 zeta_r sqrt(I* k-bar_n I). 0 = none.
+  double viscous_ratio_normal = 0.0;
+  double viscous_ratio_shear = 0.0;
+  double viscous_ratio_rotational = 0.0;
+  [[nodiscard]] bool has_dashpots() const {
+    return viscous_ratio_normal > 0.0 || viscous_ratio_shear > 0.0 || viscous_ratio_rotational > 0.0;
+  }
   double installation_gap = 1e-4;    // m, bonds where surface gap < this (+ the ratio's part)
   // The gap relative to the radii, added to installation_gap: a pair bonds where its surface gap
   // is below installation_gap + installation_gap_ratio x min(R_a, R_b), so a sweep of particle

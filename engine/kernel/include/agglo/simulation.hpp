@@ -195,6 +195,7 @@ class Simulation {
   std::vector<Vec3> damp_force_, damp_torque_;           // this step's dashpot force and torque on i
   std::vector<Vec3> pair_damp_force_j_, pair_damp_torque_j_;  // j side of each neighbour pair
   std::vector<Vec3> bond_damp_force_;                    // N, last step's dashpot force on a (0: none)
+  std::vector<Vec3> bond_damp_moment_;                   // N m, last step's dashpot moment on a (bond dashpots)
   std::vector<double> damp_power_;                       // W, damping power of i at the last step
   std::vector<double> damped_, friction_, bond_broken_energy_;  // J, cumulative per particle
   std::vector<double> bond_strain_, contact_strain_;     // J, per particle at the last evaluation

@@ -41,6 +41,16 @@ struct Wall {
     if (inward.dot(normal) < std::cos(jaw_half_angle)) return {std::numeric_limits<double>::infinity(), normal};
     return {jaw_radius - r, inward};
   }
+
+  // The surface normal (towards the particle side) facing a centre x at time t, the jaw's arc
+  // not checked: for the mid-step normal of a contact already made.
+  [[nodiscard]] Vec3 normal_at(const Vec3& x, double t) const {
+    if (jaw_radius <= 0.0) return normal;
+    const Vec3 d = x - (point_at(t) + jaw_radius * normal);
+    const Vec3 radial = d - d.dot(jaw_axis) * jaw_axis;
+    const double r = radial.norm();
+    return r == 0.0 ? normal : Vec3(-radial / r);
+  }
 };
 
 }  // namespace agglo
