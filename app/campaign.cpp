@@ -1,6 +1,8 @@
 #include "campaign.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -13,6 +15,7 @@
 #include <vector>
 
 #include "agglo/case_config.hpp"
+#include "agglo/ensemble.hpp"
 #include "agglo/json.hpp"
 #include "agglo/provenance.hpp"
 #include "process.hpp"
@@ -97,6 +100,59 @@ bool completed_as(const fs::path& case_dir, const std::string& hash, const std::
   std::fprintf(stderr, "campaign: %s was completed with another config (hash %s, now %s): run again\n", name.c_str(),
                was.empty() ? "none" : was.c_str(), hash.c_str());
   return false;
+}
+
+// The quantities a condition reports as an ensemble, named as in summary.json.
+const std::vector<std::string>& ensemble_quantities() {
+  static const std::vector<std::string> q = {"max_wall_force", "damage_ratio", "fragment_count",
+                                             "largest_fragment_mass_fraction", "t10"};
+  return q;
+}
+
+// One row per condition, in the order of the cases: its replicates, n (those that completed) and
+// per quantity the replicates that report it (Q_n), its mean, sample std, standard error and
+// 95 % t interval (agglo/ensemble.hpp), at full precision; an empty cell where there is nothing
+// to say (no spread from one replicate).
+template <class Case>
+std::string conditions_csv(const fs::path& out, const std::vector<Case>& cases) {
+  struct Condition {
+    std::string shape, mode;
+    double velocity;
+    std::size_t replicates = 0;
+    std::vector<std::vector<double>> values;
+  };
+  std::vector<Condition> conditions;
+  const auto& quantities = ensemble_quantities();
+  for (const auto& k : cases) {
+    auto it = std::find_if(conditions.begin(), conditions.end(), [&](const Condition& c) {
+      return c.shape == k.shape && c.mode == k.mode && c.velocity == k.velocity;
+    });
+    if (it == conditions.end()) {
+      conditions.push_back({k.shape, k.mode, k.velocity, 0, std::vector<std::vector<double>>(quantities.size())});
+      it = conditions.end() - 1;
+    }
+    ++it->replicates;
+    const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");
+    if (!s.completed()) continue;
+    for (std::size_t q = 0; q < quantities.size(); ++q) it->values[q].push_back(s.number(quantities[q]));
+  }
+  const auto cell = [](double v) { return std::isfinite(v) ? format_double(v) : std::string(); };
+  std::ostringstream csv;
+  csv << "shape,mode,velocity,replicates,n";
+  for (const auto& q : quantities)
+    for (const char* stat : {"n", "mean", "std", "sem", "ci95_low", "ci95_high"}) csv << "," << q << "_" << stat;
+  csv << "\n";
+  for (const auto& c : conditions) {
+    csv << c.shape << "," << c.mode << "," << format_double(c.velocity) << "," << c.replicates << ","
+        << c.values.front().size();
+    for (const auto& values : c.values) {
+      const EnsembleSummary e = summarize_ensemble(values);
+      csv << "," << e.n << "," << cell(e.mean) << "," << cell(e.std) << "," << cell(e.sem) << "," << cell(e.ci95_low) << ","
+          << cell(e.ci95_high);
+    }
+    csv << "\n";
+  }
+  return csv.str();
 }
 
 }  // namespace
@@ -223,6 +279,8 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     csv << "\n";
   }
   write_file_atomically((out / "campaign.csv").string(), csv.str());
+  // 3b. conditions.csv: each condition (shape, mode, velocity) as the ensemble of its replicates
+  write_file_atomically((out / "conditions.csv").string(), conditions_csv(out, cases));
   // provenance beside the table, not in its rows: two campaigns' tables compare line by line
   write_file_atomically((out / "campaign.json").string(), JsonObject()
                                                               .set("campaign", fs::absolute(campaign_path).string())

@@ -1,5 +1,7 @@
 #include "figures.hpp"
 
+#include "agglo/ensemble.hpp"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -207,23 +209,28 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
          {std::tuple{"max_wall_force", "Maximum wall force", "maximum wall force (N)"},
           std::tuple{"damage_ratio", "Final damage ratio", "damage ratio (broken / initial bonds)"}}) {
       render::Chart c;
-      c.title = std::string(title) + " against sphericity, " + format_double(v) + " m/s (mean over seeds)";
+      c.title = std::string(title) + " against sphericity, " + format_double(v) +
+                " m/s (mean and 95 % interval over replicates)";
       c.x_label = "sphericity";
       c.y_label = unit;
       for (const auto& mode : modes) {
-        std::vector<std::pair<double, double>> pts;
+        std::vector<std::pair<double, EnsembleSummary>> pts;
         for (const auto& shape : shapes) {
           const auto ks = matching(shape, mode, v);
           if (ks.empty()) continue;
-          double mean = 0.0;
-          for (const auto* k : ks) mean += std::string(field) == "damage_ratio" ? k->damage_ratio : k->max_wall_force;
-          pts.emplace_back(ks.front()->sphericity, mean / static_cast<double>(ks.size()));
+          std::vector<double> values;
+          for (const auto* k : ks) values.push_back(std::string(field) == "damage_ratio" ? k->damage_ratio : k->max_wall_force);
+          pts.emplace_back(ks.front()->sphericity, summarize_ensemble(values));
         }
-        std::sort(pts.begin(), pts.end());
+        std::sort(pts.begin(), pts.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
         render::Line l{mode, {}, {}, true};
-        for (const auto& [x, y] : pts) {
+        // the modes' bars side by side where their lines meet (the sphere): 0.3 % of the range apart
+        l.bar_offset = 0.003 * (static_cast<double>(c.lines.size()) - 0.5 * static_cast<double>(modes.size() - 1));
+        for (const auto& [x, e] : pts) {  // one replicate: a point without a bar
           l.x.push_back(x);
-          l.y.push_back(y);
+          l.y.push_back(e.mean);
+          l.y_low.push_back(e.ci95_low);
+          l.y_high.push_back(e.ci95_high);
         }
         if (!l.x.empty()) c.lines.push_back(l);
       }
@@ -336,7 +343,8 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
         render::CaseImageOptions o;
         o.image.width = 480;
         o.image.height = 270;
-        o.title = shape == "sphere" ? shape : shape + " · " + mode;
+        // one replicate of the condition, named (the first seed that completed)
+        o.title = (shape == "sphere" ? shape : shape + " · " + mode) + " · seed " + std::to_string(ks.front()->seed);
         tiles.push_back(render::render_last_frame(ks.front()->dir, o));
         any = true;
       }

@@ -25,6 +25,10 @@ add_executable(agglo_genesis_tests test_genesis.cpp)
 target_link_libraries(agglo_genesis_tests PRIVATE agglo_engine GTest::gtest GTest::gtest_main)
 add_test(NAME genesis_tests COMMAND agglo_genesis_tests)
 set_tests_properties(genesis_tests PROPERTIES TIMEOUT 1500)
+# The replicate statistics (fast, no simulation).
+add_executable(agglo_ensemble_tests test_ensemble.cpp)
+target_link_libraries(agglo_ensemble_tests PRIVATE agglo_validation GTest::gtest GTest::gtest_main)
+gtest_discover_tests(agglo_ensemble_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 # The laboratory-test and calibration tests share their small packed cylinders: one process.
 add_executable(agglo_lab_tests test_lab.cpp)
 target_link_libraries(agglo_lab_tests PRIVATE agglo_validation agglo_engine GTest::gtest GTest::gtest_main)

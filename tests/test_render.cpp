@@ -267,6 +267,44 @@ TEST(Render, ChartDrawsItsLinesInPaletteColours) {
   EXPECT_GT(second, 50u);
 }
 
+TEST(Render, ChartDrawsErrorBarsInTheLinesColour) {
+  // one point at (1, 5) with a bar from 1 to 9 on axes 0-2 x 0-10: the bar's colour fills a
+  // vertical run of pixels far longer than the marker, in one column
+  Chart c;
+  c.title = "bars";
+  c.width = 480;
+  c.height = 320;
+  Line a{"a", {0, 1, 2}, {5, 5, 5}, true};
+  a.y_low = {std::nan(""), 1.0, std::nan("")};
+  a.y_high = {std::nan(""), 9.0, std::nan("")};
+  Line bounds{"", {0, 2}, {0, 10}, false};  // fixes the axes
+  c.lines = {a, bounds};
+  const Image im = render_chart(c);
+  const auto c0 = palette_colour(0);
+  int longest = 0;
+  for (int x = 0; x < im.width; ++x) {
+    int run = 0;
+    for (int y = 0; y < im.height; ++y) run += distance(im.pixel(x, y), c0) < 40;
+    longest = std::max(longest, run);
+  }
+  Chart plain = c;
+  plain.lines[0].y_low.clear();
+  plain.lines[0].y_high.clear();
+  const Image without = render_chart(plain);
+  int longest_without = 0;
+  for (int x = 0; x < without.width; ++x) {
+    int run = 0;
+    for (int y = 0; y < without.height; ++y) run += distance(without.pixel(x, y), c0) < 40;
+    longest_without = std::max(longest_without, run);
+  }
+  // the bar spans 8 / 10 of the plot's height (~200 px): far more than a marker's dozen
+  EXPECT_GT(longest, 100);
+  EXPECT_LT(longest_without, 40);
+  Chart bad = c;
+  bad.lines[0].y_low = {1.0};
+  EXPECT_THROW((void)render_chart(bad), std::invalid_argument);
+}
+
 TEST(Render, BadChoicesAreInputErrors) {
   EXPECT_THROW(parse_colouring("rainbow"), InputError);
   EXPECT_THROW(parse_camera("top"), InputError);

@@ -94,6 +94,33 @@ Image render_chart(const Chart& chart) {
     plot->SetWidth(2.0);
     if (line.points)
       if (auto* pp = vtkPlotPoints::SafeDownCast(plot)) pp->SetMarkerStyle(vtkPlotPoints::CIRCLE);
+    // error bars: a vertical segment per point (VTK 9.1's vtkPlotPoints draws none), out of the legend
+    if (!line.y_low.empty() || !line.y_high.empty()) {
+      if (line.y_low.size() != line.x.size() || line.y_high.size() != line.x.size())
+        throw std::invalid_argument("chart \"" + chart.title + "\": line \"" + line.name + "\" has error bars of another length than x");
+      for (std::size_t i = 0; i < line.x.size(); ++i) {
+        if (!std::isfinite(line.x[i]) || !std::isfinite(line.y_low[i]) || !std::isfinite(line.y_high[i]) ||
+            (chart.log_x && line.x[i] <= 0))
+          continue;
+        auto bar = vtkSmartPointer<vtkTable>::New();
+        vtkNew<vtkDoubleArray> bx, by;
+        bx->SetName("x");
+        by->SetName("error");
+        const double xi = (chart.log_x ? std::log10(line.x[i]) : line.x[i]) + line.bar_offset;
+        bx->InsertNextValue(xi);
+        bx->InsertNextValue(xi);
+        by->InsertNextValue(line.y_low[i]);
+        by->InsertNextValue(line.y_high[i]);
+        bar->AddColumn(bx);
+        bar->AddColumn(by);
+        tables.push_back(bar);
+        vtkPlot* segment = xy->AddPlot(vtkChart::LINE);
+        segment->SetInputData(bar, 0, 1);
+        segment->SetColor(c[0], c[1], c[2], 255);
+        segment->SetWidth(1.5);
+        segment->SetLegendVisibility(false);
+      }
+    }
   }
   return window.render();
 }

@@ -3,10 +3,12 @@
 
 Run by ctest with AGGLO set to the built binary. Numbers are checked against values computed
 here independently (bond counts from an O(N^2) search, damage ratio from counts)."""
+import csv
 import json
 import math
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -611,6 +613,41 @@ class Campaign(unittest.TestCase):
             self.assertEqual(r3.stderr.count("was completed with another config"), 3, r3.stderr)
             s = json.loads((case.dir / "campaign" / "cases" / "cube_face_v12_s1" / "summary.json").read_text())
             self.assertAlmostEqual(s["simulated_time"], 5e-5, delta=s["time_step"])
+        finally:
+            case.close()
+
+    def test_replicates_make_each_condition_an_ensemble(self):
+        # replicates = 2: seeds 1 and 2 of one condition; conditions.csv holds their statistics,
+        # recomputed here from campaign.csv (Python's statistics module; t_0.975 with 1 dof from
+        # the tables)
+        case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
+        try:
+            campaign = case.dir / "campaign.toml"
+            campaign.write_text(CAMPAIGN.replace('shapes = ["sphere", "cube"]', 'shapes = ["sphere"]')
+                                .replace("seeds = [1]", "replicates = 2"))
+            r = run(["campaign", str(campaign)])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            runs = list(csv.DictReader((case.dir / "campaign" / "campaign.csv").read_text().splitlines()))
+            self.assertEqual(sorted(row["case"] for row in runs), ["sphere_face_v12_s1", "sphere_face_v12_s2"])
+            conditions = list(csv.DictReader((case.dir / "campaign" / "conditions.csv").read_text().splitlines()))
+            self.assertEqual(len(conditions), 1)
+            c = conditions[0]
+            self.assertEqual((c["shape"], c["mode"], float(c["velocity"]), c["replicates"], c["n"]), ("sphere", "face", 12.0, "2", "2"))
+            for q in ("max_wall_force", "damage_ratio", "fragment_count", "largest_fragment_mass_fraction", "t10"):
+                values = [float(row[q]) for row in runs]
+                mean, std = statistics.mean(values), statistics.stdev(values)
+                sem = std / math.sqrt(2)
+                self.assertEqual(c[q + "_n"], "2")
+                self.assertAlmostEqual(float(c[q + "_mean"]), mean, delta=1e-12 * abs(mean) + 1e-300)
+                self.assertAlmostEqual(float(c[q + "_std"]), std, delta=1e-9 * abs(std) + 1e-300)
+                self.assertAlmostEqual(float(c[q + "_sem"]), sem, delta=1e-9 * abs(sem) + 1e-300)
+                self.assertAlmostEqual(float(c[q + "_ci95_low"]), mean - 12.706204736174698 * sem, delta=1e-8 * abs(mean) + 1e-300)
+                self.assertAlmostEqual(float(c[q + "_ci95_high"]), mean + 12.706204736174698 * sem, delta=1e-8 * abs(mean) + 1e-300)
+            # seeds and replicates together are refused, by name
+            campaign.write_text(CAMPAIGN.replace("seeds = [1]", "seeds = [1]\nreplicates = 3"))
+            r = run(["campaign", str(campaign)])
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("campaign.replicates", r.stderr)
         finally:
             case.close()
 

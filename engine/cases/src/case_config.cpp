@@ -670,6 +670,16 @@ CampaignConfig read_campaign_config(const std::string& path) {
       c.seeds.push_back(*e.value<std::int64_t>());
     }
   }
+  // replicates = N: shorthand for seeds = [1, ..., N], the replicate set of every condition
+  std::int64_t replicates = 0;
+  r.integer("campaign.replicates", replicates, 1, 1000);
+  if (replicates > 0) {
+    if (r.node("campaign.seeds"))
+      throw InputError(r.location(*r.node("campaign.replicates"), "campaign.replicates") +
+                       ": give the replicates as seeds = [...] or as replicates = N (seeds 1...N), not both");
+    c.seeds.clear();
+    for (std::int64_t s = 1; s <= replicates; ++s) c.seeds.push_back(s);
+  }
   r.integer("campaign.parallel", c.parallel);
   if (c.parallel < 0) throw InputError(path + ": [campaign] parallel must be >= 0");
   r.mark_known("set");

@@ -93,6 +93,10 @@ struct Line {
   std::string name;
   std::vector<double> x, y;
   bool points = false;  // markers at the data
+  // error bars: y_low[i] to y_high[i] at x[i], in the line's colour (empty: none; a NaN end:
+  // none at that point), e.g. a replicate ensemble's 95 % interval
+  std::vector<double> y_low = {}, y_high = {};
+  double bar_offset = 0.0;  // x shift of the bars, so that lines through the same x keep theirs apart
 };
 struct Chart {
   std::string title, x_label, y_label;
