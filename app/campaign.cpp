@@ -9,9 +9,11 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "agglo/case_config.hpp"
@@ -155,6 +157,55 @@ std::string conditions_csv(const fs::path& out, const std::vector<Case>& cases) 
   return csv.str();
 }
 
+// The comparisons between conditions, per velocity and quantity: the impact modes of each shape
+// against each other (paired: the same packings, seed by seed) and each shape in each mode
+// against the sphere (unpaired: independent packings, Welch), with the 95 % interval of the
+// difference, whether it excludes 0 and how many replicates would resolve it at the observed
+// scatter (agglo/ensemble.hpp). Nothing expects a direction: a is minus b as listed.
+template <class Case>
+std::string comparisons_csv(const fs::path& out, const std::vector<Case>& cases, const CampaignConfig& c) {
+  const auto& quantities = ensemble_quantities();
+  // per condition (shape, mode, velocity) and quantity, the values in the order of the seeds
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::map<std::tuple<std::string, std::string, double>, std::vector<std::vector<double>>> values;
+  for (const auto& k : cases) {
+    auto& v = values[{k.shape, k.mode, k.velocity}];
+    if (v.empty()) v.assign(quantities.size(), std::vector<double>(c.seeds.size(), nan));
+    const auto seed = static_cast<std::size_t>(std::find(c.seeds.begin(), c.seeds.end(), k.seed) - c.seeds.begin());
+    const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");
+    if (!s.completed()) continue;
+    for (std::size_t q = 0; q < quantities.size(); ++q) v[q][seed] = s.number(quantities[q]);
+  }
+  const auto cell = [](double x) { return std::isfinite(x) ? format_double(x) : std::string(); };
+  std::ostringstream csv;
+  csv << "velocity,quantity,comparison,shape_a,mode_a,shape_b,mode_b,paired,n_a,n_b,difference,ci95_low,ci95_high,dof,"
+         "resolved,replicates_needed\n";
+  const auto row = [&](double v, std::size_t q, const char* kind, const std::string& sa, const std::string& ma,
+                       const std::string& sb, const std::string& mb, bool paired) {
+    const auto a = values.find({sa, ma, v}), b = values.find({sb, mb, v});
+    if (a == values.end() || b == values.end()) return;
+    const DifferenceSummary d = paired ? paired_difference(a->second[q], b->second[q]) : welch_difference(a->second[q], b->second[q]);
+    csv << format_double(v) << "," << quantities[q] << "," << kind << "," << sa << "," << ma << "," << sb << "," << mb << ","
+        << (paired ? "true" : "false") << "," << d.n_a << "," << d.n_b << "," << cell(d.mean) << "," << cell(d.ci95_low) << ","
+        << cell(d.ci95_high) << "," << cell(d.dof) << "," << (d.resolved ? "true" : "false") << ","
+        << (d.replicates_needed ? std::to_string(d.replicates_needed) : std::string()) << "\n";
+  };
+  for (double v : c.velocities)
+    for (std::size_t q = 0; q < quantities.size(); ++q) {
+      for (const auto& shape : c.shapes) {
+        if (shape == "sphere") continue;
+        for (std::size_t i = 0; i < c.modes.size(); ++i)
+          for (std::size_t j = i + 1; j < c.modes.size(); ++j) row(v, q, "mode", shape, c.modes[i], shape, c.modes[j], true);
+      }
+      if (std::find(c.shapes.begin(), c.shapes.end(), "sphere") != c.shapes.end())
+        for (const auto& shape : c.shapes) {
+          if (shape == "sphere") continue;
+          for (const auto& mode : c.modes) row(v, q, "shape", shape, mode, "sphere", "face", false);
+        }
+    }
+  return csv.str();
+}
+
 }  // namespace
 
 int run_campaign(const std::string& campaign_path, const std::string& self_exe, const CampaignOptions& options) {
@@ -281,6 +332,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   write_file_atomically((out / "campaign.csv").string(), csv.str());
   // 3b. conditions.csv: each condition (shape, mode, velocity) as the ensemble of its replicates
   write_file_atomically((out / "conditions.csv").string(), conditions_csv(out, cases));
+  write_file_atomically((out / "comparisons.csv").string(), comparisons_csv(out, cases, c));
   // provenance beside the table, not in its rows: two campaigns' tables compare line by line
   write_file_atomically((out / "campaign.json").string(), JsonObject()
                                                               .set("campaign", fs::absolute(campaign_path).string())

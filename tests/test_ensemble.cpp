@@ -48,3 +48,46 @@ TEST(Ensemble, MissingReplicatesAreLeftOutAndOneReplicateHasNoSpread) {
   EXPECT_EQ(none.n, 0u);
   EXPECT_TRUE(std::isnan(none.mean));
 }
+
+TEST(Ensemble, APairedDifferenceByHand) {
+  // a - b seed by seed: 1, 2, 3 (the third pair has a NaN in b: left out) -> differences 1, 2:
+  // mean 1.5, std 1 / sqrt 2, sem 0.5, 95 %: 1.5 -+ 12.7062 x 0.5 = [-4.853, 7.853], unresolved.
+  // Needed at this scatter: the fewest n with t_{n-1} x 0.7071 / sqrt n < 1.5: n = 4 gives
+  // 3.1824 x 0.3536 = 1.125, n = 3 gives 4.3027 x 0.4082 = 1.757.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const DifferenceSummary d = paired_difference({2, 5, 9}, {1, 3, nan});
+  EXPECT_TRUE(d.paired);
+  EXPECT_EQ(d.n_a, 2u);
+  EXPECT_DOUBLE_EQ(d.mean, 1.5);
+  EXPECT_NEAR(d.ci95_low, 1.5 - 12.706204736174698 * 0.5, 1e-9);
+  EXPECT_NEAR(d.ci95_high, 1.5 + 12.706204736174698 * 0.5, 1e-9);
+  EXPECT_DOUBLE_EQ(d.dof, 1.0);
+  EXPECT_FALSE(d.resolved);
+  EXPECT_EQ(d.replicates_needed, 4u);
+  // a constant shift pairs out exactly: resolved with two pairs
+  const DifferenceSummary shift = paired_difference({10, 20, 30}, {9, 19, 29});
+  EXPECT_TRUE(shift.resolved);
+  EXPECT_DOUBLE_EQ(shift.mean, 1.0);
+}
+
+TEST(Ensemble, WelchsDifferenceByHand) {
+  // a = 1, 2, 3 (mean 2, s^2 1), b = 5, 7, 9, 11 (mean 8, s^2 20/3): q_a = 1/3, q_b = 5/3,
+  // se = sqrt 2; Welch dof = 4 / ((1/9) / 2 + (25/9) / 3) = 4 / (1/18 + 25/27) = 4.0755;
+  // t_0.975(4.0755) = 2.7596 (between 2.7764 at 4 and 2.5706 at 5); -6 -+ 2.7596 x 1.4142.
+  const DifferenceSummary d = welch_difference({1, 2, 3}, {5, 7, 9, 11});
+  EXPECT_FALSE(d.paired);
+  EXPECT_EQ(d.n_a, 3u);
+  EXPECT_EQ(d.n_b, 4u);
+  EXPECT_DOUBLE_EQ(d.mean, -6.0);
+  EXPECT_NEAR(d.dof, 4.0 / (1.0 / 18.0 + 25.0 / 27.0), 1e-12);
+  const double t = student_t_critical(0.05, d.dof);
+  EXPECT_GT(t, 2.5706);
+  EXPECT_LT(t, 2.7764);
+  EXPECT_NEAR(d.ci95_high, -6.0 + t * std::sqrt(2.0), 1e-12);
+  EXPECT_TRUE(d.resolved);
+  EXPECT_EQ(d.replicates_needed, 3u);  // already resolved at 3 and 4: 3 each suffices (n = 2 does not)
+  // a mean difference of exactly zero never resolves and says no number
+  const DifferenceSummary zero = welch_difference({1, 2, 3}, {3, 2, 1});
+  EXPECT_FALSE(zero.resolved);
+  EXPECT_EQ(zero.replicates_needed, 0u);
+}

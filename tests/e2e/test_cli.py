@@ -623,14 +623,15 @@ class Campaign(unittest.TestCase):
         case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
         try:
             campaign = case.dir / "campaign.toml"
-            campaign.write_text(CAMPAIGN.replace('shapes = ["sphere", "cube"]', 'shapes = ["sphere"]')
-                                .replace("seeds = [1]", "replicates = 2"))
+            campaign.write_text(CAMPAIGN.replace("seeds = [1]", "replicates = 2"))
             r = run(["campaign", str(campaign)])
             self.assertEqual(r.returncode, 0, r.stderr)
-            runs = list(csv.DictReader((case.dir / "campaign" / "campaign.csv").read_text().splitlines()))
+            every = list(csv.DictReader((case.dir / "campaign" / "campaign.csv").read_text().splitlines()))
+            self.assertEqual(len(every), 6)
+            runs = [row for row in every if row["shape"] == "sphere"]
             self.assertEqual(sorted(row["case"] for row in runs), ["sphere_face_v12_s1", "sphere_face_v12_s2"])
             conditions = list(csv.DictReader((case.dir / "campaign" / "conditions.csv").read_text().splitlines()))
-            self.assertEqual(len(conditions), 1)
+            self.assertEqual([(c["shape"], c["mode"]) for c in conditions], [("sphere", "face"), ("cube", "face"), ("cube", "vertex")])
             c = conditions[0]
             self.assertEqual((c["shape"], c["mode"], float(c["velocity"]), c["replicates"], c["n"]), ("sphere", "face", 12.0, "2", "2"))
             for q in ("max_wall_force", "damage_ratio", "fragment_count", "largest_fragment_mass_fraction", "t10"):
@@ -643,6 +644,28 @@ class Campaign(unittest.TestCase):
                 self.assertAlmostEqual(float(c[q + "_sem"]), sem, delta=1e-9 * abs(sem) + 1e-300)
                 self.assertAlmostEqual(float(c[q + "_ci95_low"]), mean - 12.706204736174698 * sem, delta=1e-8 * abs(mean) + 1e-300)
                 self.assertAlmostEqual(float(c[q + "_ci95_high"]), mean + 12.706204736174698 * sem, delta=1e-8 * abs(mean) + 1e-300)
+            # comparisons: the cube's modes paired seed by seed, each cube mode against the sphere (Welch)
+            comparisons = list(csv.DictReader((case.dir / "campaign" / "comparisons.csv").read_text().splitlines()))
+            value = {(row["shape"], row["mode"], row["seed"]): float(row["damage_ratio"]) for row in every}
+            paired = [row for row in comparisons if row["quantity"] == "damage_ratio" and row["comparison"] == "mode"]
+            self.assertEqual(len(paired), 1)
+            p = paired[0]
+            self.assertEqual((p["shape_a"], p["mode_a"], p["mode_b"], p["paired"]), ("cube", "face", "vertex", "true"))
+            d = [value[("cube", "face", s)] - value[("cube", "vertex", s)] for s in ("1", "2")]
+            mean, half = statistics.mean(d), 12.706204736174698 * statistics.stdev(d) / math.sqrt(2)
+            self.assertAlmostEqual(float(p["difference"]), mean, delta=1e-12)
+            self.assertAlmostEqual(float(p["ci95_low"]), mean - half, delta=1e-9)
+            self.assertAlmostEqual(float(p["ci95_high"]), mean + half, delta=1e-9)
+            self.assertEqual(p["resolved"], "true" if mean - half > 0 or mean + half < 0 else "false")
+            welch = [row for row in comparisons if row["quantity"] == "damage_ratio" and row["comparison"] == "shape"]
+            self.assertEqual(sorted(row["mode_a"] for row in welch), ["face", "vertex"])
+            for w in welch:
+                a = [value[("cube", w["mode_a"], s)] for s in ("1", "2")]
+                b = [value[("sphere", "face", s)] for s in ("1", "2")]
+                self.assertAlmostEqual(float(w["difference"]), statistics.mean(a) - statistics.mean(b), delta=1e-12)
+                qa, qb = statistics.variance(a) / 2, statistics.variance(b) / 2
+                if qa + qb > 0:
+                    self.assertAlmostEqual(float(w["dof"]), (qa + qb) ** 2 / (qa * qa + qb * qb), places=9)
             # seeds and replicates together are refused, by name
             campaign.write_text(CAMPAIGN.replace("seeds = [1]", "seeds = [1]\nreplicates = 3"))
             r = run(["campaign", str(campaign)])

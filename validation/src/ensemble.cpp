@@ -1,5 +1,6 @@
 #include "agglo/ensemble.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -41,6 +42,78 @@ EnsembleSummary summarize_ensemble(const std::vector<double>& values) {
   s.ci95_low = s.mean - t * s.sem;
   s.ci95_high = s.mean + t * s.sem;
   return s;
+}
+
+namespace {
+
+constexpr std::size_t most_replicates = 10000;
+
+// The fewest n >= 2 with t(dof(n)) * spread(n) < |mean|.
+template <class Dof, class Spread>
+std::size_t fewest_replicates(double mean, Dof dof, Spread spread) {
+  if (!(std::abs(mean) > 0.0) || !std::isfinite(mean)) return 0;
+  for (std::size_t n = 2; n <= most_replicates; n = n < 64 ? n + 1 : n + n / 8) {
+    const double half = student_t_critical(0.05, dof(n)) * spread(n);
+    if (std::isfinite(half) && half < std::abs(mean)) return n;
+  }
+  return 0;
+}
+
+void finish(DifferenceSummary& d, double half_width) {
+  d.ci95_low = d.mean - half_width;
+  d.ci95_high = d.mean + half_width;
+  d.resolved = std::isfinite(half_width) && (d.ci95_low > 0.0 || d.ci95_high < 0.0);
+}
+
+}  // namespace
+
+DifferenceSummary paired_difference(const std::vector<double>& a, const std::vector<double>& b) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> differences;
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i)
+    if (std::isfinite(a[i]) && std::isfinite(b[i])) differences.push_back(a[i] - b[i]);
+  const EnsembleSummary e = summarize_ensemble(differences);
+  DifferenceSummary d{true, e.n, e.n, e.mean, nan, nan, e.n > 1 ? static_cast<double>(e.n - 1) : nan, false, 0};
+  if (e.n < 2) return d;
+  finish(d, e.ci95_high - e.mean);
+  if (std::isfinite(e.std))
+    d.replicates_needed = fewest_replicates(
+        e.mean, [](std::size_t n) { return static_cast<double>(n - 1); },
+        [&](std::size_t n) { return e.std / std::sqrt(static_cast<double>(n)); });
+  return d;
+}
+
+DifferenceSummary welch_difference(const std::vector<double>& a, const std::vector<double>& b) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const EnsembleSummary ea = summarize_ensemble(a), eb = summarize_ensemble(b);
+  DifferenceSummary d{false, ea.n, eb.n, ea.mean - eb.mean, nan, nan, nan, false, 0};
+  if (ea.n < 2 || eb.n < 2) return d;
+  const double va = ea.std * ea.std, vb = eb.std * eb.std;
+  // Welch-Satterthwaite: (va/na + vb/nb)^2 / ((va/na)^2/(na-1) + (vb/nb)^2/(nb-1))
+  const auto welch = [&](double na, double nb, double* dof) {
+    const double qa = va / na, qb = vb / nb;
+    *dof = (qa + qb) * (qa + qb) / (qa * qa / (na - 1.0) + qb * qb / (nb - 1.0));
+    return std::sqrt(qa + qb);
+  };
+  const double se = welch(static_cast<double>(ea.n), static_cast<double>(eb.n), &d.dof);
+  if (!(se > 0.0)) {  // no scatter at all: the difference is what it is
+    d.ci95_low = d.ci95_high = d.mean;
+    d.resolved = d.mean != 0.0;
+    return d;
+  }
+  finish(d, student_t_critical(0.05, d.dof) * se);
+  d.replicates_needed = fewest_replicates(
+      d.mean,
+      [&](std::size_t n) {
+        double dof = 0.0;
+        (void)welch(static_cast<double>(n), static_cast<double>(n), &dof);
+        return dof;
+      },
+      [&](std::size_t n) {
+        double dof = 0.0;
+        return welch(static_cast<double>(n), static_cast<double>(n), &dof);
+      });
+  return d;
 }
 
 }  // namespace agglo
