@@ -187,7 +187,7 @@ TEST(Objectivity, ASpinningTumblingBondedPairKeepsItsEnergy) {
   // for 20 tumbles, at 0.05 x the critical step (w dt = 8.4e-4 rad). The free pair precesses (its
   // inertia about the bond is not the one across), so the bond carries real shear; nothing does
   // work on it, so the kinetic + strain energy stays what it was. Measured: 3.9e-4 with the
-  // increments about the mid-step normal and the exact turn of the plane (contact_plane.hpp);
+  // increments about the mid-step normal (contact_plane.hpp);
   // 1.8e-2 with the end-of-step normal (the v_b - v_a = w x d_mid of the turn read as shear).
   // What remains grows as dt^3 (8e-3 at twice the step): the tolerance 2e-3 is 5 x the measured
   // drift and a ninth of the old one.

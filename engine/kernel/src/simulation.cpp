@@ -428,18 +428,15 @@ void Simulation::compute_contacts(const Law& law) {
       const Vec3 vrel = dv - (cb * w[j] + ca * wi).cross(n_mid);
       c.normal_velocity = vrel.dot(n_mid);
       c.shear_velocity = in_plane(vrel - c.normal_velocity * n_mid, nrm);
-      const Vec3 d_prev = d - dt * dv;  // the last step's branch (the leapfrog's x_k - v dt)
-      const double dist_prev = d_prev.norm();
-      const Vec3 n_prev = d_prev / dist_prev;
-      c.overlap_previous = rsum - dist_prev;
+      c.overlap_previous = rsum - (d - dt * dv).norm();  // the last step's (the leapfrog's x - v dt)
       const double spin = 0.5 * (wi + w[j]).dot(n_mid) * dt;
-      turn_with_contact_plane(nl.shear[k], n_prev, nrm, spin);
+      rotate_with_contact_plane(nl.shear[k], nrm, spin);
       ContactWork work;
       const Vec3 f = law.force(c, false, nl.shear[k], dt, track ? &work : nullptr);
       const Vec3 nf = nrm.cross(f);
       Vec3 mr = Vec3::Zero();  // rolling resistance (rolling_resistance.hpp), on i
       if (rolling.active()) {
-        turn_with_contact_plane(nl.rolling[k], n_prev, nrm, spin);
+        rotate_with_contact_plane(nl.rolling[k], nrm, spin);
         // k_n the secant of the elastic normal force (constant for the linear law)
         const double kn = law.secant_normal_stiffness(c, false), fn = kn * c.overlap;
         mr = rolling.update(nl.rolling[k], nrm, dt * (wi - w[j]), kn, c.radius_eff(), fn, track ? &lost : nullptr);
@@ -515,11 +512,10 @@ BondOwner bond_owner(const Particles& p, std::size_t a) {
 // whole (P&C 2004 eqs. 8-11 in increments).
 struct BondPairKinematics {
   Index b0, b1;
-  V3<double2> nrm, nrm_prev, vrel, vs;  // normals at the end of this step and of the last one;
-                                        // relative velocity and its shear part (in the end plane)
+  V3<double2> nrm, vrel, vs;  // end-of-step normal; relative velocity, its shear part (in the end plane)
   double2 vn;                 // m/s, normal velocity (along the mid-step normal)
   V3<double2> dw;             // rad/s, w_b - w_a
-  double2 gap, gap_prev, ca, cb, spin;  // m, surface gap now and at the last step
+  double2 gap, ca, cb, spin;
   BondSectionOf<double2> section;
   double2 inverse_kn_area{0.0, 0.0};  // with energy tracking only
   double2 fn, mt;
@@ -553,10 +549,6 @@ template <bool Track>
   q.cb = rb + 0.5 * q.gap;
   const V3<double2> dv = load2(v[q.b0], v[q.b1]) - o.v2;
   const V3<double2> n_mid = mid_step_normal(d, dv, dt);
-  const V3<double2> d_prev = d - dt * dv;  // the last step's branch (the leapfrog's x_k - v dt)
-  const double2 dist_prev = vsqrt(norm2(d_prev));
-  q.nrm_prev = (1.0 / dist_prev) * d_prev;
-  q.gap_prev = dist_prev - o.r2 - rb;
   q.vrel = dv - cross(q.cb * wb + q.ca * o.w2, n_mid);
   q.vn = dot(q.vrel, n_mid);
   q.vs = in_plane(q.vrel - q.vn * n_mid, q.nrm);
@@ -575,8 +567,8 @@ template <bool Track>
   q.spin = 0.5 * dt * dot(o.w2 + wb, n_mid);
   q.fs = load2(B.shear_force[k0], B.shear_force[k1]);
   q.mb = load2(B.bending_moment[k0], B.bending_moment[k1]);
-  turn_with_contact_plane(q.fs, q.nrm_prev, q.nrm, q.spin);
-  turn_with_contact_plane(q.mb, q.nrm_prev, q.nrm, q.spin);
+  rotate_with_contact_plane(q.fs, q.nrm, q.spin);
+  rotate_with_contact_plane(q.mb, q.nrm, q.spin);
   q.fs += (s.ks_area * dt) * q.vs;
   q.mb += s.kn_inertia * dtheta_bend;
   q.mt = double2{B.twist_moment[k0], B.twist_moment[k1]} + s.ks_polar * dtheta_twist;
@@ -604,12 +596,12 @@ template <class Contact, bool Track>
     ContactPoint c = pair_contact(o.r, r[b], m[o.a], m[b]);
     c.normal = Vec3(nrm_l.x, nrm_l.y, nrm_l.z);
     c.overlap = -kin.gap[l];
-    c.overlap_previous = -kin.gap_prev[l];
+    // the last step's overlap (the leapfrog's x - v dt), for a law whose springs follow it
+    const Vec3 d_prev = (p.position[b] - dt * p.velocity[b]) - (p.position[o.a] - dt * p.velocity[o.a]);
+    c.overlap_previous = o.r + r[b] - d_prev.norm();
     c.normal_velocity = kin.vn[l];
     c.shear_velocity = Vec3(vs_l.x, vs_l.y, vs_l.z);
-    const S3 prev_l = lane(kin.nrm_prev, l);
-    const Vec3 n_prev(prev_l.x, prev_l.y, prev_l.z);
-    turn_with_contact_plane(history, n_prev, c.normal, kin.spin[l]);
+    rotate_with_contact_plane(history, c.normal, kin.spin[l]);
     ContactWork work;
     out.force = load(contact.force(c, false, history, dt, Track ? &work : nullptr));
     if (Track) {
@@ -619,7 +611,7 @@ template <class Contact, bool Track>
     }
     if (rolling.active()) {  // the contact's rolling resistance, in parallel with the bond too
       Vec3& rolling_history = nl.rolling[q];
-      turn_with_contact_plane(rolling_history, n_prev, c.normal, kin.spin[l]);
+      rotate_with_contact_plane(rolling_history, c.normal, kin.spin[l]);
       const double kn_c = contact.secant_normal_stiffness(c, false), fn_c = kn_c * c.overlap;  // as above
       const Vec3 mr_v = rolling.update(rolling_history, c.normal, dt * (Vec3(o.w.x, o.w.y, o.w.z) - p.angular_velocity[b]),
                                        kn_c, c.radius_eff(), fn_c, Track ? &g.lost : nullptr);
@@ -643,7 +635,6 @@ template <class Contact, bool Track>
                                                  int l, double dt) {
   BondStep in;
   in.normal = lane(kin.nrm, l);
-  in.previous_normal = lane(kin.nrm_prev, l);
   in.shear_velocity = lane(kin.vs, l);
   in.spin = kin.spin[l];
   in.dt = dt;
@@ -902,17 +893,16 @@ void Simulation::compute_walls(const Law& law) {
         c.normal_velocity = vrel.dot(n_mid);
         c.shear_velocity = in_plane(vrel - c.normal_velocity * n_mid, c.normal);
         const double spin = p_.angular_velocity[i].dot(n_mid) * dt;
-        const Vec3 x_prev = p_.position[i] - dt * p_.velocity[i];  // the last step's centre
-        const Vec3 n_prev = wall.jaw_radius > 0.0 ? Vec3(-wall.normal_at(x_prev, now - dt)) : c.normal;
-        c.overlap_previous = p_.radius[i] - wall.gap(x_prev, now - dt).distance;
-        turn_with_contact_plane(shear, n_prev, c.normal, spin);
+        // the last step's overlap (the leapfrog's x - v dt), for a law whose springs follow it
+        c.overlap_previous = p_.radius[i] - wall.gap(p_.position[i] - dt * p_.velocity[i], now - dt).distance;
+        rotate_with_contact_plane(shear, c.normal, spin);
         ContactWork work;
         const Vec3 f = law.force(c, true, shear, dt, track ? &work : nullptr);
         p_.force[i] += f;
         p_.torque[i] += arm * c.normal.cross(f);
         if (rolling_at_walls) {  // the wall does not rotate: the relative rotation is the particle's
           Vec3& mr = wall_rolling_[i * nw + wi];
-          turn_with_contact_plane(mr, n_prev, c.normal, spin);
+          rotate_with_contact_plane(mr, c.normal, spin);
           const double kn = law.secant_normal_stiffness(c, true), fn = kn * overlap;  // as at particle contacts
           p_.torque[i] += rolling.update(mr, c.normal, dt * p_.angular_velocity[i], kn, p_.radius[i], fn,
                                          track ? &friction_[i] : nullptr);

@@ -49,7 +49,6 @@ inline BondSection lane(const BondSectionOf<double2>& s, int l) {
 // loads on a, updated as if the bond were whole, and the strengths at the bond's strain rate.
 struct BondStep {
   S3 normal;               // unit normal, a to b
-  S3 previous_normal;      // unit normal of the last step (the plane's tilt, contact_plane.hpp)
   S3 shear_velocity;       // m/s, relative velocity of b to a in the contact plane
   double spin = 0.0;       // rad, turn of the contact plane about the normal this step
   double dt = 0.0;         // s

@@ -26,22 +26,6 @@ template <class T>
   v = scale * in_plane;
 }
 
-// Turns `v` with the contact plane from the normal `n_prev` of the last step to `n` of this one,
-// exactly: the least rotation that takes n_prev to n (about n_prev x n), then the spin about n by
-// `spin_angle` as above. A projection onto the new plane with the length restored (what the
-// function above does for the tilt) turns a vector at an angle to the tilt by a further
-// (tilt^2 / 2) sin 2 alpha: small, but it turns the spring's force away from its stretch, a
-// circulatory force that pumped energy into a tumbling, spinning bonded pair. The rotation taking
-// a to b is v -> v + 2 (a.v) b - ((a + b).v / (1 + a.b)) (a + b); a normal never reverses in a
-// step (1 + a.b > 0).
-template <class T>
-[[gnu::always_inline]] inline void turn_with_contact_plane(V3<T>& v, const V3<T>& n_prev, const V3<T>& n, T spin_angle) {
-  const V3<T> s = n_prev + n;
-  const T along_prev = dot(n_prev, v);
-  v = v + (2.0 * along_prev) * n - (dot(s, v) / (1.0 + dot(n_prev, n) + 1e-300)) * s;
-  rotate_with_contact_plane(v, n, spin_angle);
-}
-
 // The pair's normal in the middle of the step, from the end-of-step branch vector `d` (a to b)
 // and the relative velocity of the centres `dv` (the leapfrog's mid-step velocity): the
 // direction of d - dv dt / 2. The increments of a step (shear velocity, twist and bending turns,
@@ -68,11 +52,6 @@ template <class T>
 [[gnu::always_inline]] inline void rotate_with_contact_plane(Vec3& v, const Vec3& n, double spin_angle) {
   S3 u = load(v);
   rotate_with_contact_plane(u, load(n), spin_angle);
-  store(v, u);
-}
-[[gnu::always_inline]] inline void turn_with_contact_plane(Vec3& v, const Vec3& n_prev, const Vec3& n, double spin_angle) {
-  S3 u = load(v);
-  turn_with_contact_plane(u, load(n_prev), load(n), spin_angle);
   store(v, u);
 }
 [[gnu::always_inline]] inline Vec3 mid_step_normal(const Vec3& d, const Vec3& dv, double dt) {

@@ -248,11 +248,10 @@ struct FlatJointModel {
   [[nodiscard]] BondResponse update(Bonds& bonds, std::size_t k, const BondStep& in) const {
     Vec3& axis = bonds.flat_joint.axis[k];
     const Vec3 n(in.normal.x, in.normal.y, in.normal.z);
-    const Vec3 n_prev(in.previous_normal.x, in.previous_normal.y, in.previous_normal.z);
-    turn_with_contact_plane(axis, n_prev, n, in.spin);
+    rotate_with_contact_plane(axis, n, in.spin);
     axis = (axis - axis.dot(n) * n).normalized();
     Vec3* element_shear = &bonds.flat_joint.shear[k * static_cast<std::size_t>(joint.elements)];
-    for (int e = 0; e < joint.elements; ++e) turn_with_contact_plane(element_shear[e], n_prev, n, in.spin);
+    for (int e = 0; e < joint.elements; ++e) rotate_with_contact_plane(element_shear[e], n, in.spin);
     const BondSection& s = in.section;
     const Vec3 increment = (s.ks_area * in.dt) * Vec3(in.shear_velocity.x, in.shear_velocity.y, in.shear_velocity.z);
     FlatJointLoads loads;
