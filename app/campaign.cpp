@@ -17,11 +17,11 @@
 #include <vector>
 
 #include "agglo/case_config.hpp"
-#include "agglo/ensemble.hpp"
 #include "agglo/json.hpp"
 #include "agglo/provenance.hpp"
 #include "process.hpp"
 #include "agglo/summary_file.hpp"
+#include "campaign_report.hpp"
 #include "figures.hpp"
 #include "output_folder.hpp"
 
@@ -102,108 +102,6 @@ bool completed_as(const fs::path& case_dir, const std::string& hash, const std::
   std::fprintf(stderr, "campaign: %s was completed with another config (hash %s, now %s): run again\n", name.c_str(),
                was.empty() ? "none" : was.c_str(), hash.c_str());
   return false;
-}
-
-// The quantities a condition reports as an ensemble, named as in summary.json.
-const std::vector<std::string>& ensemble_quantities() {
-  static const std::vector<std::string> q = {"max_wall_force", "damage_ratio", "fragment_count",
-                                             "largest_fragment_mass_fraction", "t10"};
-  return q;
-}
-
-// One row per condition, in the order of the cases: its replicates, n (those that completed) and
-// per quantity the replicates that report it (Q_n), its mean, sample std, standard error and
-// 95 % t interval (agglo/ensemble.hpp), at full precision; an empty cell where there is nothing
-// to say (no spread from one replicate).
-template <class Case>
-std::string conditions_csv(const fs::path& out, const std::vector<Case>& cases) {
-  struct Condition {
-    std::string shape, mode;
-    double velocity;
-    std::size_t replicates = 0;
-    std::vector<std::vector<double>> values;
-  };
-  std::vector<Condition> conditions;
-  const auto& quantities = ensemble_quantities();
-  for (const auto& k : cases) {
-    auto it = std::find_if(conditions.begin(), conditions.end(), [&](const Condition& c) {
-      return c.shape == k.shape && c.mode == k.mode && c.velocity == k.velocity;
-    });
-    if (it == conditions.end()) {
-      conditions.push_back({k.shape, k.mode, k.velocity, 0, std::vector<std::vector<double>>(quantities.size())});
-      it = conditions.end() - 1;
-    }
-    ++it->replicates;
-    const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");
-    if (!s.completed()) continue;
-    for (std::size_t q = 0; q < quantities.size(); ++q) it->values[q].push_back(s.number(quantities[q]));
-  }
-  const auto cell = [](double v) { return std::isfinite(v) ? format_double(v) : std::string(); };
-  std::ostringstream csv;
-  csv << "shape,mode,velocity,replicates,n";
-  for (const auto& q : quantities)
-    for (const char* stat : {"n", "mean", "std", "sem", "ci95_low", "ci95_high"}) csv << "," << q << "_" << stat;
-  csv << "\n";
-  for (const auto& c : conditions) {
-    csv << c.shape << "," << c.mode << "," << format_double(c.velocity) << "," << c.replicates << ","
-        << c.values.front().size();
-    for (const auto& values : c.values) {
-      const EnsembleSummary e = summarize_ensemble(values);
-      csv << "," << e.n << "," << cell(e.mean) << "," << cell(e.std) << "," << cell(e.sem) << "," << cell(e.ci95_low) << ","
-          << cell(e.ci95_high);
-    }
-    csv << "\n";
-  }
-  return csv.str();
-}
-
-// The comparisons between conditions, per velocity and quantity: the impact modes of each shape
-// against each other (paired: the same packings, seed by seed) and each shape in each mode
-// against the sphere (unpaired: independent packings, Welch), with the 95 % interval of the
-// difference, whether it excludes 0 and how many replicates would resolve it at the observed
-// scatter (agglo/ensemble.hpp). Nothing expects a direction: a is minus b as listed.
-template <class Case>
-std::string comparisons_csv(const fs::path& out, const std::vector<Case>& cases, const CampaignConfig& c) {
-  const auto& quantities = ensemble_quantities();
-  // per condition (shape, mode, velocity) and quantity, the values in the order of the seeds
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  std::map<std::tuple<std::string, std::string, double>, std::vector<std::vector<double>>> values;
-  for (const auto& k : cases) {
-    auto& v = values[{k.shape, k.mode, k.velocity}];
-    if (v.empty()) v.assign(quantities.size(), std::vector<double>(c.seeds.size(), nan));
-    const auto seed = static_cast<std::size_t>(std::find(c.seeds.begin(), c.seeds.end(), k.seed) - c.seeds.begin());
-    const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");
-    if (!s.completed()) continue;
-    for (std::size_t q = 0; q < quantities.size(); ++q) v[q][seed] = s.number(quantities[q]);
-  }
-  const auto cell = [](double x) { return std::isfinite(x) ? format_double(x) : std::string(); };
-  std::ostringstream csv;
-  csv << "velocity,quantity,comparison,shape_a,mode_a,shape_b,mode_b,paired,n_a,n_b,difference,ci95_low,ci95_high,dof,"
-         "resolved,replicates_needed\n";
-  const auto row = [&](double v, std::size_t q, const char* kind, const std::string& sa, const std::string& ma,
-                       const std::string& sb, const std::string& mb, bool paired) {
-    const auto a = values.find({sa, ma, v}), b = values.find({sb, mb, v});
-    if (a == values.end() || b == values.end()) return;
-    const DifferenceSummary d = paired ? paired_difference(a->second[q], b->second[q]) : welch_difference(a->second[q], b->second[q]);
-    csv << format_double(v) << "," << quantities[q] << "," << kind << "," << sa << "," << ma << "," << sb << "," << mb << ","
-        << (paired ? "true" : "false") << "," << d.n_a << "," << d.n_b << "," << cell(d.mean) << "," << cell(d.ci95_low) << ","
-        << cell(d.ci95_high) << "," << cell(d.dof) << "," << (d.resolved ? "true" : "false") << ","
-        << (d.replicates_needed ? std::to_string(d.replicates_needed) : std::string()) << "\n";
-  };
-  for (double v : c.velocities)
-    for (std::size_t q = 0; q < quantities.size(); ++q) {
-      for (const auto& shape : c.shapes) {
-        if (shape == "sphere") continue;
-        for (std::size_t i = 0; i < c.modes.size(); ++i)
-          for (std::size_t j = i + 1; j < c.modes.size(); ++j) row(v, q, "mode", shape, c.modes[i], shape, c.modes[j], true);
-      }
-      if (std::find(c.shapes.begin(), c.shapes.end(), "sphere") != c.shapes.end())
-        for (const auto& shape : c.shapes) {
-          if (shape == "sphere") continue;
-          for (const auto& mode : c.modes) row(v, q, "shape", shape, mode, "sphere", "face", false);
-        }
-    }
-  return csv.str();
 }
 
 }  // namespace
@@ -330,9 +228,15 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     csv << "\n";
   }
   write_file_atomically((out / "campaign.csv").string(), csv.str());
-  // 3b. conditions.csv: each condition (shape, mode, velocity) as the ensemble of its replicates
-  write_file_atomically((out / "conditions.csv").string(), conditions_csv(out, cases));
-  write_file_atomically((out / "comparisons.csv").string(), comparisons_csv(out, cases, c));
+  // 3b. the ensembles: conditions.csv, comparisons.csv, correlations.csv and study.md
+  {
+    std::vector<CampaignRun> report;
+    for (const auto& k : cases) {
+      const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");
+      report.push_back(campaign_run(k.shape, k.mode, k.velocity, k.seed, s));
+    }
+    write_campaign_report(out, report, c, campaign_path);
+  }
   // provenance beside the table, not in its rows: two campaigns' tables compare line by line
   write_file_atomically((out / "campaign.json").string(), JsonObject()
                                                               .set("campaign", fs::absolute(campaign_path).string())

@@ -91,3 +91,29 @@ TEST(Ensemble, WelchsDifferenceByHand) {
   EXPECT_FALSE(zero.resolved);
   EXPECT_EQ(zero.replicates_needed, 0u);
 }
+
+TEST(Ensemble, SpearmansRankCorrelationByHand) {
+  // x = 1..6, y with one swap and a tie: ranks y = 1, 3, 2, 4.5, 4.5, 6; rank deviations from 3.5:
+  // x -2.5 -1.5 -0.5 0.5 1.5 2.5, y -2.5 -0.5 -1.5 1 1 2.5: sxy = 6.25 + 0.75 + 0.75 + 0.5 + 1.5 +
+  // 6.25 = 16, sxx = 17.5, syy = 6.25 + 0.25 + 2.25 + 1 + 1 + 6.25 = 17 -> rho = 16 / sqrt(297.5).
+  // Interval: tanh(atanh(rho) -+ 1.96 sqrt(1.06 / 3)).
+  const RankCorrelation c = spearman_correlation({1, 2, 3, 4, 5, 6}, {10, 30, 20, 40, 40, 60});
+  EXPECT_EQ(c.n, 6u);
+  const double rho = 16.0 / std::sqrt(297.5);
+  EXPECT_NEAR(c.rho, rho, 1e-15);
+  const double half = 1.959963984540054 * std::sqrt(1.06 / 3.0);
+  EXPECT_NEAR(c.ci95_low, std::tanh(std::atanh(rho) - half), 1e-12);
+  EXPECT_NEAR(c.ci95_high, std::tanh(std::atanh(rho) + half), 1e-12);
+  EXPECT_TRUE(c.resolved);  // 0.9277: the interval stays above 0 even at n = 6
+  // a monotone decreasing relation is -1 whatever its shape; NaN pairs are left out
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const RankCorrelation d = spearman_correlation({0.67, 0.81, 0.85, 0.91, 0.94, 1.0, nan}, {9, 4, 3, 1, 0.5, 0.1, 2});
+  EXPECT_EQ(d.n, 6u);
+  EXPECT_NEAR(d.rho, -1.0, 1e-15);
+  EXPECT_TRUE(d.resolved);
+  // three points: a rho, no interval
+  const RankCorrelation e = spearman_correlation({1, 2, 3}, {3, 1, 2});
+  EXPECT_NEAR(e.rho, -0.5, 1e-15);
+  EXPECT_TRUE(std::isnan(e.ci95_low));
+  EXPECT_FALSE(e.resolved);
+}

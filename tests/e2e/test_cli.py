@@ -666,6 +666,14 @@ class Campaign(unittest.TestCase):
                 qa, qb = statistics.variance(a) / 2, statistics.variance(b) / 2
                 if qa + qb > 0:
                     self.assertAlmostEqual(float(w["dof"]), (qa + qb) ** 2 / (qa * qa + qb * qb), places=9)
+            # correlations.csv needs three shapes (here two: a header only); study.md says the same in words
+            self.assertEqual((case.dir / "campaign" / "correlations.csv").read_text().splitlines(),
+                             ["velocity,quantity,mode,shapes,n,spearman_rho,ci95_low,ci95_high,resolved"])
+            study = (case.dir / "campaign" / "study.md").read_text()
+            self.assertIn("3 conditions (shape, mode, velocity), 2 replicates each (seeds 1 2), 6 of 6 runs completed", study)
+            resolved = sum(row["resolved"] == "true" for row in comparisons)
+            self.assertIn(f"At 12 m/s the ensemble resolves {resolved} of {len(comparisons)} differences", study)
+            self.assertEqual(study.count("| resolved |"), resolved)
             # seeds and replicates together are refused, by name
             campaign.write_text(CAMPAIGN.replace("seeds = [1]", "seeds = [1]\nreplicates = 3"))
             r = run(["campaign", str(campaign)])

@@ -116,4 +116,53 @@ DifferenceSummary welch_difference(const std::vector<double>& a, const std::vect
   return d;
 }
 
+namespace {
+
+// Ranks 1...n, ties at their mean rank.
+std::vector<double> ranks(const std::vector<double>& v) {
+  std::vector<std::size_t> order(v.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return v[a] < v[b]; });
+  std::vector<double> r(v.size());
+  for (std::size_t i = 0; i < order.size();) {
+    std::size_t j = i;
+    while (j + 1 < order.size() && v[order[j + 1]] == v[order[i]]) ++j;
+    const double mean_rank = 0.5 * static_cast<double>(i + j) + 1.0;
+    for (std::size_t k = i; k <= j; ++k) r[order[k]] = mean_rank;
+    i = j + 1;
+  }
+  return r;
+}
+
+}  // namespace
+
+RankCorrelation spearman_correlation(const std::vector<double>& x, const std::vector<double>& y) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> xs, ys;
+  for (std::size_t i = 0; i < std::min(x.size(), y.size()); ++i)
+    if (std::isfinite(x[i]) && std::isfinite(y[i])) {
+      xs.push_back(x[i]);
+      ys.push_back(y[i]);
+    }
+  RankCorrelation c{xs.size(), nan, nan, nan, false};
+  if (c.n < 2) return c;
+  const std::vector<double> rx = ranks(xs), ry = ranks(ys);
+  const double mean = 0.5 * static_cast<double>(c.n + 1);  // of the ranks, ties or not
+  double sxy = 0.0, sxx = 0.0, syy = 0.0;
+  for (std::size_t i = 0; i < c.n; ++i) {
+    sxy += (rx[i] - mean) * (ry[i] - mean);
+    sxx += (rx[i] - mean) * (rx[i] - mean);
+    syy += (ry[i] - mean) * (ry[i] - mean);
+  }
+  if (!(sxx > 0.0 && syy > 0.0)) return c;  // one of them constant: no correlation to speak of
+  c.rho = sxy / std::sqrt(sxx * syy);
+  if (c.n < 4) return c;
+  const double z = std::atanh(std::clamp(c.rho, -1.0 + 1e-15, 1.0 - 1e-15));
+  const double half = 1.959963984540054 * std::sqrt(1.06 / static_cast<double>(c.n - 3));
+  c.ci95_low = std::tanh(z - half);
+  c.ci95_high = std::tanh(z + half);
+  c.resolved = c.ci95_low > 0.0 || c.ci95_high < 0.0;
+  return c;
+}
+
 }  // namespace agglo

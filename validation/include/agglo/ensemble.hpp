@@ -34,6 +34,17 @@ struct DifferenceSummary {
 DifferenceSummary paired_difference(const std::vector<double>& a, const std::vector<double>& b);
 DifferenceSummary welch_difference(const std::vector<double>& a, const std::vector<double>& b);
 
+// Spearman's rank correlation of y with x over the pairs where both are finite (ties take their
+// mean rank), with its 95 % interval by Fisher's z with the standard error sqrt(1.06 / (n - 3))
+// of Fieller, Hartley & Pearson 1957 (n >= 4; below, no interval). `resolved`: the interval
+// excludes 0.
+struct RankCorrelation {
+  std::size_t n = 0;
+  double rho, ci95_low, ci95_high;
+  bool resolved = false;
+};
+RankCorrelation spearman_correlation(const std::vector<double>& x, const std::vector<double>& y);
+
 // t such that a Student-t variable with `dof` degrees of freedom exceeds |t| with probability
 // `two_sided_p` (2.776 for p = 0.05 and 4 dof): the inverse of student_t_two_sided_p, by bisection.
 double student_t_critical(double two_sided_p, double dof);

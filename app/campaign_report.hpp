@@ -1,0 +1,37 @@
+#pragma once
+// What a campaign knows and how well: each condition as the ensemble of its replicates, the
+// comparisons between conditions with their intervals, the rank correlation with sphericity, and
+// study.md, which says in words what the ensemble resolves.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "agglo/case_config.hpp"
+#include "agglo/summary_file.hpp"
+
+namespace agglo {
+
+// One run of the campaign as the report sees it: its condition, its replicate (seed) and, when it
+// completed, its sphericity and the ensemble quantities (campaign_quantities(), NaN where absent).
+struct CampaignRun {
+  std::string shape, mode;
+  double velocity = 0.0;
+  std::int64_t seed = 0;
+  bool completed = false;
+  double sphericity;
+  std::vector<double> values;
+};
+
+// The quantities reported per condition, named as in summary.json.
+const std::vector<std::string>& campaign_quantities();
+
+CampaignRun campaign_run(const std::string& shape, const std::string& mode, double velocity, std::int64_t seed,
+                         const SummaryFile& summary);
+
+// Writes out/conditions.csv, comparisons.csv, correlations.csv and study.md (format:
+// docs/config.md, "agglo campaign").
+void write_campaign_report(const std::filesystem::path& out, const std::vector<CampaignRun>& runs,
+                           const CampaignConfig& campaign, const std::string& campaign_path);
+
+}  // namespace agglo
