@@ -9,11 +9,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <limits>
 #include <map>
 #include <sstream>
 #include <thread>
-#include <tuple>
 #include <vector>
 
 #include "agglo/case_config.hpp"
@@ -22,6 +20,7 @@
 #include "process.hpp"
 #include "agglo/summary_file.hpp"
 #include "campaign_report.hpp"
+#include "campaign_setting.hpp"
 #include "figures.hpp"
 #include "output_folder.hpp"
 
@@ -90,6 +89,15 @@ std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, 
 
 namespace {
 
+// A replicate's turn about the wall normal ([campaign] spin), uniform in [0, 360) degrees from its
+// seed (SplitMix64: the same angle on every machine).
+double spin_angle(std::int64_t seed) {
+  std::uint64_t z = static_cast<std::uint64_t>(seed) + 0x9e3779b97f4a7c15ULL + 0x7370696eULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  z ^= z >> 31;
+  return 360.0 * static_cast<double>(z >> 11) * 0x1.0p-53;
+}
 
 // Completed with the config it would have now: a case completed before the campaign's [set] or
 // base case changed is stale, and is run again (the hash is of the resolved config, see
@@ -129,9 +137,16 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   std::fprintf(stderr, "campaign: %d cases at once, %d thread%s each (budget %d)\n", slots, threads,
                threads == 1 ? "" : "s", budget);
 
+  // the base case as every case starts from it: the sizes a resolution scales, the spin it replaces
+  const CaseConfig base = read_case_config(c.base, c.set);
+  if (c.spin && (base.impact.rotation_angle != 0.0 || base.impact.rotation_axis != std::array<double, 3>{0.0, 0.0, 1.0}))
+    throw InputError(c.source + ": [campaign] spin turns each replicate about the wall normal by its own angle, "
+                     "replacing the base case's impact.rotation_angle; leave that at 0 (rotation_axis [0, 0, 1])");
+  const std::vector<double> angles = c.angles.empty() ? std::vector<double>{base.impact.angle} : c.angles;
+
   struct Case {
     std::string name, shape, mode;
-    double velocity;
+    CampaignSetting setting;
     std::int64_t seed;
   };
   std::vector<Case> cases;
@@ -139,27 +154,43 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     for (const auto& mode : c.modes) {
       if (shape == "sphere" && mode != "face") continue;  // a sphere has one mode
       for (double v : c.velocities)
-        for (std::int64_t seed : c.seeds) {
-          std::ostringstream name;
-          name << shape << "_" << mode << "_v" << format_double(v) << "_s" << seed;
-          cases.push_back({name.str(), shape, mode, v, seed});
-        }
+        for (double angle : angles)
+          for (double resolution : c.resolutions)
+            for (std::int64_t seed : c.seeds) {
+              const CampaignSetting setting{v, angle, resolution};
+              std::ostringstream name;
+              name << shape << "_" << mode << "_" << setting.tag() << "_s" << seed;
+              cases.push_back({name.str(), shape, mode, setting, seed});
+            }
     }
-  auto cache_of = [&](const std::string& shape, std::int64_t seed) {
-    return (out / "cache" / (shape + "_s" + std::to_string(seed) + ".h5")).string();
+  // one packing per (shape, resolution, seed), shared by the modes, velocities and angles
+  auto pack_key = [&](const Case& k) {
+    return k.shape + (k.setting.resolution != 1.0 ? "_r" + format_double(k.setting.resolution) : std::string()) + "_s" +
+           std::to_string(k.seed);
   };
+  auto cache_of = [&](const Case& k) { return (out / "cache" / (pack_key(k) + ".h5")).string(); };
   // the overrides of a case's packing, and of its run
   using Sets = std::vector<std::pair<std::string, std::string>>;
   auto pack_sets = [&](const Case& k) {
     Sets s = c.set;
     s.insert(s.end(), {{"specimen.shape", k.shape},
                        {"specimen.seed", std::to_string(k.seed)},
-                       {"specimen.cache", cache_of(k.shape, k.seed)}});
+                       {"specimen.cache", cache_of(k)}});
+    // a finer resolution: the same specimen of smaller spheres, the installation gap scaled with them
+    // (a relative gap, installation_gap_ratio, scales by itself)
+    if (const double f = k.setting.resolution; f != 1.0)
+      s.insert(s.end(), {{"specimen.radius_min", format_double(base.specimen.radius_min / f)},
+                         {"specimen.radius_max", format_double(base.specimen.radius_max / f)},
+                         {"material.bond.installation_gap", format_double(base.material.bond.installation_gap / f)}});
     return s;
   };
   auto run_sets = [&](const Case& k) {
     Sets s = pack_sets(k);
-    s.insert(s.end(), {{"impact.mode", k.mode}, {"impact.velocity", format_double(k.velocity)}});
+    s.insert(s.end(), {{"impact.mode", k.mode}, {"impact.velocity", format_double(k.setting.velocity)}});
+    if (!c.angles.empty()) s.emplace_back("impact.angle", format_double(k.setting.angle));
+    // the replicate's own turn about the wall normal: the mode is kept, the packing meets the wall
+    // at another azimuth (the same for the modes of one packing, so their differences stay paired)
+    if (c.spin) s.emplace_back("impact.rotation_angle", format_double(spin_angle(k.seed)));
     return s;
   };
   auto as_args = [](const Sets& sets) {
@@ -180,7 +211,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const Case& k = cases[i];
     if (done[i]) continue;
-    const std::string key = k.shape + "_s" + std::to_string(k.seed);
+    const std::string key = pack_key(k);
     if (queued[key]) continue;
     queued[key] = true;
     Job j{"pack " + key, {"pack", c.base}, (out / "logs" / ("pack_" + key + ".log")).string()};
@@ -215,17 +246,17 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
       "shape", "mode", "velocity", "sphericity", "particles", "bonds_initial", "bonds_broken", "bonds_broken_tensile",
       "bonds_broken_shear", "damage_ratio", "max_wall_force", "time_of_max_wall_force", "fragment_count",
       "debris_count", "largest_fragment_mass_fraction", "d50", "t10", "mean_coordination", "steps", "time_step",
-      "wall_clock_seconds", "loop_seconds"};
+      "wall_clock_seconds", "loop_seconds", "angle", "max_wall_force_tangential"};
   std::ostringstream csv;
   csv << "case,seed,status";
   for (const auto& f : fields) csv << "," << f;
-  csv << "\n";
+  csv << ",resolution\n";
   for (const auto& k : cases) {
     const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");
     const std::string status = !s.found ? "missing" : s.status;
     csv << k.name << "," << k.seed << "," << status;
     for (const auto& f : fields) csv << "," << s.field(f);
-    csv << "\n";
+    csv << "," << format_double(k.setting.resolution) << "\n";
   }
   write_file_atomically((out / "campaign.csv").string(), csv.str());
   // 3b. the ensembles: conditions.csv, comparisons.csv, correlations.csv and study.md
@@ -233,7 +264,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     std::vector<CampaignRun> report;
     for (const auto& k : cases) {
       const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");
-      report.push_back(campaign_run(k.shape, k.mode, k.velocity, k.seed, s));
+      report.push_back(campaign_run(k.shape, k.mode, k.setting, k.seed, s));
     }
     write_campaign_report(out, report, c, campaign_path);
   }
@@ -253,7 +284,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     r.name = k.name;
     r.shape = k.shape;
     r.mode = k.mode;
-    r.velocity = k.velocity;
+    r.setting = k.setting;
     r.seed = k.seed;
     r.dir = (out / "cases" / k.name).string();
     const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");

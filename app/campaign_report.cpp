@@ -29,7 +29,7 @@ std::string short_number(double x) {
   return buf;
 }
 
-using Condition = std::tuple<std::string, std::string, double>;  // shape, mode, velocity
+using Condition = std::tuple<std::string, std::string, CampaignSetting>;  // shape, mode, setting
 
 // Per condition and quantity, the values in the order of the seeds (NaN: not completed).
 std::map<Condition, std::vector<std::vector<double>>> by_condition(const std::vector<CampaignRun>& runs,
@@ -37,7 +37,7 @@ std::map<Condition, std::vector<std::vector<double>>> by_condition(const std::ve
   std::map<Condition, std::vector<std::vector<double>>> v;
   const std::size_t nq = campaign_quantities().size();
   for (const auto& r : runs) {
-    auto& c = v[{r.shape, r.mode, r.velocity}];
+    auto& c = v[{r.shape, r.mode, r.setting}];
     if (c.empty()) c.assign(nq, std::vector<double>(seeds.size(), nan));
     const auto seed = static_cast<std::size_t>(std::find(seeds.begin(), seeds.end(), r.seed) - seeds.begin());
     if (!r.completed || seed >= seeds.size()) continue;
@@ -50,14 +50,14 @@ std::map<Condition, std::vector<std::vector<double>>> by_condition(const std::ve
 std::vector<Condition> conditions_in_order(const std::vector<CampaignRun>& runs) {
   std::vector<Condition> order;
   for (const auto& r : runs) {
-    const Condition c{r.shape, r.mode, r.velocity};
+    const Condition c{r.shape, r.mode, r.setting};
     if (std::find(order.begin(), order.end(), c) == order.end()) order.push_back(c);
   }
   return order;
 }
 
 struct Comparison {
-  double velocity;
+  CampaignSetting setting;
   std::size_t quantity;
   const char* kind;  // "mode" or "shape"
   std::string shape_a, mode_a, shape_b, mode_b;
@@ -67,9 +67,9 @@ struct Comparison {
 // The modes of each shape against each other (paired: the same packings, seed by seed), and each
 // shape in each mode against the sphere (unpaired: Welch). a minus b, as listed.
 std::vector<Comparison> comparisons(const std::map<Condition, std::vector<std::vector<double>>>& values,
-                                    const CampaignConfig& c) {
+                                    const CampaignConfig& c, const std::vector<CampaignSetting>& settings, std::size_t nq) {
   std::vector<Comparison> out;
-  const auto add = [&](double v, std::size_t q, const char* kind, const std::string& sa, const std::string& ma,
+  const auto add = [&](const CampaignSetting& v, std::size_t q, const char* kind, const std::string& sa, const std::string& ma,
                        const std::string& sb, const std::string& mb, bool paired) {
     const auto a = values.find({sa, ma, v}), b = values.find({sb, mb, v});
     if (a == values.end() || b == values.end()) return;
@@ -77,8 +77,8 @@ std::vector<Comparison> comparisons(const std::map<Condition, std::vector<std::v
                    paired ? paired_difference(a->second[q], b->second[q]) : welch_difference(a->second[q], b->second[q])});
   };
   const bool sphere = std::find(c.shapes.begin(), c.shapes.end(), "sphere") != c.shapes.end();
-  for (double v : c.velocities)
-    for (std::size_t q = 0; q < campaign_quantities().size(); ++q) {
+  for (const auto& v : settings)
+    for (std::size_t q = 0; q < nq; ++q) {
       for (const auto& shape : c.shapes) {
         if (shape == "sphere") continue;
         for (std::size_t i = 0; i < c.modes.size(); ++i)
@@ -94,7 +94,7 @@ std::vector<Comparison> comparisons(const std::map<Condition, std::vector<std::v
 }
 
 struct Correlation {
-  double velocity;
+  CampaignSetting setting;
   std::size_t quantity;
   std::string mode;
   std::size_t shapes;
@@ -104,15 +104,16 @@ struct Correlation {
 // Per velocity, quantity and mode: Spearman's rho of the quantity with sphericity over every
 // completed run of that mode (the sphere, with its one mode, in every mode's set, as in the
 // figures), over at least three shapes.
-std::vector<Correlation> correlations(const std::vector<CampaignRun>& runs, const CampaignConfig& c) {
+std::vector<Correlation> correlations(const std::vector<CampaignRun>& runs, const CampaignConfig& c,
+                                      const std::vector<CampaignSetting>& settings, std::size_t nq) {
   std::vector<Correlation> out;
-  for (double v : c.velocities)
-    for (std::size_t q = 0; q < campaign_quantities().size(); ++q)
+  for (const auto& v : settings)
+    for (std::size_t q = 0; q < nq; ++q)
       for (const auto& mode : c.modes) {
         std::vector<double> x, y;
         std::vector<std::string> shapes;
         for (const auto& r : runs) {
-          if (!r.completed || r.velocity != v || !(r.mode == mode || r.shape == "sphere")) continue;
+          if (!r.completed || r.setting != v || !(r.mode == mode || r.shape == "sphere")) continue;
           x.push_back(r.sphericity);
           y.push_back(r.values[q]);
           if (std::find(shapes.begin(), shapes.end(), r.shape) == shapes.end()) shapes.push_back(r.shape);
@@ -130,17 +131,131 @@ std::string verdict(const DifferenceSummary& d) {
   return "unresolved (no difference seen)";
 }
 
+// The resolution check: the same conditions at two or more particle sizes ([campaign]
+// resolutions). Between each resolution and the next finer one, per velocity and angle: how each
+// condition's mean moved, and how each mode contrast of a shape moved (paired seed by seed within
+// a resolution, a - b). The resolutions pack independent specimens, so a change is Welch's
+// difference (of the values, or of the per-seed contrasts). A change whose interval includes 0
+// stayed within the intervals; one whose interval excludes 0 moved.
+void write_resolution_check(const fs::path& out, const std::map<Condition, std::vector<std::vector<double>>>& values,
+                            const CampaignConfig& c, const std::vector<CampaignSetting>& settings, std::size_t nq,
+                            std::ostringstream& md) {
+  const auto& quantities = campaign_quantities();
+  std::vector<double> res = c.resolutions;
+  std::sort(res.begin(), res.end());
+  std::vector<std::pair<double, double>> velocity_angle;
+  for (const auto& v : settings)
+    if (std::find(velocity_angle.begin(), velocity_angle.end(), std::pair{v.velocity, v.angle}) == velocity_angle.end())
+      velocity_angle.emplace_back(v.velocity, v.angle);
+  const auto judged = [](const DifferenceSummary& d) -> std::string {
+    if (!std::isfinite(d.ci95_low)) return "";
+    return d.resolved ? "false" : "true";
+  };
+  const auto words = [](const DifferenceSummary& d) -> std::string {
+    if (!std::isfinite(d.ci95_low)) return "not judged (too few replicates for an interval)";
+    return d.resolved ? "moved" : "within the intervals";
+  };
+  std::ostringstream csv;
+  csv << "velocity,angle,quantity,kind,shape,mode_a,mode_b,resolution_coarse,resolution_fine,value_coarse,value_fine,"
+         "change,ci95_low,ci95_high,n_coarse,n_fine,converged\n";
+  struct Count {
+    std::size_t total = 0, within = 0, moved = 0;
+  } contrasts, conditions;
+  md << "\n## Resolution\n\nThe same conditions with the spheres' radii (and the bonds' installation gap) divided by "
+     << "each of the campaign's resolutions. Between each resolution and the next finer one, the change of each mode "
+     << "contrast (a − b, paired seed by seed within a resolution) with its 95 % interval, Welch's over the per-seed "
+     << "contrasts (the resolutions pack independent specimens): *within the intervals* when the interval includes 0, "
+     << "*moved* when it excludes it. Each condition's own change is in `resolution.csv`.\n";
+  bool header = false;
+  for (const auto& [velocity, angle] : velocity_angle)
+    for (std::size_t i = 0; i + 1 < res.size(); ++i) {
+      const CampaignSetting coarse{velocity, angle, res[i]}, fine{velocity, angle, res[i + 1]};
+      const bool finest = i + 2 == res.size();
+      for (std::size_t q = 0; q < nq; ++q) {
+        auto row = [&](const char* kind, const std::string& shape, const std::string& ma, const std::string& mb,
+                       const std::vector<double>& vc, const std::vector<double>& vf, const DifferenceSummary& d) {
+          const EnsembleSummary ec = summarize_ensemble(vc), ef = summarize_ensemble(vf);
+          csv << format_double(velocity) << "," << format_double(angle) << "," << quantities[q] << "," << kind << ","
+              << shape << "," << ma << "," << mb << "," << format_double(res[i]) << "," << format_double(res[i + 1]) << ","
+              << cell(ec.mean) << "," << cell(ef.mean) << "," << cell(d.mean) << "," << cell(d.ci95_low) << ","
+              << cell(d.ci95_high) << "," << ec.n << "," << ef.n << "," << judged(d) << "\n";
+          return std::pair{ec, ef};
+        };
+        for (const auto& shape : c.shapes)
+          for (const auto& mode : c.modes) {
+            if (shape == "sphere" && mode != "face") continue;
+            const auto a = values.find({shape, mode, coarse}), b = values.find({shape, mode, fine});
+            if (a == values.end() || b == values.end()) continue;
+            const DifferenceSummary d = welch_difference(b->second[q], a->second[q]);
+            row("condition", shape, mode, "", a->second[q], b->second[q], d);
+            if (finest && std::isfinite(d.ci95_low)) {
+              ++conditions.total;
+              (d.resolved ? conditions.moved : conditions.within) += 1;
+            }
+          }
+        for (const auto& shape : c.shapes) {
+          if (shape == "sphere") continue;
+          for (std::size_t x = 0; x < c.modes.size(); ++x)
+            for (std::size_t y = x + 1; y < c.modes.size(); ++y) {
+              std::vector<double> dc, df;
+              bool found = true;
+              for (const auto& [setting, into] : {std::pair{coarse, &dc}, std::pair{fine, &df}}) {
+                const auto a = values.find({shape, c.modes[x], setting}), b = values.find({shape, c.modes[y], setting});
+                if (a == values.end() || b == values.end()) {
+                  found = false;
+                  break;
+                }
+                for (std::size_t k = 0; k < a->second[q].size(); ++k) into->push_back(a->second[q][k] - b->second[q][k]);
+              }
+              if (!found) continue;
+              const DifferenceSummary d = welch_difference(df, dc);
+              const auto [ec, ef] = row("mode_contrast", shape, c.modes[x], c.modes[y], dc, df, d);
+              if (finest) {
+                ++contrasts.total;
+                if (std::isfinite(d.ci95_low)) (d.resolved ? contrasts.moved : contrasts.within) += 1;
+              }
+              if (!header) {
+                md << "\n| setting | quantity | shape | a − b | radii / coarse | contrast | radii / fine | contrast | change "
+                      "| 95 % interval | verdict |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+                header = true;
+              }
+              md << "| " << CampaignSetting{velocity, angle, 1.0}.label() << " | " << quantities[q] << " | " << shape << " | "
+                 << c.modes[x] << " − " << c.modes[y] << " | " << format_double(res[i]) << " | " << short_number(ec.mean)
+                 << " | " << format_double(res[i + 1]) << " | " << short_number(ef.mean) << " | " << short_number(d.mean)
+                 << " | [" << short_number(d.ci95_low) << ", " << short_number(d.ci95_high) << "] | " << words(d) << " |\n";
+            }
+        }
+      }
+    }
+  write_file_atomically((out / "resolution.csv").string(), csv.str());
+  const std::string finest = format_double(res.back()), next = format_double(res[res.size() - 2]);
+  md << "\nBetween radii / " << next << " and radii / " << finest << ": " << contrasts.within << " of " << contrasts.total
+     << " mode contrasts stayed within their intervals, " << contrasts.moved << " moved, "
+     << contrasts.total - contrasts.within - contrasts.moved << " could not be judged; of the conditions' own values "
+     << conditions.within << " of " << conditions.total << " stayed within their intervals. ";
+  if (contrasts.total == 0)
+    md << "The campaign has no mode contrasts to judge (one mode, or no shape with modes).\n";
+  else if (contrasts.moved > 0)
+    md << "The mode contrasts have not converged at radii / " << finest << ": " << contrasts.moved
+       << " still move with the resolution.\n";
+  else if (contrasts.within == contrasts.total)
+    md << "The mode contrasts have converged within their confidence intervals at radii / " << finest
+       << " (wide intervals say little: the replicates needed are in `comparisons.csv`).\n";
+  else
+    md << "Too few replicates to judge whether the mode contrasts have converged.\n";
+}
+
 }  // namespace
 
 const std::vector<std::string>& campaign_quantities() {
   static const std::vector<std::string> q = {"max_wall_force", "damage_ratio", "fragment_count",
-                                             "largest_fragment_mass_fraction", "t10"};
+                                             "largest_fragment_mass_fraction", "t10", "max_wall_force_tangential"};
   return q;
 }
 
-CampaignRun campaign_run(const std::string& shape, const std::string& mode, double velocity, std::int64_t seed,
-                         const SummaryFile& summary) {
-  CampaignRun r{shape, mode, velocity, seed, summary.completed(), nan, {}};
+CampaignRun campaign_run(const std::string& shape, const std::string& mode, const CampaignSetting& setting,
+                         std::int64_t seed, const SummaryFile& summary) {
+  CampaignRun r{shape, mode, setting, seed, summary.completed(), nan, {}};
   for (const auto& q : campaign_quantities()) r.values.push_back(r.completed ? summary.number(q) : nan);
   if (r.completed) r.sphericity = summary.number("sphericity");
   return r;
@@ -151,25 +266,32 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
   const auto& quantities = campaign_quantities();
   const auto values = by_condition(runs, c.seeds);
   const std::vector<Condition> order = conditions_in_order(runs);
+  // the settings in the campaign's order, and whether any is oblique (then the tangential force too)
+  std::vector<CampaignSetting> settings;
+  for (const auto& r : runs)
+    if (std::find(settings.begin(), settings.end(), r.setting) == settings.end()) settings.push_back(r.setting);
+  const bool oblique = std::any_of(settings.begin(), settings.end(), [](const auto& v) { return v.angle != 0.0; });
+  const std::size_t nq = oblique ? quantities.size() : quantities.size() - 1;
 
   // conditions.csv: one row per condition; per quantity Q_n, mean, std, sem, 95 % interval
   {
     std::ostringstream csv;
-    csv << "shape,mode,velocity,replicates,n";
-    for (const auto& q : quantities)
-      for (const char* stat : {"n", "mean", "std", "sem", "ci95_low", "ci95_high"}) csv << "," << q << "_" << stat;
+    csv << "shape,mode,velocity,angle,resolution,replicates,n";
+    for (std::size_t q = 0; q < nq; ++q)
+      for (const char* stat : {"n", "mean", "std", "sem", "ci95_low", "ci95_high"}) csv << "," << quantities[q] << "_" << stat;
     csv << "\n";
     for (const auto& cond : order) {
-      const auto& [shape, mode, velocity] = cond;
+      const auto& [shape, mode, setting] = cond;
       std::size_t replicates = 0, completed = 0;
       for (const auto& r : runs)
-        if (r.shape == shape && r.mode == mode && r.velocity == velocity) {
+        if (r.shape == shape && r.mode == mode && r.setting == setting) {
           ++replicates;
           completed += r.completed;
         }
-      csv << shape << "," << mode << "," << format_double(velocity) << "," << replicates << "," << completed;
-      for (const auto& v : values.at(cond)) {
-        const EnsembleSummary e = summarize_ensemble(v);
+      csv << shape << "," << mode << "," << format_double(setting.velocity) << "," << format_double(setting.angle) << ","
+          << format_double(setting.resolution) << "," << replicates << "," << completed;
+      for (std::size_t q = 0; q < nq; ++q) {
+        const EnsembleSummary e = summarize_ensemble(values.at(cond)[q]);
         csv << "," << e.n << "," << cell(e.mean) << "," << cell(e.std) << "," << cell(e.sem) << "," << cell(e.ci95_low) << ","
             << cell(e.ci95_high);
       }
@@ -178,13 +300,14 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
     write_file_atomically((out / "conditions.csv").string(), csv.str());
   }
 
-  const std::vector<Comparison> cmp = comparisons(values, c);
+  const std::vector<Comparison> cmp = comparisons(values, c, settings, nq);
   {
     std::ostringstream csv;
-    csv << "velocity,quantity,comparison,shape_a,mode_a,shape_b,mode_b,paired,n_a,n_b,difference,ci95_low,ci95_high,dof,"
+    csv << "velocity,angle,resolution,quantity,comparison,shape_a,mode_a,shape_b,mode_b,paired,n_a,n_b,difference,ci95_low,ci95_high,dof,"
            "resolved,replicates_needed\n";
     for (const auto& k : cmp)
-      csv << format_double(k.velocity) << "," << quantities[k.quantity] << "," << k.kind << "," << k.shape_a << "," << k.mode_a
+      csv << format_double(k.setting.velocity) << "," << format_double(k.setting.angle) << ","
+          << format_double(k.setting.resolution) << "," << quantities[k.quantity] << "," << k.kind << "," << k.shape_a << "," << k.mode_a
           << "," << k.shape_b << "," << k.mode_b << "," << (k.d.paired ? "true" : "false") << "," << k.d.n_a << "," << k.d.n_b
           << "," << cell(k.d.mean) << "," << cell(k.d.ci95_low) << "," << cell(k.d.ci95_high) << "," << cell(k.d.dof) << ","
           << (k.d.resolved ? "true" : "false") << ","
@@ -192,12 +315,13 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
     write_file_atomically((out / "comparisons.csv").string(), csv.str());
   }
 
-  const std::vector<Correlation> cor = correlations(runs, c);
+  const std::vector<Correlation> cor = correlations(runs, c, settings, nq);
   {
     std::ostringstream csv;
-    csv << "velocity,quantity,mode,shapes,n,spearman_rho,ci95_low,ci95_high,resolved\n";
+    csv << "velocity,angle,resolution,quantity,mode,shapes,n,spearman_rho,ci95_low,ci95_high,resolved\n";
     for (const auto& k : cor)
-      csv << format_double(k.velocity) << "," << quantities[k.quantity] << "," << k.mode << "," << k.shapes << "," << k.r.n
+      csv << format_double(k.setting.velocity) << "," << format_double(k.setting.angle) << ","
+          << format_double(k.setting.resolution) << "," << quantities[k.quantity] << "," << k.mode << "," << k.shapes << "," << k.r.n
           << "," << cell(k.r.rho) << "," << cell(k.r.ci95_low) << "," << cell(k.r.ci95_high) << ","
           << (k.r.resolved ? "true" : "false") << "\n";
     write_file_atomically((out / "correlations.csv").string(), csv.str());
@@ -208,7 +332,8 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
   std::size_t completed = 0;
   for (const auto& r : runs) completed += r.completed;
   md << "# Study report\n\n"
-     << "Campaign `" << campaign_path << "`: " << order.size() << " conditions (shape, mode, velocity), " << c.seeds.size()
+     << "Campaign `" << campaign_path << "`: " << order.size() << " conditions (shape, mode, velocity"
+     << (oblique ? ", angle" : "") << (c.resolutions.size() > 1 ? ", resolution" : "") << "), " << c.seeds.size()
      << " replicate" << (c.seeds.size() == 1 ? "" : "s") << " each (seeds";
   for (auto s : c.seeds) md << " " << s;
   md << "), " << completed << " of " << runs.size() << " runs completed. Intervals are 95 %: Student's t for a condition "
@@ -217,13 +342,13 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
      << "*resolved* when its interval excludes 0; otherwise the number of replicates per condition that would resolve "
      << "it at the observed scatter is given (a true difference near zero never resolves). The numbers are in "
      << "`conditions.csv`, `comparisons.csv` and `correlations.csv`.\n";
-  for (double v : c.velocities) {
-    md << "\n## " << format_double(v) << " m/s\n";
+  for (const auto& v : settings) {
+    md << "\n## " << v.label() << "\n";
     std::size_t resolved = 0, total = 0;
     for (const char* kind : {"mode", "shape"}) {
       bool header = false;
       for (const auto& k : cmp) {
-        if (k.velocity != v || std::string(k.kind) != kind) continue;
+        if (k.setting != v || std::string(k.kind) != kind) continue;
         if (!header) {
           md << "\n" << (std::string(kind) == "mode" ? "Between the impact modes of each shape (a − b, paired):"
                                                      : "Each shape against the sphere (a − b, unpaired):")
@@ -239,7 +364,7 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
     }
     bool header = false;
     for (const auto& k : cor) {
-      if (k.velocity != v) continue;
+      if (k.setting != v) continue;
       if (!header) {
         md << "\nRank correlation with sphericity (Spearman, over the runs of each mode; the sphere in every mode):\n\n"
            << "| quantity | mode | shapes | runs | rho | 95 % interval | verdict |\n|---|---|---|---|---|---|---|\n";
@@ -249,9 +374,10 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
          << short_number(k.r.rho) << " | [" << short_number(k.r.ci95_low) << ", " << short_number(k.r.ci95_high) << "] | "
          << (k.r.resolved ? "resolved" : "unresolved") << " |\n";
     }
-    md << "\nAt " << format_double(v) << " m/s the ensemble resolves " << resolved << " of " << total
+    md << "\nAt " << v.label() << " the ensemble resolves " << resolved << " of " << total
        << " differences between conditions.\n";
   }
+  if (c.resolutions.size() > 1) write_resolution_check(out, values, c, settings, nq, md);
   write_file_atomically((out / "study.md").string(), md.str());
 }
 

@@ -9,6 +9,7 @@
 
 #include "agglo/case_config.hpp"
 #include "agglo/summary_file.hpp"
+#include "campaign_setting.hpp"
 
 namespace agglo {
 
@@ -16,21 +17,22 @@ namespace agglo {
 // completed, its sphericity and the ensemble quantities (campaign_quantities(), NaN where absent).
 struct CampaignRun {
   std::string shape, mode;
-  double velocity = 0.0;
+  CampaignSetting setting;  // velocity, angle, resolution
   std::int64_t seed = 0;
   bool completed = false;
   double sphericity;
   std::vector<double> values;
 };
 
-// The quantities reported per condition, named as in summary.json.
+// The quantities reported per condition, named as in summary.json; the last, the tangential wall
+// force, only where a setting is oblique (at normal incidence it is rounding noise).
 const std::vector<std::string>& campaign_quantities();
 
-CampaignRun campaign_run(const std::string& shape, const std::string& mode, double velocity, std::int64_t seed,
-                         const SummaryFile& summary);
+CampaignRun campaign_run(const std::string& shape, const std::string& mode, const CampaignSetting& setting,
+                         std::int64_t seed, const SummaryFile& summary);
 
-// Writes out/conditions.csv, comparisons.csv, correlations.csv and study.md (format:
-// docs/config.md, "agglo campaign").
+// Writes out/conditions.csv, comparisons.csv, correlations.csv, with two resolutions or more
+// resolution.csv, and study.md (format: docs/config.md, "agglo campaign").
 void write_campaign_report(const std::filesystem::path& out, const std::vector<CampaignRun>& runs,
                            const CampaignConfig& campaign, const std::string& campaign_path);
 

@@ -107,11 +107,6 @@ void write_chart(const render::Chart& chart, const fs::path& path) {
   render::write_png(render::render_chart(chart), path.string());
 }
 
-std::string velocity_tag(double v) {
-  std::string tag = format_double(v);
-  tag.insert(0, 1, 'v');
-  return tag;
-}
 
 }  // namespace
 
@@ -191,26 +186,25 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
                             std::ostream& log) {
   const fs::path figures = fs::path(campaign_dir) / "figures";
   fs::create_directories(figures);
-  std::set<double> velocities;
+  std::set<CampaignSetting> settings;
   for (const auto& k : cases)
-    if (k.completed) velocities.insert(k.velocity);
+    if (k.completed) settings.insert(k.setting);
   std::size_t written = 0;
-  // cases of one (shape, mode, velocity), all seeds
-  auto matching = [&](const std::string& shape, const std::string& mode, double v) {
+  // cases of one (shape, mode, setting), all seeds
+  auto matching = [&](const std::string& shape, const std::string& mode, const CampaignSetting& v) {
     std::vector<const CampaignCase*> out;
     for (const auto& k : cases)
-      if (k.completed && k.shape == shape && k.velocity == v && (k.mode == mode || shape == "sphere")) out.push_back(&k);
+      if (k.completed && k.shape == shape && k.setting == v && (k.mode == mode || shape == "sphere")) out.push_back(&k);
     return out;
   };
 
   // 1. against sphericity: a line per mode (the sphere, with one mode, ends every line)
-  for (double v : velocities) {
+  for (const auto& v : settings) {
     for (const auto& [field, title, unit] :
          {std::tuple{"max_wall_force", "Maximum wall force", "maximum wall force (N)"},
           std::tuple{"damage_ratio", "Final damage ratio", "damage ratio (broken / initial bonds)"}}) {
       render::Chart c;
-      c.title = std::string(title) + " against sphericity, " + format_double(v) +
-                " m/s (mean and 95 % interval over replicates)";
+      c.title = std::string(title) + " against sphericity, " + v.label() + " (mean and 95 % interval over replicates)";
       c.x_label = "sphericity";
       c.y_label = unit;
       for (const auto& mode : modes) {
@@ -235,12 +229,12 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
         if (!l.x.empty()) c.lines.push_back(l);
       }
       if (c.lines.empty()) continue;
-      write_chart(c, figures / (std::string(field) + "_vs_sphericity_" + velocity_tag(v) + ".png"));
+      write_chart(c, figures / (std::string(field) + "_vs_sphericity_" + v.tag() + ".png"));
       ++written;
     }
   }
 
-  // 2. against time, one figure per shape: a line per mode and velocity (first seed)
+  // 2. against time, one figure per shape: a line per mode and setting (first seed)
   for (const auto& shape : shapes) {
     for (const auto& [dataset, title, unit] : {std::tuple{"wall_force", "Wall force", "wall force (N)"},
                                                std::tuple{"damage_ratio", "Damage ratio", "broken / initial bonds"}}) {
@@ -250,13 +244,13 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
       c.y_label = unit;
       for (const auto& mode : modes) {
         if (shape == "sphere" && mode != modes.front()) continue;
-        for (double v : velocities) {
+        for (const auto& v : settings) {
           const auto ks = matching(shape, mode, v);
           if (ks.empty()) continue;
           const std::string h5 = (fs::path(ks.front()->dir) / "series.h5").string();
           std::vector<double> t = read_series(h5, "time");
           for (double& x : t) x *= 1e3;
-          c.lines.push_back({(shape == "sphere" ? std::string() : mode + ", ") + format_double(v) + " m/s", t,
+          c.lines.push_back({(shape == "sphere" ? std::string() : mode + ", ") + v.label(), t,
                              read_series(h5, dataset), false});
         }
       }
@@ -275,16 +269,16 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
     return it->second;
   };
 
-  // 3. fragment size distributions per velocity, a line per shape and mode (first seed), and
+  // 3. fragment size distributions per setting, a line per shape and mode (first seed), and
   // the comparison table: mass passing at fixed fractions of the original size
   const std::vector<double> relative_sizes = {0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0};
   std::ostringstream table;
   table << "case,shape,mode,velocity,seed,fragments,largest_fragment_mass_fraction,d10,d50,d90,t10";
   for (double s : relative_sizes) table << ",passing_" << format_double(s) << "D";
-  table << "\n";
-  for (double v : velocities) {
+  table << ",angle,resolution\n";
+  for (const auto& v : settings) {
     render::Chart c;
-    c.title = "Fragment size distributions, " + format_double(v) + " m/s";
+    c.title = "Fragment size distributions, " + v.label();
     c.x_label = "equivalent diameter (mm)";
     c.y_label = "cumulative mass fraction passing";
     c.log_x = true;
@@ -297,7 +291,7 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
         c.lines.push_back(in_mm(shape == "sphere" ? shape : shape + " " + mode, size_curve(rows.diameter, rows.mass)));
       }
     if (c.lines.empty()) continue;
-    write_chart(c, figures / ("fragment_sizes_" + velocity_tag(v) + ".png"));
+    write_chart(c, figures / ("fragment_sizes_" + v.tag() + ".png"));
     ++written;
   }
   for (const auto& k : cases) {
@@ -320,17 +314,17 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
     double largest = 0.0;
     for (std::size_t i = 1; i < curve.passing.size(); i += 2) largest = std::max(largest, curve.passing[i] - curve.passing[i - 1]);
     const double d0 = k.original_diameter;
-    table << k.name << ',' << k.shape << ',' << k.mode << ',' << format_double(k.velocity) << ',' << k.seed << ','
+    table << k.name << ',' << k.shape << ',' << k.mode << ',' << format_double(k.setting.velocity) << ',' << k.seed << ','
           << fragments << ',' << format_double(largest) << ',' << format_double(quantile(0.1)) << ','
           << format_double(quantile(0.5)) << ',' << format_double(quantile(0.9)) << ','
           << format_double(d0 > 0 ? passing_at(0.1 * d0) : 0.0);
     for (double s : relative_sizes) table << ',' << format_double(d0 > 0 ? passing_at(s * d0) : 0.0);
-    table << "\n";
+    table << ',' << format_double(k.setting.angle) << ',' << format_double(k.setting.resolution) << "\n";
   }
   write_file_atomically((fs::path(campaign_dir) / "fragment_sizes.csv").string(), table.str());
 
-  // 4. montages of the final frames: shapes down, modes across, one per velocity
-  for (double v : velocities) {
+  // 4. montages of the final frames: shapes down, modes across, one per setting
+  for (const auto& v : settings) {
     std::vector<render::Image> tiles;
     bool any = false;
     for (const auto& shape : shapes)
@@ -355,9 +349,9 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
       mode_list += m;
     }
     render::write_png(render::montage(tiles, static_cast<int>(modes.size()),
-                                      "Final frames at " + format_double(v) + " m/s: shapes down, modes (" + mode_list +
+                                      "Final frames at " + v.label() + ": shapes down, modes (" + mode_list +
                                           ") across"),
-                      (figures / ("montage_" + velocity_tag(v) + ".png")).string());
+                      (figures / ("montage_" + v.tag() + ".png")).string());
     ++written;
   }
   log << "campaign: " << written << " figures in " << figures.string() << ", fragment_sizes.csv\n";

@@ -7,6 +7,7 @@
 
 #include "agglo/fragments.hpp"
 #include "agglo/lab_test.hpp"
+#include "campaign_setting.hpp"
 
 namespace agglo {
 
@@ -35,15 +36,15 @@ void write_lab_figures(const std::string& case_dir, const LabResult& r);
 
 struct CampaignCase {
   std::string name, shape, mode, dir;
-  double velocity = 0.0;
+  CampaignSetting setting;  // velocity, angle, resolution
   std::int64_t seed = 1;
   bool completed = false;
   double sphericity = 0.0, max_wall_force = 0.0, damage_ratio = 0.0, original_diameter = 0.0;
 };
 
 // CAMPAIGN/figures: wall force and damage ratio against sphericity (a line per mode, one
-// figure per velocity), against time (one figure per shape), fragment size distributions per
-// velocity, montages of the final frames (shapes x modes, per velocity); and
+// figure per setting: velocity, angle, resolution), against time (one figure per shape), fragment
+// size distributions per setting, montages of the final frames (shapes x modes, per setting); and
 // CAMPAIGN/fragment_sizes.csv comparing the size distributions.
 void write_campaign_figures(const std::string& campaign_dir, const std::vector<CampaignCase>& cases,
                             const std::vector<std::string>& shapes, const std::vector<std::string>& modes,

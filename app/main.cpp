@@ -105,6 +105,179 @@ int render_command(const std::string& dir, const std::vector<std::string>& sets,
   return 0;
 }
 
+// One impact into `dir`: the fragment detector, the VTK frames and (with output.render) the
+// images as sinks; fragments.csv, its history, the size distribution and the case figures written
+// there. `prepared` is a relaunched fragment (null: the case's own specimen). Keeps the final
+// state, for a repeated impact.
+struct ImpactRun {
+  agglo::RunSummary summary;
+  agglo::FragmentReport fragments;
+  agglo::SizeDistribution sizes;
+  double original_diameter = 0.0;
+  std::size_t images = 0;
+  double render_seconds = 0.0, render_wait_seconds = 0.0;
+  agglo::Particles final_particles;
+  agglo::Bonds final_bonds;
+  std::vector<std::int64_t> final_labels;
+  agglo::SettleReport settle;
+};
+
+struct FinalState final : agglo::FrameSink {
+  ImpactRun* run;
+  explicit FinalState(ImpactRun* r) : run(r) {}
+  void on_frame(const agglo::Simulation&, std::size_t) override {}
+  void finish(const agglo::Simulation& sim) override {
+    run->final_particles = sim.particles();
+    run->final_bonds = sim.bonds();
+  }
+};
+
+template <class Progress>
+ImpactRun run_one_impact(const agglo::CaseConfig& c, agglo::ImpactSetup* prepared, const std::string& dir,
+                         double original, std::ostream& log, Progress& progress) {
+  ImpactRun run;
+  agglo::VtkFrameWriter frames(dir);
+  agglo::FragmentSink fragments(original);
+  frames.add_point_field("fragment_id", [&]() -> const std::vector<std::int64_t>& { return fragments.labels(); });
+  // the fragment count changes only when bonds break: recount then, reuse otherwise
+  std::size_t counted_at = static_cast<std::size_t>(-1), fragment_count = 0;
+  agglo::SeriesColumn fragment_column{"fragment_count", "1", "fragments of two or more particles over intact bonds",
+                                      [&](const agglo::Simulation& sim) {
+                                        if (sim.bonds_broken() != counted_at) {
+                                          fragment_count = agglo::count_fragments(sim.particles().size(), sim.bonds());
+                                          counted_at = sim.bonds_broken();
+                                        }
+                                        return static_cast<double>(fragment_count);
+                                      }};
+  FinalState final_state(&run);
+  std::vector<agglo::FrameSink*> sinks = {&fragments, &frames, &final_state};
+  std::unique_ptr<agglo::render::RenderSink> images;
+  if (c.output.render) {
+    // after the fragment sink, which labels the frame first
+    images = std::make_unique<agglo::render::RenderSink>(
+        dir, image_options(c), c.impact.velocity,
+        [&]() -> const std::vector<std::int64_t>& { return fragments.labels(); });
+    sinks.push_back(images.get());
+  }
+  if (prepared) {
+    run.settle = prepared->settle;
+    run.summary = agglo::run_prepared_impact(c, std::move(*prepared), dir, log, sinks, progress, {fragment_column});
+  } else {
+    run.summary = agglo::run_impact_case(c, dir, log, sinks, progress, {fragment_column});
+  }
+  run.fragments = fragments.report();
+  run.final_labels = fragments.labels();
+  run.original_diameter = fragments.original_diameter();
+  agglo::write_fragments_csv((std::filesystem::path(dir) / "fragments.csv").string(), run.fragments);
+  agglo::write_fragment_history_csv((std::filesystem::path(dir) / "fragments_history.csv").string(),
+                                    fragments.history().rows());
+  run.sizes = agglo::size_distribution(run.fragments, fragments.original_diameter(), fragments.resolution());
+  agglo::write_size_distribution_csv((std::filesystem::path(dir) / "size_distribution.csv").string(), run.sizes);
+  agglo::write_case_figures(dir, run.fragments, c.output.render);
+  if (images) {
+    run.images = images->images();
+    run.render_seconds = images->seconds();
+    run.render_wait_seconds = images->wait_seconds();
+    if (c.output.movie) make_case_movie(std::filesystem::path(dir) / "images");
+  }
+  return run;
+}
+
+// [impact] impacts = k: after the first impact (in `out`), the largest fragment is relaunched k - 1
+// times at the same velocity, each impact in out/impacts/impact_N/; impacts.csv and the returned
+// rows (summary.json's `impacts`) say after each impact what broke. The damage accumulates: the
+// bonds broken in one impact stay broken in the fragment that strikes next. A sequence ends early
+// when no fragment of two or more particles is left to relaunch.
+template <class Progress>
+std::vector<agglo::JsonObject> repeat_impacts(const agglo::CaseConfig& c, ImpactRun& first, const std::string& out,
+                                              std::ostream& log, Progress& progress) {
+  namespace fs = std::filesystem;
+  const double original_mass = first.fragments.total_mass;
+  const double original_bonds = static_cast<double>(first.summary.bonds_initial);
+  std::vector<agglo::JsonObject> rows;
+  std::ostringstream csv;
+  csv.precision(17);
+  csv << "impact,particles,launched_mass_fraction,bonds_intact_at_launch,bonds_broken,damage_ratio,"
+         "cumulative_bonds_broken,cumulative_damage_ratio,max_wall_force,max_wall_force_tangential,fragment_count,"
+         "debris_count,largest_fragment_mass_fraction,breakage,largest_fragment_of_original,t10,"
+         "settle_steps,settle_bonds_broken\n";
+  std::size_t cumulative_broken = 0;
+  ImpactRun previous_storage;
+  ImpactRun* run = &first;
+  std::size_t launched_particles = first.summary.particles;
+  std::size_t intact_at_launch = first.summary.bonds_initial;
+  double launched_mass = original_mass;
+  for (std::int64_t impact = 1;; ++impact) {
+    const agglo::RunSummary& r = run->summary;
+    const agglo::FragmentReport& fr = run->fragments;
+    // this impact's own breaks: the relaunched fragment brings its earlier broken bonds along
+    std::size_t intact_after = 0;
+    for (auto st : run->final_bonds.status) intact_after += st == agglo::BondStatus::intact;
+    const std::size_t broken_now = intact_at_launch > intact_after ? intact_at_launch - intact_after : 0;
+    cumulative_broken += broken_now;
+    const double largest_fraction = fr.largest_fragment_mass_fraction;  // of the launched mass
+    const double of_original = original_mass > 0.0 ? largest_fraction * launched_mass / original_mass : 0.0;
+    agglo::JsonObject row;
+    row.set("impact", impact)
+        .set("particles", static_cast<std::uint64_t>(launched_particles))
+        .set("launched_mass_fraction", original_mass > 0.0 ? launched_mass / original_mass : 0.0)
+        .set("bonds_intact_at_launch", static_cast<std::uint64_t>(intact_at_launch))
+        .set("bonds_broken", static_cast<std::uint64_t>(broken_now))
+        .set("damage_ratio", intact_at_launch ? static_cast<double>(broken_now) / static_cast<double>(intact_at_launch) : 0.0)
+        .set("cumulative_bonds_broken", static_cast<std::uint64_t>(cumulative_broken))
+        .set("cumulative_damage_ratio", original_bonds > 0.0 ? static_cast<double>(cumulative_broken) / original_bonds : 0.0)
+        .set("max_wall_force", r.max_wall_force)
+        .set("max_wall_force_tangential", r.max_wall_force_tangential)
+        .set("fragment_count", static_cast<std::uint64_t>(fr.fragment_count))
+        .set("debris_count", static_cast<std::uint64_t>(fr.debris_count))
+        .set("largest_fragment_mass_fraction", largest_fraction)
+        .set("breakage", 1.0 - largest_fraction)
+        .set("largest_fragment_of_original", of_original)
+        .set("t10", fr.t10)
+        .set("settle_steps", static_cast<std::uint64_t>(run->settle.steps))
+        .set("settle_bonds_broken", static_cast<std::uint64_t>(run->settle.bonds_broken));
+    rows.push_back(row);
+    csv << impact << "," << launched_particles << "," << (original_mass > 0.0 ? launched_mass / original_mass : 0.0) << ","
+        << intact_at_launch << "," << broken_now << ","
+        << (intact_at_launch ? static_cast<double>(broken_now) / static_cast<double>(intact_at_launch) : 0.0) << ","
+        << cumulative_broken << "," << (original_bonds > 0.0 ? static_cast<double>(cumulative_broken) / original_bonds : 0.0)
+        << "," << r.max_wall_force << "," << r.max_wall_force_tangential << "," << fr.fragment_count << ","
+        << fr.debris_count << "," << largest_fraction << "," << 1.0 - largest_fraction << "," << of_original << ","
+        << fr.t10 << "," << run->settle.steps << "," << run->settle.bonds_broken << "\n";
+    if (impact >= c.impact.impacts) break;
+    // the largest fragment (fragments are by mass, largest first; debris has one particle)
+    if (fr.fragments.empty() || fr.fragments.front().particles < 2) {
+      log << "agglo: impact " << impact << " left no fragment of two or more particles: the sequence ends after "
+          << impact << " of " << c.impact.impacts << " impacts\n";
+      break;
+    }
+    const std::int64_t id = fr.fragments.front().id;
+    std::vector<agglo::Index> members;
+    for (std::size_t i = 0; i < run->final_labels.size(); ++i)
+      if (run->final_labels[i] == id) members.push_back(static_cast<agglo::Index>(i));
+    // a different orientation per impact and per replicate
+    const std::uint64_t orientation_seed =
+        static_cast<std::uint64_t>(c.specimen.seed) * 1000003ULL + static_cast<std::uint64_t>(impact);
+    agglo::ImpactSetup next = agglo::prepare_relaunch(c, run->final_particles, run->final_bonds, members, orientation_seed);
+    launched_particles = next.particles.size();
+    launched_mass = 0.0;
+    for (double m : next.particles.mass) launched_mass += m;
+    intact_at_launch = 0;
+    for (auto st : next.bonds.status) intact_at_launch += st == agglo::BondStatus::intact;
+    log << "agglo: impact " << impact + 1 << " of " << c.impact.impacts << ": the largest fragment, " << launched_particles
+        << " particles (" << launched_mass / original_mass << " of the mass), " << intact_at_launch
+        << " intact bonds, settled in " << next.settle.steps << " steps\n";
+    const fs::path dir = fs::path(out) / "impacts" / ("impact_" + std::to_string(impact + 1));
+    fs::create_directories(dir);
+    // t10 of each impact against the size of the fragment launched (the JK drop-weight convention)
+    previous_storage = run_one_impact(c, &next, dir.string(), 0.0, log, progress);
+    // the storage of the run before is no longer read: keep only the newest final state
+    run = &previous_storage;
+  }
+  if (c.impact.impacts > 1) agglo::write_file_atomically((fs::path(out) / "impacts.csv").string(), csv.str());
+  return rows;
+}
+
 int run_case(const std::string& case_path, const std::string& out_override, const std::vector<std::string>& sets,
              bool overwrite) {
   const auto start = std::chrono::steady_clock::now();
@@ -153,40 +326,14 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
       if (tty) std::fputs("\n", stderr);
       return 0;
     }
-    agglo::VtkFrameWriter frames(out);
     // the original size for t10: the equal-volume diameter of the shape, or of the file's particles
     const double original = c.specimen.shape == "particles" ? 0.0 : c.specimen.equivalent_diameter;
-    agglo::FragmentSink fragments(original);
-    frames.add_point_field("fragment_id", [&]() -> const std::vector<std::int64_t>& { return fragments.labels(); });
-    // the fragment count changes only when bonds break: recount then, reuse otherwise
-    std::size_t counted_at = static_cast<std::size_t>(-1), fragment_count = 0;
-    agglo::SeriesColumn fragment_column{"fragment_count", "1", "fragments of two or more particles over intact bonds",
-                                        [&](const agglo::Simulation& sim) {
-                                          if (sim.bonds_broken() != counted_at) {
-                                            fragment_count = agglo::count_fragments(sim.particles().size(), sim.bonds());
-                                            counted_at = sim.bonds_broken();
-                                          }
-                                          return static_cast<double>(fragment_count);
-                                        }};
-    std::vector<agglo::FrameSink*> sinks = {&fragments, &frames};
-    std::unique_ptr<agglo::render::RenderSink> images;
-    if (c.output.render) {
-      // after the fragment sink, which labels the frame first
-      images = std::make_unique<agglo::render::RenderSink>(
-          out, image_options(c), c.impact.velocity,
-          [&]() -> const std::vector<std::int64_t>& { return fragments.labels(); });
-      sinks.push_back(images.get());
-    }
-    const agglo::RunSummary r = agglo::run_impact_case(c, out, log, sinks, progress, {fragment_column});
-    const agglo::FragmentReport& fr = fragments.report();
-    agglo::write_fragments_csv((std::filesystem::path(out) / "fragments.csv").string(), fr);
-    agglo::write_fragment_history_csv((std::filesystem::path(out) / "fragments_history.csv").string(),
-                                      fragments.history().rows());
-    const agglo::SizeDistribution sizes =
-        agglo::size_distribution(fr, fragments.original_diameter(), fragments.resolution());
-    agglo::write_size_distribution_csv((std::filesystem::path(out) / "size_distribution.csv").string(), sizes);
-    agglo::write_case_figures(out, fr, c.output.render);
-    if (images && c.output.movie) make_case_movie(std::filesystem::path(out) / "images");
+    ImpactRun first = run_one_impact(c, nullptr, out, original, log, progress);
+    const agglo::RunSummary& r = first.summary;
+    const agglo::FragmentReport& fr = first.fragments;
+    const agglo::SizeDistribution& sizes = first.sizes;
+    // [impact] impacts: the largest fragment strikes again (damage accumulation, Tavares 2009)
+    const std::vector<agglo::JsonObject> impacts = repeat_impacts(c, first, out, log, progress);
     if (tty) std::fputs("\n", stderr);
     const double wall_clock = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     agglo::JsonObject timers;
@@ -203,6 +350,7 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
         .set("bonds_broken_shear", static_cast<std::uint64_t>(r.bonds_broken_shear))
         .set("damage_ratio", r.damage_ratio)
         .set("max_wall_force", r.max_wall_force)
+        .set("max_wall_force_tangential", r.max_wall_force_tangential)
         .set("steps", r.steps)
         .set("time_step", r.time_step)
         .set("critical_time_step", r.critical_time_step)
@@ -216,6 +364,7 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
         .set("shape", c.specimen.shape)
         .set("mode", c.specimen.shape == "particles" ? std::string("file") : c.impact.mode)
         .set("velocity", c.impact.velocity)
+        .set("angle", c.impact.angle)
         .set("sphericity", r.sphericity)
         .set("time_of_max_wall_force", r.time_of_max_wall_force)
         .set("fragment_count", static_cast<std::uint64_t>(fr.fragment_count))
@@ -225,16 +374,16 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
         .set("d50", fr.d50)
         .set("d90", fr.d90)
         .set("t10", fr.t10)
-        .set("original_diameter", fragments.original_diameter())
+        .set("original_diameter", first.original_diameter)
         .set("resolution_limit", sizes.resolution)
         .set("rosin_rammler_x63", sizes.rosin_rammler_x63)
         .set("rosin_rammler_n", sizes.rosin_rammler_n)
         .set("specific_impact_energy", 0.5 * c.impact.velocity * c.impact.velocity)
         .set("mean_coordination", r.coordination)
         .set("bond_effective_tensile_strength", c.material.bond.effective_tensile_strength())
-        .set("images", static_cast<std::uint64_t>(images ? images->images() : 0))
-        .set("render_seconds", images ? images->seconds() : 0.0)
-        .set("render_wait_seconds", images ? images->wait_seconds() : 0.0)
+        .set("images", static_cast<std::uint64_t>(first.images))
+        .set("render_seconds", first.render_seconds)
+        .set("render_wait_seconds", first.render_wait_seconds)
         .set("energy_balance_error", r.energy_balance_error);
     if (!r.warnings.empty()) {
       std::string w;
@@ -250,6 +399,7 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
       s.set("t_family", t);
     }
     if (r.flat_joint.initial > 0) s.set("flat_joint_elements", agglo::flat_joint_json(r.flat_joint));
+    if (c.impact.impacts > 1) s.set("impacts", impacts);
     if (r.packed) s.set("specimen", agglo::specimen_json(r.specimen, r.from_cache));
     if (r.settle.requested) {
       agglo::JsonObject st;

@@ -117,3 +117,55 @@ TEST(Fragments, HullOfARegularTetrahedronOfCentres) {
   EXPECT_NEAR(r.fragments[0].aspect_intermediate, 1.0, 1e-9);
   EXPECT_NEAR(r.fragments[0].aspect_short, 1.0, 1e-9);
 }
+
+// Repeated impacts relaunch the largest fragment with the bonds among its particles (issue 18):
+// the bonds are remapped to the subset's indices with every field kept, by hand.
+TEST(RepeatedImpacts, TheBondsAmongAFragmentKeepTheirStateUnderNewIndices) {
+  const Particles p = line_of(4);
+  Bonds b = bonds_of(p, {{0, 1}, {0, 2}, {1, 2}, {2, 3}});
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    b.normal_force[k] = 10.0 * static_cast<double>(k + 1);
+    b.shear_force[k] = Vec3(1.0, 2.0, 3.0) * static_cast<double>(k + 1);
+    b.tensile_strength[k] = 1e6 + static_cast<double>(k);
+  }
+  break_bond(b, 1, 2);
+  b.break_time[2] = 3e-5;
+  // keep particles 1, 2, 3 as 0, 1, 2: bonds (1,2) -> (0,1), broken; (2,3) -> (1,2), intact
+  const std::vector<Index> new_index = {Bonds::no_pair, 0, 1, 2};
+  const Bonds s = bonds_among(b, new_index, 3);
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_EQ(s.initial_count, 2u);
+  EXPECT_EQ(s.a[0], 0u);
+  EXPECT_EQ(s.b[0], 1u);
+  EXPECT_EQ(s.a[1], 1u);
+  EXPECT_EQ(s.b[1], 2u);
+  EXPECT_EQ(s.status[0], BondStatus::broken_tensile);
+  EXPECT_EQ(s.status[1], BondStatus::intact);
+  EXPECT_EQ(s.break_time[0], 3e-5);
+  EXPECT_EQ(s.normal_force[0], 30.0);  // the third bond of the original, (1, 2)
+  EXPECT_EQ(s.normal_force[1], 40.0);
+  EXPECT_EQ(s.shear_force[1], Vec3(4.0, 8.0, 12.0));
+  EXPECT_EQ(s.tensile_strength[0], 1e6 + 2.0);
+  EXPECT_EQ(s.rest_length[1], b.rest_length[3]);
+  EXPECT_EQ(s.broken_count(), 1u);
+  // the CSR tables of the subset: particle 0 owns bond 0 as a, particle 1 bond 1
+  ASSERT_EQ(s.start.size(), 4u);
+  EXPECT_EQ(s.start[1] - s.start[0], 1u);
+  EXPECT_EQ(s.start[2] - s.start[1], 1u);
+  EXPECT_EQ(s.start[3] - s.start[2], 0u);
+  // and the fragments of the subset are those of its intact bonds: {0} debris, {1, 2}
+  EXPECT_EQ(count_fragments(3, s), 1u);
+}
+
+TEST(RepeatedImpacts, RotatingTheBondsTurnsTheirVectorLoads) {
+  const Particles p = line_of(2);
+  Bonds b = bonds_of(p, {{0, 1}});
+  b.shear_force[0] = Vec3(1.0, 0.0, 0.0);
+  b.bending_moment[0] = Vec3(0.0, 2.0, 0.0);
+  b.normal_force[0] = 5.0;
+  const Eigen::Matrix3d quarter_turn_z = Eigen::AngleAxisd(pi / 2, Vec3::UnitZ()).toRotationMatrix();
+  rotate_bonds(b, quarter_turn_z);
+  EXPECT_NEAR((b.shear_force[0] - Vec3(0.0, 1.0, 0.0)).norm(), 0.0, 1e-15);
+  EXPECT_NEAR((b.bending_moment[0] - Vec3(-2.0, 0.0, 0.0)).norm(), 0.0, 1e-15);
+  EXPECT_EQ(b.normal_force[0], 5.0);  // a scalar along the bond's own axis
+}

@@ -9,6 +9,7 @@
 
 #include "agglo/calibration.hpp"
 #include "agglo/case_config.hpp"
+#include "agglo/impact_case.hpp"
 #include "agglo/lab_test.hpp"
 #include "agglo/shapes.hpp"
 
@@ -440,4 +441,60 @@ TEST(LabConfig, ErrorsNameFileLineAndKey) {
   m = message("agglo_lab_shape.toml", "[specimen]\nshape = \"sphere\"\n[test]\nkind = \"uniaxial\"\n");
   EXPECT_NE(m.find("agglo_lab_shape.toml:4:"), std::string::npos) << m;
   EXPECT_NE(m.find("cylinder"), std::string::npos) << m;
+}
+
+// Repeated impacts (issue 18): the relaunched fragment is the members alone, at rest but for the
+// impact velocity, its lowest surface at the gap, with its bonds as they ended (a broken one stays
+// broken), rigidly turned: the centre distances among its particles are those it ended with.
+TEST(RepeatedImpact, TheRelaunchedFragmentIsItsMembersTurnedSettledAndLaunched) {
+  const double R = 0.5e-3;
+  Particles p;
+  // a bonded triangle (0, 1, 2), a fourth particle flying off, all moving
+  p.add(Vec3(0, 0, 0), R, 1540.0, Vec3(3, 0, 1), Vec3(0, 50, 0));
+  p.add(Vec3(2 * R, 0, 0), R, 1540.0, Vec3(3, 0, 1));
+  p.add(Vec3(R, std::sqrt(3.0) * R, 0), R, 1540.0, Vec3(3, 0, 1));
+  p.add(Vec3(9 * R, 0, 0), R, 1540.0, Vec3(-8, 0, 0));
+  Bonds b;
+  add_bond(b, p, 0, 1, 1e15, 1e15);
+  add_bond(b, p, 0, 2, 1e15, 1e15);
+  add_bond(b, p, 1, 2, 1e15, 1e15);
+  finalize_bonds(b, p.size());
+  b.status[1] = BondStatus::broken_shear;  // (0, 2) broke in the impact before
+  CaseConfig c;
+  c.source = "relaunch";
+  c.material.bond.tensile_strength = c.material.bond.cohesion = 1e15;
+  c.impact.velocity = 7.0;
+  c.impact.gap = 2e-5;
+  for (const std::string orientation : {"kept", "random"}) {
+    c.impact.relaunch_orientation = orientation;
+    const ImpactSetup s = prepare_relaunch(c, p, b, {0, 1, 2}, 11);
+    ASSERT_EQ(s.particles.size(), 3u);
+    ASSERT_EQ(s.bonds.size(), 3u);
+    EXPECT_EQ(s.bonds.status[1], BondStatus::broken_shear);
+    EXPECT_EQ(s.bonds.broken_count(), 1u);
+    EXPECT_TRUE(s.relaunch);
+    EXPECT_TRUE(s.settle.requested);
+    double lowest = 1e300;
+    for (std::size_t i = 0; i < 3; ++i) {
+      lowest = std::min(lowest, s.particles.position[i].z() - s.particles.radius[i]);
+      // at rest, then launched straight down (angle 0)
+      EXPECT_NEAR((s.particles.velocity[i] - Vec3(0, 0, -7.0)).norm(), 0.0, 1e-12) << orientation;
+      EXPECT_EQ(s.particles.angular_velocity[i], Vec3::Zero());
+    }
+    EXPECT_NEAR(lowest, 2e-5, 1e-15);
+    // the unloaded, touching triangle settles where it is: its distances stay 2R (1e-9 relative:
+    // the settling's residual motion of springs that start unloaded)
+    for (auto [i, j] : {std::pair{0, 1}, {0, 2}, {1, 2}})
+      EXPECT_NEAR((s.particles.position[i] - s.particles.position[j]).norm(), 2 * R, 2e-9 * R) << orientation;
+    ASSERT_EQ(s.walls.size(), 1u);
+    if (orientation == std::string("kept")) {
+      // kept: the triangle still lies in a horizontal plane, as it came to rest
+      EXPECT_NEAR(s.particles.position[0].z() - s.particles.position[2].z(), 0.0, 1e-12);
+    } else {
+      // random: seed 11's rotation tilts it (a plane left horizontal would be a rotation about z)
+      EXPECT_GT(std::abs(s.particles.position[0].z() - s.particles.position[2].z()), 1e-3 * R);
+    }
+  }
+  // members must be ascending indices of the particles
+  EXPECT_THROW(prepare_relaunch(c, p, b, {2, 1}, 1), std::invalid_argument);
 }

@@ -379,6 +379,133 @@ class OutputContract(unittest.TestCase):
         self.assertLess(d["kinetic_energy"][-1], d["kinetic_energy"][0])
 
 
+class RepeatedImpacts(unittest.TestCase):
+    """[impact] impacts = 3 (issue 18): the largest fragment of each impact strikes again, with the
+    bonds it ended with. Checked against the frames VTK reads back: the relaunched body is the
+    largest component by mass over intact bonds of the frame before (a breadth-first search here),
+    its bonds those among its particles, and the breaks add up."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.case = CaseDir(BASE_CASE)
+        cls.result = cls.case.run("--set", "impact.impacts=3", "--set", "impact.velocity=15")
+        cls.summary = json.loads((cls.case.out / "summary.json").read_text())
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.case.close()
+
+    def final_frames(self, folder):
+        import xml.etree.ElementTree as ET
+        files = {}
+        for kind in ("particles", "bonds"):
+            root = ET.parse(folder / f"{kind}.pvd").getroot()
+            files[kind] = [folder / d.get("file") for d in root.iter("DataSet")]
+        return files
+
+    def bonds_of(self, path):
+        import vtk
+        from vtk.util.numpy_support import vtk_to_numpy
+        reader = vtk.vtkXMLUnstructuredGridReader()
+        reader.SetFileName(str(path))
+        reader.Update()
+        grid = reader.GetOutput()
+        intact = vtk_to_numpy(grid.GetCellData().GetArray("intact"))
+        pairs = []
+        for k in range(grid.GetNumberOfCells()):
+            ids = grid.GetCell(k).GetPointIds()
+            pairs.append((ids.GetId(0), ids.GetId(1), int(intact[k])))
+        return pairs
+
+    def test_each_impact_relaunches_the_largest_fragment_with_its_damage(self):
+        from collections import deque
+        self.assertEqual(self.result.returncode, 0, self.result.stderr)
+        rows = read_csv(self.case.out / "impacts.csv")
+        self.assertEqual(rows, [{k: (float(v) if not isinstance(v, bool) else v) for k, v in r.items()}
+                                for r in self.summary["impacts"]])
+        self.assertEqual(len(rows), 3)  # at 15 m/s each impact leaves a fragment to relaunch
+        self.assertEqual(rows[0]["particles"], self.summary["particles"])
+        self.assertEqual(rows[0]["bonds_broken"], self.summary["bonds_broken"])
+        folders = [self.case.out] + [self.case.out / "impacts" / f"impact_{k}" for k in range(2, len(rows) + 1)]
+        total_mass = None
+        for k in range(1, len(rows)):
+            before, after = self.final_frames(folders[k - 1]), self.final_frames(folders[k])
+            radius = read_vtu_arrays(before["particles"][-1])["radius"]
+            mass = 4 / 3 * math.pi * 1540 * radius ** 3
+            if total_mass is None:
+                total_mass = mass.sum()
+            bonds = self.bonds_of(before["bonds"][-1])
+            n = len(radius)
+            adjacency = [[] for _ in range(n)]
+            for a, b, intact in bonds:
+                if intact:
+                    adjacency[a].append(b)
+                    adjacency[b].append(a)
+            seen, components = [False] * n, []
+            for start in range(n):
+                if seen[start]:
+                    continue
+                seen[start], members, queue = True, [], deque([start])
+                while queue:
+                    i = queue.popleft()
+                    members.append(i)
+                    for j in adjacency[i]:
+                        if not seen[j]:
+                            seen[j] = True
+                            queue.append(j)
+                components.append(sorted(members))
+            largest = max(components, key=lambda c: sum(mass[i] for i in c))
+            inside = set(largest)
+            kept = [(a, b, intact) for a, b, intact in bonds if a in inside and b in inside]
+            row = rows[k]
+            self.assertEqual(row["particles"], len(largest))
+            self.assertAlmostEqual(row["launched_mass_fraction"], sum(mass[i] for i in largest) / total_mass,
+                                   delta=1e-12)
+            self.assertEqual(row["bonds_intact_at_launch"], sum(intact for _, _, intact in kept))
+            # the next impact's frames: its particles, its bonds (broken ones kept), its breaks
+            first = self.bonds_of(after["bonds"][0])
+            last = self.bonds_of(after["bonds"][-1])
+            self.assertEqual(len(first), len(kept))
+            self.assertEqual(sum(i for _, _, i in first), row["bonds_intact_at_launch"])
+            self.assertEqual(row["bonds_broken"], row["bonds_intact_at_launch"] - sum(i for _, _, i in last))
+            self.assertAlmostEqual(row["damage_ratio"], row["bonds_broken"] / row["bonds_intact_at_launch"],
+                                   delta=1e-15)
+            # the largest fragment of the impact before is what was launched
+            self.assertAlmostEqual(row["launched_mass_fraction"], rows[k - 1]["largest_fragment_of_original"],
+                                   delta=1e-12)
+            # at rest after settling, then launched: the kinetic energy at t = 0 is M v^2 / 2
+            with h5py.File(folders[k] / "series.h5", "r") as f:
+                kinetic = f["/series/kinetic_energy"][0]
+            launched = sum(mass[i] for i in largest)
+            self.assertAlmostEqual(kinetic / (0.5 * launched * 15.0 ** 2), 1.0, delta=1e-9)
+        cumulative = 0
+        for row in rows:
+            cumulative += row["bonds_broken"]
+            self.assertEqual(row["cumulative_bonds_broken"], cumulative)
+            self.assertAlmostEqual(row["cumulative_damage_ratio"], cumulative / self.summary["bonds_initial"],
+                                   delta=1e-15)
+            self.assertAlmostEqual(row["breakage"], 1 - row["largest_fragment_mass_fraction"], delta=1e-15)
+            self.assertGreater(row["max_wall_force"], 0.0)
+        self.assertGreater(rows[-1]["cumulative_damage_ratio"], rows[0]["cumulative_damage_ratio"],
+                           "the relaunched fragment breaks further")
+
+    def test_a_sequence_ends_when_nothing_is_left_to_relaunch(self):
+        # at 40 m/s the first impact pulverises the ball: the second leaves no fragment of two
+        # particles, and the sequence says so and stops there
+        r = run(["run", str(self.case.case), "--out", str(self.case.dir / "fine"), "--set", "impact.impacts=5",
+                 "--set", "impact.velocity=40"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        rows = read_csv(self.case.dir / "fine" / "impacts.csv")
+        self.assertLess(len(rows), 5)
+        self.assertIn(f"the sequence ends after {len(rows)} of 5 impacts", r.stderr)
+        self.assertEqual(rows[-1]["fragment_count"], 0)  # debris only: nothing of two particles to relaunch
+
+    def test_bad_impact_count_names_the_key(self):
+        r = run(["run", str(self.case.case), "--out", str(self.case.dir / "bad"), "--set", "impact.impacts=0"])
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("impact.impacts", r.stderr)
+
+
 class Overrides(unittest.TestCase):
     def test_sampled_series_keeps_the_peak(self):
         # with a sampling interval each wall-force sample is the largest over its interval
@@ -668,7 +795,7 @@ class Campaign(unittest.TestCase):
                     self.assertAlmostEqual(float(w["dof"]), (qa + qb) ** 2 / (qa * qa + qb * qb), places=9)
             # correlations.csv needs three shapes (here two: a header only); study.md says the same in words
             self.assertEqual((case.dir / "campaign" / "correlations.csv").read_text().splitlines(),
-                             ["velocity,quantity,mode,shapes,n,spearman_rho,ci95_low,ci95_high,resolved"])
+                             ["velocity,angle,resolution,quantity,mode,shapes,n,spearman_rho,ci95_low,ci95_high,resolved"])
             study = (case.dir / "campaign" / "study.md").read_text()
             self.assertIn("3 conditions (shape, mode, velocity), 2 replicates each (seeds 1 2), 6 of 6 runs completed", study)
             resolved = sum(row["resolved"] == "true" for row in comparisons)
@@ -682,15 +809,116 @@ class Campaign(unittest.TestCase):
         finally:
             case.close()
 
+    def test_angles_resolutions_and_spin_are_axes_of_the_study(self):
+        # issue 18: oblique impacts and the particle size as axes (their own conditions, figures and
+        # packings), each replicate spun about the wall normal by its seed's angle (SplitMix64,
+        # recomputed here), and the resolution check recomputed from campaign.csv
+        case = CaseDir(PACKED_CASE.replace("@SHAPE@", "cube").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
+        try:
+            campaign = case.dir / "campaign.toml"
+            campaign.write_text(CAMPAIGN.replace('shapes = ["sphere", "cube"]', 'shapes = ["cube"]').replace(
+                "seeds = [1]", "replicates = 2\nangles = [0, 30]\nresolutions = [1, 1.25]\nspin = true"))
+            r = run(["campaign", str(campaign)])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            out = case.dir / "campaign"
+            every = list(csv.DictReader((out / "campaign.csv").read_text().splitlines()))
+            names = sorted(row["case"] for row in every)
+            expected = sorted(f"cube_{m}_v12{a}{res}_s{s}" for m in ("face", "vertex") for a in ("", "_a30")
+                              for res in ("", "_r1.25") for s in (1, 2))
+            self.assertEqual(names, expected)
+            self.assertTrue(all(row["status"] == "completed" for row in every))
+            # one packing per (shape, resolution, seed)
+            self.assertEqual(sorted(p.name for p in (out / "cache").iterdir()),
+                             ["cube_r1.25_s1.h5", "cube_r1.25_s2.h5", "cube_s1.h5", "cube_s2.h5"])
+
+            def resolved(name):
+                return tomllib.loads((out / "cases" / name / "case.resolved.toml").read_text())
+
+            def splitmix_degrees(seed):
+                mask = (1 << 64) - 1
+                z = (seed + 0x9e3779b97f4a7c15 + 0x7370696e) & mask
+                z = ((z ^ (z >> 30)) * 0xbf58476d1ce4e5b9) & mask
+                z = ((z ^ (z >> 27)) * 0x94d049bb133111eb) & mask
+                z ^= z >> 31
+                return 360.0 * (z >> 11) * 2.0 ** -53
+
+            for name in names:
+                c = resolved(name)
+                seed = c["specimen"]["seed"]
+                # the spin: the seed's own angle about z, the same for every mode, angle and resolution
+                self.assertEqual(c["impact"]["rotation_angle"], splitmix_degrees(seed), name)
+                self.assertEqual(c["impact"]["rotation_axis"], [0.0, 0.0, 1.0])
+                self.assertEqual(c["impact"]["angle"], 30.0 if "_a30" in name else 0.0)
+                factor = 1.25 if "_r1.25" in name else 1.0
+                self.assertAlmostEqual(c["specimen"]["radius_min"], 0.4e-3 / factor, delta=1e-18)
+                self.assertAlmostEqual(c["specimen"]["radius_max"], 0.6e-3 / factor, delta=1e-18)
+                self.assertAlmostEqual(c["material"]["bond"]["installation_gap"], 1e-4 / factor, delta=1e-18)
+            self.assertNotEqual(splitmix_degrees(1), splitmix_degrees(2))
+            row = {r["case"]: r for r in every}
+            # finer spheres fill the same volume: about 1.25^3 as many
+            ratio = float(row["cube_face_v12_r1.25_s1"]["particles"]) / float(row["cube_face_v12_s1"]["particles"])
+            self.assertGreater(ratio, 1.5)
+            self.assertLess(ratio, 2.5)
+            # the oblique cases push along the wall; the summary records the angle
+            self.assertGreater(float(row["cube_face_v12_a30_s1"]["max_wall_force_tangential"]), 0.0)
+            self.assertEqual(float(row["cube_face_v12_a30_s1"]["angle"]), 30.0)
+            conditions = list(csv.DictReader((out / "conditions.csv").read_text().splitlines()))
+            self.assertEqual(len(conditions), 8)
+            self.assertIn("max_wall_force_tangential_mean", conditions[0])  # an oblique campaign reports it
+            self.assertTrue((out / "figures" / "montage_v12_a30_r1.25.png").exists())
+            self.assertTrue((out / "figures" / "damage_ratio_vs_sphericity_v12_a30.png").exists())
+            # the resolution check: each mode contrast's change between radii / 1 and / 1.25, by hand
+            checks = list(csv.DictReader((out / "resolution.csv").read_text().splitlines()))
+            value = {(r["mode"], r["angle"], r["resolution"], r["seed"]): float(r["damage_ratio"]) for r in every}
+            contrasts = [c for c in checks if c["kind"] == "mode_contrast"]
+            self.assertEqual(len(contrasts), 2 * 6)  # two angles, six quantities (tangential: oblique)
+            for c in checks:
+                if c["quantity"] != "damage_ratio":
+                    continue
+                angle = "30" if c["angle"] == "30" else "0"
+                def per_seed(res):
+                    if c["kind"] == "condition":
+                        return [value[(c["mode_a"], angle, res, s)] for s in ("1", "2")]
+                    return [value[(c["mode_a"], angle, res, s)] - value[(c["mode_b"], angle, res, s)] for s in ("1", "2")]
+                coarse, fine = per_seed("1"), per_seed("1.25")
+                change = statistics.mean(fine) - statistics.mean(coarse)
+                self.assertAlmostEqual(float(c["change"]), change, delta=1e-12)
+                self.assertAlmostEqual(float(c["value_coarse"]), statistics.mean(coarse), delta=1e-12)
+                low, high = float(c["ci95_low"]), float(c["ci95_high"])
+                self.assertAlmostEqual((low + high) / 2, change, delta=1e-12)
+                # Welch's half-width: t (1.96 ... 12.7 for 1 dof and up) times the combined sem
+                se = math.sqrt(statistics.variance(coarse) / 2 + statistics.variance(fine) / 2)
+                if se > 0:
+                    self.assertGreaterEqual((high - low) / 2 / se, 1.959)
+                    self.assertLessEqual((high - low) / 2 / se, 12.7063)
+                self.assertEqual(c["converged"], "true" if low <= 0 <= high else "false")
+            study = (out / "study.md").read_text()
+            within = sum(c["converged"] == "true" for c in contrasts)
+            moved = sum(c["converged"] == "false" for c in contrasts)
+            self.assertIn(f"Between radii / 1 and radii / 1.25: {within} of {len(contrasts)} mode contrasts stayed within "
+                          f"their intervals, {moved} moved", study)
+            self.assertIn("## 12 m/s at 30°, radii / 1.25", study)
+            # a spin over a base case that turns the specimen itself is refused, by name
+            (case.dir / "case.toml").write_text(case.case.read_text().replace('mode = "face"', 'mode = "face"\nrotation_angle = 10'))
+            r = run(["campaign", str(campaign)])
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("spin", r.stderr)
+        finally:
+            case.close()
+
     def test_bad_campaign_names_the_key(self):
         case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
         try:
             campaign = case.dir / "campaign.toml"
-            campaign.write_text(CAMPAIGN.replace('"cube"]', '"cylinder"]'))
-            r = run(["campaign", str(campaign)])
-            self.assertEqual(r.returncode, 2, r.stderr)
-            self.assertIn("campaign.shapes", r.stderr)
-            self.assertIn("cylinder", r.stderr)
+            for text, said in [(CAMPAIGN.replace('"cube"]', '"cylinder"]'), ["campaign.shapes", "cylinder"]),
+                               (CAMPAIGN.replace("seeds = [1]", "resolutions = [1, 1]"),
+                                ["campaign.resolutions", "1 is given twice"]),
+                               (CAMPAIGN.replace("seeds = [1]", "angles = [90]"), ["campaign.angles", "[0, 90)"])]:
+                campaign.write_text(text)
+                r = run(["campaign", str(campaign)])
+                self.assertEqual(r.returncode, 2, r.stderr)
+                for words in said:
+                    self.assertIn(words, r.stderr)
         finally:
             case.close()
 

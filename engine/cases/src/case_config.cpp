@@ -511,6 +511,8 @@ CaseConfig read_case_root(const toml::table& root, const std::string& path, std:
   r.boolean("impact.settle", im.settle);
   r.number("impact.settle_ratio", im.settle_ratio, Range::positive);
   r.integer("impact.settle_steps", im.settle_steps, 1, 100000000);
+  r.integer("impact.impacts", im.impacts, 1, 1000);
+  r.string("impact.relaunch_orientation", im.relaunch_orientation, {"random", "kept"});
 
   auto& t = c.test;
   std::string kind;
@@ -661,6 +663,27 @@ CampaignConfig read_campaign_config(const std::string& path) {
       throw InputError(r.location(*vn, "campaign.velocities") + " must hold numbers >= 0 (m/s)");
     c.velocities.push_back(as_number(e));
   }
+  // an optional axis of numbers, each checked, none twice
+  auto numbers = [&](const std::string& key, std::vector<double>& v, double low, double high, bool low_open,
+                     bool high_open, const char* range) {
+    r.mark_known(key);
+    const toml::node* n = r.node(key);
+    if (!n) return;
+    if (!n->as_array() || n->as_array()->empty()) throw InputError(r.location(*n, key) + " must be a non-empty array of numbers");
+    v.clear();
+    for (const auto& e : *n->as_array()) {
+      const double x = (e.is_integer() || e.is_floating_point()) ? as_number(e) : std::nan("");
+      if (!(low_open ? x > low : x >= low) || !(high_open ? x < high : x <= high))
+        throw InputError(r.location(*n, key) + " must hold numbers in " + range);
+      if (std::find(v.begin(), v.end(), x) != v.end())
+        throw InputError(r.location(*n, key) + ": " + format_double(x) + " is given twice");
+      v.push_back(x);
+    }
+  };
+  numbers("campaign.angles", c.angles, 0.0, 90.0, false, true, "[0, 90) (degrees)");
+  // finer particles cost the factor^3 in spheres and about the factor again in steps
+  numbers("campaign.resolutions", c.resolutions, 0.0, 4.0, true, false, "(0, 4]");
+  r.boolean("campaign.spin", c.spin);
   r.mark_known("campaign.seeds");
   if (const toml::node* sn = r.node("campaign.seeds")) {
     c.seeds.clear();
@@ -848,7 +871,9 @@ std::string resolved_rest(const CaseConfig& c, const std::string& head) {
     << "random_orientation = " << (im.random_orientation ? "true" : "false") << "\n"
     << "settle = " << (im.settle ? "true" : "false") << "\n"
     << "settle_ratio = " << fmt(im.settle_ratio) << "\n"
-    << "settle_steps = " << im.settle_steps << "\n";
+    << "settle_steps = " << im.settle_steps << "\n"
+    << "impacts = " << im.impacts << "\n"
+    << "relaunch_orientation = " << quoted(im.relaunch_orientation) << "\n";
   const auto& t = c.test;
   s << "\n[test]\n"
     << "kind = " << quoted(to_string(t.kind)) << "\n"

@@ -272,6 +272,26 @@ JsonObject flat_joint_json(const FlatJointDamage& d) {
   return o;
 }
 
+namespace {
+// Places the specimen's lowest particle surface at z = gap above the wall, gives it the impact
+// velocity (added to the particles' own) and puts the wall there.
+void launch(ImpactSetup& s, const CaseConfig& c) {
+  double lowest = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < s.particles.size(); ++i)
+    lowest = std::min(lowest, s.particles.position[i].z() - s.particles.radius[i]);
+  const Vec3 shift(0.0, 0.0, c.impact.gap - lowest);
+  const double angle = c.impact.angle * pi / 180.0;
+  const Vec3 impact_velocity = c.impact.velocity * Vec3(std::sin(angle), 0.0, -std::cos(angle));
+  for (std::size_t i = 0; i < s.particles.size(); ++i) {
+    s.particles.position[i] += shift;
+    s.particles.velocity[i] += impact_velocity;  // the file's own velocities are kept
+  }
+  if (c.impact.wall) s.walls.push_back(Wall{Vec3::Zero(), Vec3::UnitZ(), Vec3::Zero()});
+  s.options.impact_speed = c.impact.velocity;
+  s.options.track_energy = true;  // the energy budget of series.h5
+}
+}  // namespace
+
 ImpactSetup prepare_impact(const CaseConfig& c) {
   ImpactSetup s;
   Specimen sp = case_specimen(c, &s.from_cache);
@@ -305,20 +325,49 @@ ImpactSetup prepare_impact(const CaseConfig& c) {
     s.settle = settle_agglomerate(s.particles, s.bonds, c.material, s.options, c.impact.settle_ratio,
                                   static_cast<std::uint64_t>(c.impact.settle_steps));
 
-  // lowest particle surface at z = gap above the wall
-  double lowest = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < s.particles.size(); ++i)
-    lowest = std::min(lowest, s.particles.position[i].z() - s.particles.radius[i]);
-  const Vec3 shift(0.0, 0.0, c.impact.gap - lowest);
-  const double angle = c.impact.angle * pi / 180.0;
-  const Vec3 impact_velocity = c.impact.velocity * Vec3(std::sin(angle), 0.0, -std::cos(angle));
-  for (std::size_t i = 0; i < s.particles.size(); ++i) {
-    s.particles.position[i] += shift;
-    s.particles.velocity[i] += impact_velocity;  // the file's own velocities are kept
+  launch(s, c);
+  return s;
+}
+
+ImpactSetup prepare_relaunch(const CaseConfig& c, const Particles& particles, const Bonds& bonds,
+                             const std::vector<Index>& members, std::uint64_t orientation_seed) {
+  ImpactSetup s;
+  std::vector<Index> new_index(particles.size(), Bonds::no_pair);
+  Particles& p = s.particles;
+  double mass = 0.0;
+  Vec3 centre = Vec3::Zero();
+  for (std::size_t k = 0; k < members.size(); ++k) {
+    const Index i = members[k];
+    if (i >= particles.size() || (k > 0 && i <= members[k - 1]))
+      throw std::invalid_argument("prepare_relaunch: members must be ascending indices of the particles");
+    new_index[i] = static_cast<Index>(k);
+    p.position.push_back(particles.position[i]);
+    p.radius.push_back(particles.radius[i]);
+    p.mass.push_back(particles.mass[i]);
+    p.inertia.push_back(particles.inertia[i]);
+    mass += particles.mass[i];
+    centre += particles.mass[i] * particles.position[i];
   }
-  if (c.impact.wall) s.walls.push_back(Wall{Vec3::Zero(), Vec3::UnitZ(), Vec3::Zero()});
-  s.options.impact_speed = c.impact.velocity;
-  s.options.track_energy = true;  // the energy budget of series.h5
+  // at rest, about its centre of mass
+  centre /= mass > 0.0 ? mass : 1.0;
+  for (auto& x : p.position) x -= centre;
+  p.velocity.assign(p.size(), Vec3::Zero());
+  p.angular_velocity.assign(p.size(), Vec3::Zero());
+  p.force.assign(p.size(), Vec3::Zero());
+  p.torque.assign(p.size(), Vec3::Zero());
+  s.bonds = bonds_among(bonds, new_index, p.size());
+  s.relaunch = true;
+  s.options.time_step = c.time.step;
+  s.options.safety = c.time.safety;
+  s.options.runaway_speed = c.time.runaway_speed;
+  if (c.impact.relaunch_orientation == "random") {
+    const Eigen::Matrix3d rotation = random_rotation(orientation_seed);
+    rotate_particles(p, rotation);
+    rotate_bonds(s.bonds, rotation);
+  }
+  s.settle = settle_agglomerate(p, s.bonds, c.material, s.options, c.impact.settle_ratio,
+                                static_cast<std::uint64_t>(c.impact.settle_steps));
+  launch(s, c);
   return s;
 }
 
@@ -330,8 +379,15 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   fs::create_directories(out_dir);
   check_run_cost(c);
   write_file_atomically((fs::path(out_dir) / "case.resolved.toml").string(), provenance_comment() + resolved_toml(c));
+  return run_prepared_impact(c, prepare_impact(c), out_dir, log, sinks, progress, extra_series);
+}
 
-  ImpactSetup setup = prepare_impact(c);
+RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std::string& out_dir, std::ostream& log,
+                               const std::vector<FrameSink*>& sinks,
+                               const std::function<void(double, const Simulation&)>& progress,
+                               const std::vector<SeriesColumn>& extra_series) {
+  namespace fs = std::filesystem;
+  fs::create_directories(out_dir);
   setup.options.time_step = c.time.step;  // the Simulation estimates the critical step and resolves it
   log.precision(4);
   if (setup.packed) {
@@ -353,7 +409,7 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
         << ")";
       settle_warnings.push_back(m.str());
     }
-    if (settle.bonds_broken > 0)
+    if (settle.bonds_broken > 0 && !setup.relaunch)
       settle_warnings.push_back(std::to_string(settle.bonds_broken) +
                                 " bonds broke while the agglomerate settled: the packing's locked-in overlaps load "
                                 "them beyond their strength (lower specimen.locked_in_overlap)");
@@ -503,6 +559,9 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
         r.max_wall_force = f;
         r.time_of_max_wall_force = sim.time();
       }
+      const Vec3 fv = sim.wall_force_vector(0);
+      const Vec3& n = sim.walls()[0].normal;
+      r.max_wall_force_tangential = std::max(r.max_wall_force_tangential, (fv - fv.dot(n) * n).norm());
     }
     if (s % series_every == 0 || s == steps) sample();
     if (!sinks.empty() && (s % frame_every == 0 || s == steps)) {

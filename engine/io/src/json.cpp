@@ -72,8 +72,8 @@ std::string json_escape(const std::string& s) {
 
 JsonObject summary_units() {
   static const std::pair<const char*, const char*> units[] = {
-      {"velocity", "m/s"}, {"sphericity", "1"}, {"particles", "1"}, {"bonds_initial", "1"}, {"bonds_broken", "1"},
-      {"bonds_broken_tensile", "1"}, {"bonds_broken_shear", "1"}, {"damage_ratio", "1"}, {"max_wall_force", "N"},
+      {"velocity", "m/s"}, {"angle", "degree"}, {"sphericity", "1"}, {"particles", "1"}, {"bonds_initial", "1"}, {"bonds_broken", "1"},
+      {"bonds_broken_tensile", "1"}, {"bonds_broken_shear", "1"}, {"damage_ratio", "1"}, {"max_wall_force", "N"}, {"max_wall_force_tangential", "N"},
       {"time_of_max_wall_force", "s"}, {"steps", "1"}, {"time_step", "s"}, {"critical_time_step", "s"},
       {"simulated_time", "s"}, {"threads", "1"}, {"wall_clock_seconds", "s"}, {"loop_seconds", "s"},
       {"particle_steps_per_second", "1/s"}, {"phase_seconds", "s"}, {"fragment_count", "1"}, {"debris_count", "1"},
@@ -88,7 +88,7 @@ JsonObject summary_units() {
       {"packed_particles", "1"}, {"packing_porosity", "1"}, {"carved_particles", "1"}, {"floaters_removed", "1"},
       {"mean_overlap", "1"}, {"locked_in_radius_factor", "1"}, {"porosity", "1"}, {"isotropic_stress", "Pa"},
       {"floaters_grown", "1"}, {"particles_lost", "1"}, {"solid_fraction", "1"}, {"contact_coordination", "1"},
-      {"bonded_coordination", "1"}, {"bond_effective_tensile_strength", "Pa"}, {"initial", "1"}, {"broken_tensile", "1"}, {"broken_shear", "1"}, {"unbalanced_force_ratio", "1"}, {"kinetic_energy", "J"}};
+      {"bonded_coordination", "1"}, {"bond_effective_tensile_strength", "Pa"}, {"initial", "1"}, {"broken_tensile", "1"}, {"broken_shear", "1"}, {"unbalanced_force_ratio", "1"}, {"kinetic_energy", "J"}, {"launched_mass_fraction", "1"}, {"bonds_intact_at_launch", "1"}, {"cumulative_bonds_broken", "1"}, {"cumulative_damage_ratio", "1"}, {"breakage", "1"}, {"largest_fragment_of_original", "1"}, {"settle_steps", "1"}, {"settle_bonds_broken", "1"}, {"impact", "1"}};
   JsonObject o;
   for (const auto& [key, unit] : units) o.set(key, unit);
   return o;

@@ -122,4 +122,46 @@ Bonds install_bonds(const Particles& p, const BondParameters& bp, std::uint64_t 
   return bonds;
 }
 
+Bonds bonds_among(const Bonds& bonds, const std::vector<Index>& new_index, std::size_t particle_count) {
+  Bonds out;
+  const std::size_t m = bonds.size();
+  const FlatJointState& fj = bonds.flat_joint;
+  const std::size_t elements = m > 0 && fj.shear.size() % m == 0 ? fj.shear.size() / m : 0;
+  auto has = [m](const auto& v) { return v.size() == m && m > 0; };
+  for (std::size_t k = 0; k < m; ++k) {
+    const Index a = new_index[bonds.a[k]], b = new_index[bonds.b[k]];
+    if (a == Bonds::no_pair || b == Bonds::no_pair) continue;
+    if (a >= b || a >= particle_count || b >= particle_count)
+      throw std::invalid_argument("bonds_among: the subset's indices must increase with the particles' and lie below its size");
+    out.a.push_back(a);
+    out.b.push_back(b);
+    out.rest_length.push_back(bonds.rest_length[k]);
+    out.normal_force.push_back(bonds.normal_force[k]);
+    out.shear_force.push_back(bonds.shear_force[k]);
+    out.twist_moment.push_back(bonds.twist_moment[k]);
+    out.bending_moment.push_back(bonds.bending_moment[k]);
+    out.tensile_strength.push_back(bonds.tensile_strength[k]);
+    out.cohesion.push_back(bonds.cohesion[k]);
+    out.status.push_back(bonds.status[k]);
+    out.break_time.push_back(bonds.break_time[k]);
+    out.strain_rate.push_back(k < bonds.strain_rate.size() ? bonds.strain_rate[k] : 0.0);
+    if (has(bonds.acting)) out.acting.push_back(bonds.acting[k]);
+    if (has(fj.axis)) out.flat_joint.axis.push_back(fj.axis[k]);
+    if (has(fj.bonded)) out.flat_joint.bonded.push_back(fj.bonded[k]);
+    if (has(fj.initial)) out.flat_joint.initial.push_back(fj.initial[k]);
+    if (has(fj.broken_tensile)) out.flat_joint.broken_tensile.push_back(fj.broken_tensile[k]);
+    if (has(fj.broken_shear)) out.flat_joint.broken_shear.push_back(fj.broken_shear[k]);
+    for (std::size_t e = 0; e < elements; ++e) out.flat_joint.shear.push_back(fj.shear[k * elements + e]);
+  }
+  finalize_bonds(out, particle_count);
+  return out;
+}
+
+void rotate_bonds(Bonds& bonds, const Eigen::Matrix3d& rotation) {
+  for (auto& f : bonds.shear_force) f = rotation * f;
+  for (auto& t : bonds.bending_moment) t = rotation * t;
+  for (auto& x : bonds.flat_joint.axis) x = rotation * x;
+  for (auto& f : bonds.flat_joint.shear) f = rotation * f;
+}
+
 }  // namespace agglo

@@ -68,6 +68,10 @@ struct ImpactConfig {
   bool settle = false;
   double settle_ratio = 1e-4;
   std::int64_t settle_steps = 50000;  // at most; a specimen not settled by then is a warning
+  // Repeated impacts: the largest fragment of each impact, settled and re-oriented, strikes the
+  // wall again at the same velocity, `impacts` times in all (damage accumulates in its bonds).
+  std::int64_t impacts = 1;
+  std::string relaunch_orientation = "random";  // random | kept (as the fragment came to rest)
 };
 
 struct TimeConfig {
@@ -126,6 +130,9 @@ struct CampaignConfig {
   std::string out;                   // campaign folder
   std::vector<std::string> shapes, modes;
   std::vector<double> velocities;
+  std::vector<double> angles;             // degrees, oblique impacts; empty = the base case's impact.angle
+  std::vector<double> resolutions = {1};  // particle-size factors: radii (and installation gap) / factor
+  bool spin = false;                      // each replicate turned about the wall normal by a random angle
   std::vector<std::int64_t> seeds = {1};
   std::int64_t parallel = 0;         // cases at once; 0 = one per core
   std::vector<std::pair<std::string, std::string>> set;  // overrides for every case

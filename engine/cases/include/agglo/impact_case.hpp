@@ -47,6 +47,7 @@ struct ImpactSetup {
   bool from_cache = false;    // reloaded from [specimen] cache
   double sphericity = 1.0;
   SettleReport settle;        // with [impact] settle
+  bool relaunch = false;      // the largest fragment of an earlier impact (prepare_relaunch)
 };
 
 // The packed shape of a case: one of the six at its equivalent diameter, a cylinder (axis z) or
@@ -64,6 +65,15 @@ void log_specimen(std::ostream& log, const SpecimenReport& report, bool from_cac
 // Builds the specimen, orients it for the impact mode, places it at the gap above the wall and
 // gives it the impact velocity.
 ImpactSetup prepare_impact(const CaseConfig& c);
+
+// The relaunch of a repeated impact ([impact] impacts): the particles `members` (ascending) of a
+// final state, the largest fragment, at rest and with the bonds among them as they ended (broken
+// ones stay broken: the damage accumulates); settled as [impact] settle does (always: the
+// fragment rings with the loads the impact left), turned by a uniformly random rotation drawn
+// from `orientation_seed` (relaunch_orientation = "random") or left as it came to rest ("kept"),
+// and launched as prepare_impact launches a specimen.
+ImpactSetup prepare_relaunch(const CaseConfig& c, const Particles& particles, const Bonds& bonds,
+                             const std::vector<Index>& members, std::uint64_t orientation_seed);
 
 // What a case will cost, estimated from its config alone (no packing, no stepping).
 struct CostEstimate {
@@ -94,6 +104,7 @@ struct RunSummary {
   std::size_t particles = 0, bonds_initial = 0, bonds_broken = 0, bonds_broken_tensile = 0, bonds_broken_shear = 0;
   double damage_ratio = 0.0, max_wall_force = 0.0, time_of_max_wall_force = 0.0, time_step = 0.0,
          critical_time_step = 0.0;
+  double max_wall_force_tangential = 0.0;  // N, the peak in-plane force on the wall (oblique impacts)
   double sphericity = 1.0;  // of the packed shape; 1 for a particle file (unknown)
   double simulated_time = 0.0, loop_seconds = 0.0;
   std::uint64_t steps = 0;
@@ -116,5 +127,12 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
                            const std::vector<FrameSink*>& sinks = {},
                            const std::function<void(double, const Simulation&)>& progress = {},
                            const std::vector<SeriesColumn>& extra_series = {});
+
+// Runs an impact already prepared (prepare_impact, prepare_relaunch) into `out_dir` (series.h5
+// and the sinks' outputs), as run_impact_case does after preparing it.
+RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std::string& out_dir, std::ostream& log,
+                               const std::vector<FrameSink*>& sinks = {},
+                               const std::function<void(double, const Simulation&)>& progress = {},
+                               const std::vector<SeriesColumn>& extra_series = {});
 
 }  // namespace agglo

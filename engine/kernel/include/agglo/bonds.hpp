@@ -70,4 +70,15 @@ void finalize_bonds(Bonds& bonds, std::size_t particle_count);
 void add_bond(Bonds& bonds, const Particles& p, Index a, Index b, double tensile_strength,
               double cohesion);
 
+// The bonds among a subset of the particles (the largest fragment relaunched by a repeated
+// impact): `new_index[i]` is particle i's index in the subset, or Bonds::no_pair where it is left
+// out, increasing with i so that the (a, b) order holds. Every kept bond keeps its state (loads,
+// strengths, broken or intact, a flat joint's elements): the damage accumulates. initial_count
+// becomes the number of bonds kept.
+Bonds bonds_among(const Bonds& bonds, const std::vector<Index>& new_index, std::size_t particle_count);
+
+// Turns the bonds' vector loads (shear force, bending moment) and a flat joint's axis and element
+// forces with a rigid rotation of their particles, so the rotated specimen carries the same loads.
+void rotate_bonds(Bonds& bonds, const Eigen::Matrix3d& rotation);
+
 }  // namespace agglo

@@ -1,0 +1,36 @@
+#pragma once
+// What sets a campaign's condition apart beyond its shape and mode: the impact velocity, its angle
+// to the wall normal and the resolution (the particle-size factor: radii divided by it). A
+// campaign without an angle or resolution axis has its base case's angle and resolution 1; its
+// tags and labels then name the velocity alone, as before those axes existed.
+#include <compare>
+#include <string>
+
+#include "agglo/json.hpp"
+
+namespace agglo {
+
+struct CampaignSetting {
+  double velocity = 0.0;    // m/s
+  double angle = 0.0;       // degrees
+  double resolution = 1.0;  // radii / resolution
+
+  auto operator<=>(const CampaignSetting&) const = default;
+
+  // the file-name tag: v10, v10_a30, v10_r1.5, v10_a30_r1.5
+  [[nodiscard]] std::string tag() const {
+    std::string t = "v" + format_double(velocity);
+    if (angle != 0.0) t += "_a" + format_double(angle);
+    if (resolution != 1.0) t += "_r" + format_double(resolution);
+    return t;
+  }
+  // in words: "10 m/s", "10 m/s at 30°", "10 m/s, radii / 1.5"
+  [[nodiscard]] std::string label() const {
+    std::string l = format_double(velocity) + " m/s";
+    if (angle != 0.0) l += " at " + format_double(angle) + "°";
+    if (resolution != 1.0) l += ", radii / " + format_double(resolution);
+    return l;
+  }
+};
+
+}  // namespace agglo
