@@ -122,6 +122,17 @@ class Case:
         return _read_csv(self.folder / "fragments.csv")
 
     @property
+    def impacts(self):
+        """impacts.csv of a repeated impact ([impact] impacts > 1) as name -> numpy column, one
+        row per impact; None for a single impact. Impact N >= 2 has its own folder, `impact_folder(N)`."""
+        path = self.folder / "impacts.csv"
+        return _read_csv(path) if path.exists() else None
+
+    def impact_folder(self, n):
+        """The folder of impact n: the case folder for 1, impacts/impact_n/ after it."""
+        return self.folder if n == 1 else self.folder / "impacts" / f"impact_{n}"
+
+    @property
     def frames(self):
         """[(time, particles .vtu, bonds .vtu)] in the order saved."""
         p = _read_pvd(self.folder / "particles.pvd")

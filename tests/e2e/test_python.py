@@ -131,6 +131,40 @@ class Package(unittest.TestCase):
         self.assertAlmostEqual(sd1, np.std([0.21, 0.25], ddof=1))
         self.assertEqual(k2, 2)
 
+    def test_ensemble_tables_of_a_campaign(self):
+        # conditions.csv and comparisons.csv as agglo campaign writes them: numbers, NaN for an
+        # empty cell, booleans for true/false; an unknown table is refused by name
+        folder = self.dir / "tables"
+        folder.mkdir()
+        (folder / "conditions.csv").write_text(
+            "shape,mode,velocity,angle,resolution,replicates,n,damage_ratio_n,damage_ratio_mean,damage_ratio_std\n"
+            "cube,face,20,0,1,2,2,2,0.25,0.05\nsphere,face,20,0,1,1,1,1,0.125,\n")
+        (folder / "comparisons.csv").write_text(
+            "velocity,quantity,comparison,difference,resolved,replicates_needed\n"
+            "20,damage_ratio,mode,0.5,true,\n20,t10,mode,0,false,\n")
+        c = agglo.load_campaign(folder, table="conditions")
+        self.assertEqual(list(c["shape"]), ["cube", "sphere"])
+        np.testing.assert_array_equal(c["damage_ratio_mean"], [0.25, 0.125])
+        self.assertTrue(np.isnan(c["damage_ratio_std"][1]))
+        k = agglo.load_campaign(folder, table="comparisons")
+        self.assertEqual(k["resolved"].dtype, bool)
+        np.testing.assert_array_equal(k["resolved"], [True, False])
+        with self.assertRaises(ValueError):
+            agglo.load_campaign(folder, table="bogus")
+        with self.assertRaises(FileNotFoundError):
+            agglo.load_campaign(folder, table="resolution")
+
+    def test_repeated_impacts_table(self):
+        case = dict(self.case, impact={"velocity": 15.0, "duration": 1.2e-4, "impacts": 2})
+        summary = agglo.run(case, out=self.dir / "twice", threads=1)
+        c = agglo.load_case(self.dir / "twice")
+        t = c.impacts
+        np.testing.assert_array_equal(t["impact"], [1, 2])
+        np.testing.assert_array_equal(t["bonds_broken"], [row["bonds_broken"] for row in summary["impacts"]])
+        self.assertTrue((c.impact_folder(2) / "series.h5").exists())
+        self.assertEqual(c.impact_folder(1), c.folder)
+        self.assertIsNone(agglo.load_case(self.dir / "out").impacts)
+
 
 if __name__ == "__main__":
     unittest.main()
