@@ -246,7 +246,8 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
       "shape", "mode", "velocity", "sphericity", "particles", "bonds_initial", "bonds_broken", "bonds_broken_tensile",
       "bonds_broken_shear", "damage_ratio", "max_wall_force", "time_of_max_wall_force", "fragment_count",
       "debris_count", "largest_fragment_mass_fraction", "d50", "t10", "mean_coordination", "steps", "time_step",
-      "wall_clock_seconds", "loop_seconds", "angle", "max_wall_force_tangential"};
+      "wall_clock_seconds", "loop_seconds", "angle", "max_wall_force_tangential", "impacts_done",
+      "cumulative_damage_ratio", "final_largest_fragment_of_original"};
   std::ostringstream csv;
   csv << "case,seed,status";
   for (const auto& f : fields) csv << "," << f;

@@ -67,7 +67,8 @@ struct Comparison {
 // The modes of each shape against each other (paired: the same packings, seed by seed), and each
 // shape in each mode against the sphere (unpaired: Welch). a minus b, as listed.
 std::vector<Comparison> comparisons(const std::map<Condition, std::vector<std::vector<double>>>& values,
-                                    const CampaignConfig& c, const std::vector<CampaignSetting>& settings, std::size_t nq) {
+                                    const CampaignConfig& c, const std::vector<CampaignSetting>& settings,
+                                    const std::vector<std::size_t>& reported) {
   std::vector<Comparison> out;
   const auto add = [&](const CampaignSetting& v, std::size_t q, const char* kind, const std::string& sa, const std::string& ma,
                        const std::string& sb, const std::string& mb, bool paired) {
@@ -78,7 +79,7 @@ std::vector<Comparison> comparisons(const std::map<Condition, std::vector<std::v
   };
   const bool sphere = std::find(c.shapes.begin(), c.shapes.end(), "sphere") != c.shapes.end();
   for (const auto& v : settings)
-    for (std::size_t q = 0; q < nq; ++q) {
+    for (std::size_t q : reported) {
       for (const auto& shape : c.shapes) {
         if (shape == "sphere") continue;
         for (std::size_t i = 0; i < c.modes.size(); ++i)
@@ -105,10 +106,11 @@ struct Correlation {
 // completed run of that mode (the sphere, with its one mode, in every mode's set, as in the
 // figures), over at least three shapes.
 std::vector<Correlation> correlations(const std::vector<CampaignRun>& runs, const CampaignConfig& c,
-                                      const std::vector<CampaignSetting>& settings, std::size_t nq) {
+                                      const std::vector<CampaignSetting>& settings,
+                                      const std::vector<std::size_t>& reported) {
   std::vector<Correlation> out;
   for (const auto& v : settings)
-    for (std::size_t q = 0; q < nq; ++q)
+    for (std::size_t q : reported)
       for (const auto& mode : c.modes) {
         std::vector<double> x, y;
         std::vector<std::string> shapes;
@@ -138,7 +140,8 @@ std::string verdict(const DifferenceSummary& d) {
 // difference (of the values, or of the per-seed contrasts). A change whose interval includes 0
 // stayed within the intervals; one whose interval excludes 0 moved.
 void write_resolution_check(const fs::path& out, const std::map<Condition, std::vector<std::vector<double>>>& values,
-                            const CampaignConfig& c, const std::vector<CampaignSetting>& settings, std::size_t nq,
+                            const CampaignConfig& c, const std::vector<CampaignSetting>& settings,
+                            const std::vector<std::size_t>& reported,
                             std::ostringstream& md) {
   const auto& quantities = campaign_quantities();
   std::vector<double> res = c.resolutions;
@@ -171,7 +174,7 @@ void write_resolution_check(const fs::path& out, const std::map<Condition, std::
     for (std::size_t i = 0; i + 1 < res.size(); ++i) {
       const CampaignSetting coarse{velocity, angle, res[i]}, fine{velocity, angle, res[i + 1]};
       const bool finest = i + 2 == res.size();
-      for (std::size_t q = 0; q < nq; ++q) {
+      for (std::size_t q : reported) {
         auto row = [&](const char* kind, const std::string& shape, const std::string& ma, const std::string& mb,
                        const std::vector<double>& vc, const std::vector<double>& vf, const DifferenceSummary& d) {
           const EnsembleSummary ec = summarize_ensemble(vc), ef = summarize_ensemble(vf);
@@ -249,7 +252,8 @@ void write_resolution_check(const fs::path& out, const std::map<Condition, std::
 
 const std::vector<std::string>& campaign_quantities() {
   static const std::vector<std::string> q = {"max_wall_force", "damage_ratio", "fragment_count",
-                                             "largest_fragment_mass_fraction", "t10", "max_wall_force_tangential"};
+                                             "largest_fragment_mass_fraction", "t10", "max_wall_force_tangential",
+                                             "cumulative_damage_ratio", "final_largest_fragment_of_original"};
   return q;
 }
 
@@ -271,13 +275,21 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
   for (const auto& r : runs)
     if (std::find(settings.begin(), settings.end(), r.setting) == settings.end()) settings.push_back(r.setting);
   const bool oblique = std::any_of(settings.begin(), settings.end(), [](const auto& v) { return v.angle != 0.0; });
-  const std::size_t nq = oblique ? quantities.size() : quantities.size() - 1;
+  // the quantities reported: the tangential force where a setting is oblique (at normal incidence it
+  // is rounding noise), the repeated impacts' totals where the runs made them
+  std::vector<std::size_t> reported;
+  for (std::size_t q = 0; q < quantities.size(); ++q) {
+    const bool made = std::any_of(runs.begin(), runs.end(), [&](const CampaignRun& r) { return std::isfinite(r.values[q]); });
+    const std::string& name = quantities[q];
+    const bool repeated = name == "cumulative_damage_ratio" || name == "final_largest_fragment_of_original";
+    if (name == "max_wall_force_tangential" ? oblique : !repeated || made) reported.push_back(q);
+  }
 
   // conditions.csv: one row per condition; per quantity Q_n, mean, std, sem, 95 % interval
   {
     std::ostringstream csv;
     csv << "shape,mode,velocity,angle,resolution,replicates,n";
-    for (std::size_t q = 0; q < nq; ++q)
+    for (std::size_t q : reported)
       for (const char* stat : {"n", "mean", "std", "sem", "ci95_low", "ci95_high"}) csv << "," << quantities[q] << "_" << stat;
     csv << "\n";
     for (const auto& cond : order) {
@@ -290,7 +302,7 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
         }
       csv << shape << "," << mode << "," << format_double(setting.velocity) << "," << format_double(setting.angle) << ","
           << format_double(setting.resolution) << "," << replicates << "," << completed;
-      for (std::size_t q = 0; q < nq; ++q) {
+      for (std::size_t q : reported) {
         const EnsembleSummary e = summarize_ensemble(values.at(cond)[q]);
         csv << "," << e.n << "," << cell(e.mean) << "," << cell(e.std) << "," << cell(e.sem) << "," << cell(e.ci95_low) << ","
             << cell(e.ci95_high);
@@ -300,7 +312,7 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
     write_file_atomically((out / "conditions.csv").string(), csv.str());
   }
 
-  const std::vector<Comparison> cmp = comparisons(values, c, settings, nq);
+  const std::vector<Comparison> cmp = comparisons(values, c, settings, reported);
   {
     std::ostringstream csv;
     csv << "velocity,angle,resolution,quantity,comparison,shape_a,mode_a,shape_b,mode_b,paired,n_a,n_b,difference,ci95_low,ci95_high,dof,"
@@ -315,7 +327,7 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
     write_file_atomically((out / "comparisons.csv").string(), csv.str());
   }
 
-  const std::vector<Correlation> cor = correlations(runs, c, settings, nq);
+  const std::vector<Correlation> cor = correlations(runs, c, settings, reported);
   {
     std::ostringstream csv;
     csv << "velocity,angle,resolution,quantity,mode,shapes,n,spearman_rho,ci95_low,ci95_high,resolved\n";
@@ -377,7 +389,7 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
     md << "\nAt " << v.label() << " the ensemble resolves " << resolved << " of " << total
        << " differences between conditions.\n";
   }
-  if (c.resolutions.size() > 1) write_resolution_check(out, values, c, settings, nq, md);
+  if (c.resolutions.size() > 1) write_resolution_check(out, values, c, settings, reported, md);
   write_file_atomically((out / "study.md").string(), md.str());
 }
 

@@ -24,8 +24,9 @@ struct CampaignRun {
   std::vector<double> values;
 };
 
-// The quantities reported per condition, named as in summary.json; the last, the tangential wall
-// force, only where a setting is oblique (at normal incidence it is rounding noise).
+// The quantities reported per condition, named as in summary.json: the tangential wall force only
+// where a setting is oblique (at normal incidence it is rounding noise), the totals of repeated
+// impacts (cumulative damage, the original's mass that goes on) only where the runs made them.
 const std::vector<std::string>& campaign_quantities();
 
 CampaignRun campaign_run(const std::string& shape, const std::string& mode, const CampaignSetting& setting,

@@ -188,9 +188,13 @@ ImpactRun run_one_impact(const agglo::CaseConfig& c, agglo::ImpactSetup* prepare
 // rows (summary.json's `impacts`) say after each impact what broke. The damage accumulates: the
 // bonds broken in one impact stay broken in the fragment that strikes next. A sequence ends early
 // when no fragment of two or more particles is left to relaunch.
+struct ImpactTotals {
+  double cumulative_damage_ratio = 0.0, largest_fragment_of_original = 0.0;
+};
+
 template <class Progress>
 std::vector<agglo::JsonObject> repeat_impacts(const agglo::CaseConfig& c, ImpactRun& first, const std::string& out,
-                                              std::ostream& log, Progress& progress) {
+                                              std::ostream& log, Progress& progress, ImpactTotals& totals) {
   namespace fs = std::filesystem;
   const double original_mass = first.fragments.total_mass;
   const double original_bonds = static_cast<double>(first.summary.bonds_initial);
@@ -237,6 +241,8 @@ std::vector<agglo::JsonObject> repeat_impacts(const agglo::CaseConfig& c, Impact
         .set("settle_steps", static_cast<std::uint64_t>(run->settle.steps))
         .set("settle_bonds_broken", static_cast<std::uint64_t>(run->settle.bonds_broken));
     rows.push_back(row);
+    totals.cumulative_damage_ratio = original_bonds > 0.0 ? static_cast<double>(cumulative_broken) / original_bonds : 0.0;
+    totals.largest_fragment_of_original = of_original;
     csv << impact << "," << launched_particles << "," << (original_mass > 0.0 ? launched_mass / original_mass : 0.0) << ","
         << intact_at_launch << "," << broken_now << ","
         << (intact_at_launch ? static_cast<double>(broken_now) / static_cast<double>(intact_at_launch) : 0.0) << ","
@@ -333,7 +339,8 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
     const agglo::FragmentReport& fr = first.fragments;
     const agglo::SizeDistribution& sizes = first.sizes;
     // [impact] impacts: the largest fragment strikes again (damage accumulation, Tavares 2009)
-    const std::vector<agglo::JsonObject> impacts = repeat_impacts(c, first, out, log, progress);
+    ImpactTotals last_impact;
+    const std::vector<agglo::JsonObject> impacts = repeat_impacts(c, first, out, log, progress, last_impact);
     if (tty) std::fputs("\n", stderr);
     const double wall_clock = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     agglo::JsonObject timers;
@@ -399,7 +406,13 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
       s.set("t_family", t);
     }
     if (r.flat_joint.initial > 0) s.set("flat_joint_elements", agglo::flat_joint_json(r.flat_joint));
-    if (c.impact.impacts > 1) s.set("impacts", impacts);
+    if (c.impact.impacts > 1) {
+      // the sequence's totals, for a campaign's conditions: after its last impact
+      s.set("impacts_done", static_cast<std::uint64_t>(impacts.size()))
+          .set("cumulative_damage_ratio", last_impact.cumulative_damage_ratio)
+          .set("final_largest_fragment_of_original", last_impact.largest_fragment_of_original)
+          .set("impacts", impacts);
+    }
     if (r.packed) s.set("specimen", agglo::specimen_json(r.specimen, r.from_cache));
     if (r.settle.requested) {
       agglo::JsonObject st;

@@ -488,6 +488,10 @@ class RepeatedImpacts(unittest.TestCase):
             self.assertGreater(row["max_wall_force"], 0.0)
         self.assertGreater(rows[-1]["cumulative_damage_ratio"], rows[0]["cumulative_damage_ratio"],
                            "the relaunched fragment breaks further")
+        # the sequence's totals at the top of the summary, for a campaign's conditions
+        self.assertEqual(self.summary["impacts_done"], 3)
+        self.assertEqual(self.summary["cumulative_damage_ratio"], rows[-1]["cumulative_damage_ratio"])
+        self.assertEqual(self.summary["final_largest_fragment_of_original"], rows[-1]["largest_fragment_of_original"])
 
     def test_a_sequence_ends_when_nothing_is_left_to_relaunch(self):
         # at 40 m/s the first impact pulverises the ball: the second leaves no fragment of two
@@ -903,6 +907,31 @@ class Campaign(unittest.TestCase):
             r = run(["campaign", str(campaign)])
             self.assertEqual(r.returncode, 2, r.stderr)
             self.assertIn("spin", r.stderr)
+        finally:
+            case.close()
+
+    def test_repeated_impacts_in_a_campaign_report_their_totals(self):
+        # [set] impact.impacts = 2: each condition's ensemble of the cumulative damage after the
+        # second impact, recomputed from the cases' summaries
+        case = CaseDir(PACKED_CASE.replace("@SHAPE@", "cube").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
+        try:
+            campaign = case.dir / "campaign.toml"
+            campaign.write_text(CAMPAIGN.replace('shapes = ["sphere", "cube"]', 'shapes = ["cube"]').replace(
+                "seeds = [1]", "replicates = 2").replace('"impact.duration" = 6e-5', '"impact.duration" = 6e-5\n"impact.impacts" = 2'))
+            r = run(["campaign", str(campaign)])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            out = case.dir / "campaign"
+            conditions = {c["mode"]: c for c in csv.DictReader((out / "conditions.csv").read_text().splitlines())}
+            self.assertNotIn("max_wall_force_tangential_mean", conditions["face"])  # normal incidence: not reported
+            for mode in ("face", "vertex"):
+                totals = [json.loads((out / "cases" / f"cube_{mode}_v12_s{s}" / "summary.json").read_text())
+                          for s in (1, 2)]
+                self.assertEqual([t["impacts_done"] for t in totals], [2, 2])
+                for q in ("cumulative_damage_ratio", "final_largest_fragment_of_original"):
+                    self.assertAlmostEqual(float(conditions[mode][q + "_mean"]), statistics.mean(t[q] for t in totals),
+                                           delta=1e-12)
+            every = list(csv.DictReader((out / "campaign.csv").read_text().splitlines()))
+            self.assertEqual({row["impacts_done"] for row in every}, {"2"})
         finally:
             case.close()
 
