@@ -385,6 +385,8 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
         .set("resolution_limit", sizes.resolution)
         .set("rosin_rammler_x63", sizes.rosin_rammler_x63)
         .set("rosin_rammler_n", sizes.rosin_rammler_n)
+        .set("gates_gaudin_schuhmann_k", sizes.gates_gaudin_schuhmann_k)
+        .set("gates_gaudin_schuhmann_m", sizes.gates_gaudin_schuhmann_m)
         .set("specific_impact_energy", 0.5 * c.impact.velocity * c.impact.velocity)
         .set("mean_coordination", r.coordination)
         .set("bond_effective_tensile_strength", c.material.bond.effective_tensile_strength())

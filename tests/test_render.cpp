@@ -239,6 +239,13 @@ TEST(Render, PngRoundTripAndMontage) {
   EXPECT_EQ(std::vector<std::uint8_t>(m.pixel(x0, y0 + 90), m.pixel(x0, y0 + 90) + 3),
             std::vector<std::uint8_t>(im.pixel(0, 90), im.pixel(0, 90) + 3));
   EXPECT_EQ(m.pixel(4 + 320 + 4 + 100, y0 + 90)[0], 20);
+  // an empty tile says n/a: light text on the dark background at its centre, and nowhere else
+  const Image na = montage({im, Image{}}, 2, "one missing");
+  int light = 0;
+  for (int y = band + 4; y < band + 4 + 180; ++y)
+    for (int x = 4 + 320 + 4; x < 4 + 320 + 4 + 320; ++x) light += na.pixel(x, y)[0] > 150;
+  EXPECT_GT(light, 20);
+  EXPECT_LT(light, 320 * 180 / 10);
   std::filesystem::remove_all(dir);
 }
 

@@ -30,31 +30,40 @@ SizeDistribution size_distribution(const FragmentReport& r, double original_diam
     d.t[k] = mass_fraction_finer(r, x);
     d.t_resolved[k] = x >= resolved_size(resolution);
   }
-  // Rosin-Rammler: y = n ln x - n ln x63 with y = ln(-ln(1 - P))
-  double sx = 0, sy = 0, sxx = 0, sxy = 0;
-  std::size_t m = 0;
-  for (std::size_t k = 0; k < d.sieve.size(); ++k) {
-    const double p = d.passing[k];
-    if (d.sieve[k] < resolved_size(resolution) || !(p > 0.0 && p < 1.0)) continue;
-    const double x = std::log(d.sieve[k]), y = std::log(-std::log1p(-p));
-    sx += x;
-    sy += y;
-    sxx += x * x;
-    sxy += x * y;
-    ++m;
-  }
-  d.rosin_rammler_points = m;
+  // Both fits are straight lines by least squares over the resolved sieves with 0 < P < 1:
+  // Rosin-Rammler, ln(-ln(1 - P)) = n ln x - n ln x63; Gates-Gaudin-Schuhmann, P = (x / k)^m below
+  // its size modulus k, ln P = m ln x - m ln k.
+  struct LineFit {
+    double slope, intercept;
+    std::size_t points;
+  };
+  const auto fit = [&](auto y_of) {
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    std::size_t m = 0;
+    for (std::size_t k = 0; k < d.sieve.size(); ++k) {
+      const double p = d.passing[k];
+      if (d.sieve[k] < resolved_size(resolution) || !(p > 0.0 && p < 1.0)) continue;
+      const double x = std::log(d.sieve[k]), y = y_of(p);
+      sx += x;
+      sy += y;
+      sxx += x * x;
+      sxy += x * y;
+      ++m;
+    }
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const double den = static_cast<double>(m) * sxx - sx * sx;
+    if (m < 2 || !(den > 0.0)) return LineFit{nan, nan, m};
+    const double slope = (static_cast<double>(m) * sxy - sx * sy) / den;
+    return LineFit{slope, (sy - slope * sx) / static_cast<double>(m), m};
+  };
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  const double den = static_cast<double>(m) * sxx - sx * sx;
-  if (m >= 2 && den > 0.0) {
-    const double n = (static_cast<double>(m) * sxy - sx * sy) / den;
-    const double b = (sy - n * sx) / static_cast<double>(m);
-    d.rosin_rammler_n = n;
-    d.rosin_rammler_x63 = n > 0.0 ? std::exp(-b / n) : nan;
-  } else {
-    d.rosin_rammler_n = nan;
-    d.rosin_rammler_x63 = nan;
-  }
+  const LineFit rr = fit([](double p) { return std::log(-std::log1p(-p)); });
+  d.rosin_rammler_points = rr.points;
+  d.rosin_rammler_n = rr.slope;
+  d.rosin_rammler_x63 = rr.slope > 0.0 ? std::exp(-rr.intercept / rr.slope) : nan;
+  const LineFit ggs = fit([](double p) { return std::log(p); });
+  d.gates_gaudin_schuhmann_m = ggs.slope;
+  d.gates_gaudin_schuhmann_k = ggs.slope > 0.0 ? std::exp(-ggs.intercept / ggs.slope) : nan;
   return d;
 }
 

@@ -69,15 +69,15 @@ Image read_png(const std::string& path) {
 
 namespace {
 
-// A band of text on the montage background.
-Image text_band(const std::string& text, int width, int height) {
+// A band of text on the montage background (font size 0: half the band's height).
+Image text_band(const std::string& text, int width, int height, int font_size = 0) {
   OffscreenContext context(width, height);
   VtkWindow window(context);
   vtkNew<vtkRenderer> renderer;
   renderer->SetBackground(0.08, 0.09, 0.11);
   vtkNew<vtkTextActor> label;
   label->SetInput(text.c_str());
-  label->GetTextProperty()->SetFontSize(std::max(10, height / 2));
+  label->GetTextProperty()->SetFontSize(font_size > 0 ? font_size : std::max(10, height / 2));
   label->GetTextProperty()->SetColor(0.95, 0.95, 0.95);
   label->GetTextProperty()->SetJustificationToCentered();
   label->GetTextProperty()->SetVerticalJustificationToCentered();
@@ -105,9 +105,11 @@ Image montage(const std::vector<Image>& tiles, int columns, const std::string& t
   out.rgb.assign(static_cast<std::size_t>(out.width) * static_cast<std::size_t>(out.height) * 3, 20);
   const Image head = text_band(title, out.width, band);
   std::copy(head.rgb.begin(), head.rgb.end(), out.rgb.begin());
+  // an empty tile is a condition with nothing to show (a mode the shape lacks, a case that failed)
+  const bool any_empty = std::any_of(tiles.begin(), tiles.end(), [](const Image& t) { return t.width == 0; });
+  const Image not_available = any_empty ? text_band("n/a", tw, th, std::max(12, th / 8)) : Image{};
   for (std::size_t k = 0; k < tiles.size(); ++k) {
-    const Image& t = tiles[k];
-    if (t.width == 0) continue;
+    const Image& t = tiles[k].width == 0 ? not_available : tiles[k];
     const int x0 = gap + static_cast<int>(k % static_cast<std::size_t>(columns)) * (tw + gap);
     const int y0 = band + gap + static_cast<int>(k / static_cast<std::size_t>(columns)) * (th + gap);
     for (int y = 0; y < th; ++y)

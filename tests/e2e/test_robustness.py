@@ -433,6 +433,13 @@ class Outputs(unittest.TestCase):
                 self.assertAlmostEqual(s["rosin_rammler_x63"], np.exp(-b / n), delta=1e-9 * d0)
             else:
                 self.assertIsNone(s["rosin_rammler_n"])
+            # Gates-Gaudin-Schuhmann, P = (x / k)^m, on the same sieves: ln P on ln x
+            if len(pts) >= 2:
+                m, b = np.polyfit(np.log([p[0] for p in pts]), np.log([p[1] for p in pts]), 1)
+                self.assertAlmostEqual(s["gates_gaudin_schuhmann_m"], m, places=9)
+                self.assertAlmostEqual(s["gates_gaudin_schuhmann_k"], np.exp(-b / m), delta=1e-9 * d0)
+            else:
+                self.assertIsNone(s["gates_gaudin_schuhmann_m"])
 
     def test_summary_records_the_config_hash(self):
         with Case() as case:

@@ -78,7 +78,7 @@ JsonObject summary_units() {
       {"simulated_time", "s"}, {"threads", "1"}, {"wall_clock_seconds", "s"}, {"loop_seconds", "s"},
       {"particle_steps_per_second", "1/s"}, {"phase_seconds", "s"}, {"fragment_count", "1"}, {"debris_count", "1"},
       {"largest_fragment_mass_fraction", "1"}, {"d10", "m"}, {"d50", "m"}, {"d90", "m"}, {"t10", "1"},
-      {"original_diameter", "m"}, {"resolution_limit", "m"}, {"rosin_rammler_x63", "m"}, {"rosin_rammler_n", "1"},
+      {"original_diameter", "m"}, {"resolution_limit", "m"}, {"rosin_rammler_x63", "m"}, {"rosin_rammler_n", "1"}, {"gates_gaudin_schuhmann_k", "m"}, {"gates_gaudin_schuhmann_m", "1"},
       {"specific_impact_energy", "J/kg"}, {"mean_coordination", "1"}, {"images", "1"},
       {"render_seconds", "s"}, {"render_wait_seconds", "s"}, {"energy_balance_error", "1"}, {"ucs", "Pa"},
       {"youngs_modulus", "Pa"}, {"poisson_ratio", "1"}, {"tensile_strength", "Pa"}, {"peak_stress", "Pa"},

@@ -30,6 +30,9 @@ struct SizeDistribution {
   double rosin_rammler_x63 = 0.0;  // m
   double rosin_rammler_n = 0.0;
   std::size_t rosin_rammler_points = 0;
+  // Gates-Gaudin-Schuhmann, P = (x / k)^m, over the same sieves (ln P on ln x); NaN likewise.
+  double gates_gaudin_schuhmann_k = 0.0;  // m, the size modulus
+  double gates_gaudin_schuhmann_m = 0.0;
 };
 
 // The finest size a distribution resolves, from the smallest primary sphere's diameter.

@@ -84,8 +84,8 @@ class FrameRenderer {
 std::array<std::uint8_t, 3> palette_colour(std::size_t k);
 std::size_t palette_size();
 
-// Tiles of equal size in a grid, with a title band on top; tiles row-major, empty ones left
-// blank.
+// Tiles of equal size in a grid, with a title band on top; tiles row-major. An empty tile (a
+// condition with nothing to show) says "n/a"; the grid's slots past the last tile stay blank.
 Image montage(const std::vector<Image>& tiles, int columns, const std::string& title);
 
 // Line charts (vtkChartXY off screen).
