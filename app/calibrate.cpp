@@ -10,6 +10,7 @@
 #include <ostream>
 #include <sstream>
 
+#include "agglo/csv_units.hpp"
 #include "agglo/calibration.hpp"
 #include "agglo/json.hpp"
 #include "agglo/provenance.hpp"
@@ -200,7 +201,7 @@ int run_calibration(const std::string& path, const std::string& out_override, st
         << format_double(e.std.ucs) << ',' << format_double(e.std.direct_tensile_strength) << ','
         << format_double(e.seconds) << '\n';
     }
-    write_file_atomically((fs::path(out) / "iterations.csv").string(), c.str());
+    write_csv_with_units((fs::path(out) / "iterations.csv").string(), c.str());
   }
   // calibration.json
   {

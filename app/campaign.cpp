@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "agglo/csv_units.hpp"
 #include "agglo/case_config.hpp"
 #include "agglo/json.hpp"
 #include "agglo/provenance.hpp"
@@ -259,7 +260,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     for (const auto& f : fields) csv << "," << s.field(f);
     csv << "," << format_double(k.setting.resolution) << "\n";
   }
-  write_file_atomically((out / "campaign.csv").string(), csv.str());
+  write_csv_with_units((out / "campaign.csv").string(), csv.str());
   // 3b. the ensembles: conditions.csv, comparisons.csv, correlations.csv and study.md
   {
     std::vector<CampaignRun> report;

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <tuple>
 
+#include "agglo/csv_units.hpp"
 #include "agglo/ensemble.hpp"
 #include "agglo/json.hpp"
 
@@ -20,6 +21,12 @@ namespace {
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
 std::string cell(double x) { return std::isfinite(x) ? format_double(x) : std::string(); }
+
+// a reported quantity's unit, as summary.json's units say
+std::string unit_of(const std::string& quantity) {
+  const char* unit = summary_unit(quantity);
+  return unit ? unit : "";
+}
 
 // 3 significant digits, for the words of study.md (the CSVs keep full precision)
 std::string short_number(double x) {
@@ -159,7 +166,7 @@ void write_resolution_check(const fs::path& out, const std::map<Condition, std::
     return d.resolved ? "moved" : "within the intervals";
   };
   std::ostringstream csv;
-  csv << "velocity,angle,quantity,kind,shape,mode_a,mode_b,resolution_coarse,resolution_fine,value_coarse,value_fine,"
+  csv << "velocity,angle,quantity,unit,kind,shape,mode_a,mode_b,resolution_coarse,resolution_fine,value_coarse,value_fine,"
          "change,ci95_low,ci95_high,n_coarse,n_fine,converged\n";
   struct Count {
     std::size_t total = 0, within = 0, moved = 0;
@@ -178,7 +185,8 @@ void write_resolution_check(const fs::path& out, const std::map<Condition, std::
         auto row = [&](const char* kind, const std::string& shape, const std::string& ma, const std::string& mb,
                        const std::vector<double>& vc, const std::vector<double>& vf, const DifferenceSummary& d) {
           const EnsembleSummary ec = summarize_ensemble(vc), ef = summarize_ensemble(vf);
-          csv << format_double(velocity) << "," << format_double(angle) << "," << quantities[q] << "," << kind << ","
+          csv << format_double(velocity) << "," << format_double(angle) << "," << quantities[q] << ","
+              << unit_of(quantities[q]) << "," << kind << ","
               << shape << "," << ma << "," << mb << "," << format_double(res[i]) << "," << format_double(res[i + 1]) << ","
               << cell(ec.mean) << "," << cell(ef.mean) << "," << cell(d.mean) << "," << cell(d.ci95_low) << ","
               << cell(d.ci95_high) << "," << ec.n << "," << ef.n << "," << judged(d) << "\n";
@@ -230,7 +238,7 @@ void write_resolution_check(const fs::path& out, const std::map<Condition, std::
         }
       }
     }
-  write_file_atomically((out / "resolution.csv").string(), csv.str());
+  write_csv_with_units((out / "resolution.csv").string(), csv.str());
   const std::string finest = format_double(res.back()), next = format_double(res[res.size() - 2]);
   md << "\nBetween radii / " << next << " and radii / " << finest << ": " << contrasts.within << " of " << contrasts.total
      << " mode contrasts stayed within their intervals, " << contrasts.moved << " moved, "
@@ -309,22 +317,23 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
       }
       csv << "\n";
     }
-    write_file_atomically((out / "conditions.csv").string(), csv.str());
+    write_csv_with_units((out / "conditions.csv").string(), csv.str());
   }
 
   const std::vector<Comparison> cmp = comparisons(values, c, settings, reported);
   {
     std::ostringstream csv;
-    csv << "velocity,angle,resolution,quantity,comparison,shape_a,mode_a,shape_b,mode_b,paired,n_a,n_b,difference,ci95_low,ci95_high,dof,"
+    csv << "velocity,angle,resolution,quantity,unit,comparison,shape_a,mode_a,shape_b,mode_b,paired,n_a,n_b,difference,ci95_low,ci95_high,dof,"
            "resolved,replicates_needed\n";
     for (const auto& k : cmp)
       csv << format_double(k.setting.velocity) << "," << format_double(k.setting.angle) << ","
-          << format_double(k.setting.resolution) << "," << quantities[k.quantity] << "," << k.kind << "," << k.shape_a << "," << k.mode_a
+          << format_double(k.setting.resolution) << "," << quantities[k.quantity] << "," << unit_of(quantities[k.quantity])
+          << "," << k.kind << "," << k.shape_a << "," << k.mode_a
           << "," << k.shape_b << "," << k.mode_b << "," << (k.d.paired ? "true" : "false") << "," << k.d.n_a << "," << k.d.n_b
           << "," << cell(k.d.mean) << "," << cell(k.d.ci95_low) << "," << cell(k.d.ci95_high) << "," << cell(k.d.dof) << ","
           << (k.d.resolved ? "true" : "false") << ","
           << (k.d.replicates_needed ? std::to_string(k.d.replicates_needed) : std::string()) << "\n";
-    write_file_atomically((out / "comparisons.csv").string(), csv.str());
+    write_csv_with_units((out / "comparisons.csv").string(), csv.str());
   }
 
   const std::vector<Correlation> cor = correlations(runs, c, settings, reported);
@@ -336,7 +345,7 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
           << format_double(k.setting.resolution) << "," << quantities[k.quantity] << "," << k.mode << "," << k.shapes << "," << k.r.n
           << "," << cell(k.r.rho) << "," << cell(k.r.ci95_low) << "," << cell(k.r.ci95_high) << ","
           << (k.r.resolved ? "true" : "false") << "\n";
-    write_file_atomically((out / "correlations.csv").string(), csv.str());
+    write_csv_with_units((out / "correlations.csv").string(), csv.str());
   }
 
   // study.md: the same in words, per velocity

@@ -1,5 +1,6 @@
 #include "figures.hpp"
 
+#include "agglo/csv_units.hpp"
 #include "agglo/ensemble.hpp"
 
 #include <algorithm>
@@ -321,7 +322,7 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
     for (double s : relative_sizes) table << ',' << format_double(d0 > 0 ? passing_at(s * d0) : 0.0);
     table << ',' << format_double(k.setting.angle) << ',' << format_double(k.setting.resolution) << "\n";
   }
-  write_file_atomically((fs::path(campaign_dir) / "fragment_sizes.csv").string(), table.str());
+  write_csv_with_units((fs::path(campaign_dir) / "fragment_sizes.csv").string(), table.str());
 
   // 4. montages of the final frames: shapes down, modes across, one per setting
   for (const auto& v : settings) {

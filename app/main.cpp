@@ -8,6 +8,7 @@
 #include <iostream>
 #include <limits>
 
+#include "agglo/csv_units.hpp"
 #include "agglo/agglomerate_file.hpp"
 #include "agglo/calibration.hpp"
 #include "agglo/case_config.hpp"
@@ -280,7 +281,7 @@ std::vector<agglo::JsonObject> repeat_impacts(const agglo::CaseConfig& c, Impact
     // the storage of the run before is no longer read: keep only the newest final state
     run = &previous_storage;
   }
-  if (c.impact.impacts > 1) agglo::write_file_atomically((fs::path(out) / "impacts.csv").string(), csv.str());
+  if (c.impact.impacts > 1) agglo::write_csv_with_units((fs::path(out) / "impacts.csv").string(), csv.str());
   return rows;
 }
 

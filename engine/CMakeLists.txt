@@ -41,6 +41,7 @@ add_library(agglo_io
   io/src/vtu_reader.cpp
   io/src/summary_file.cpp
   io/src/csv.cpp
+  io/src/csv_units.cpp
 )
 add_dependencies(agglo_io agglo_build_info)
 target_include_directories(agglo_io PUBLIC io/include)

@@ -1,3 +1,4 @@
+#include "agglo/csv_units.hpp"
 #include "agglo/fragment_analysis.hpp"
 
 #include <filesystem>
@@ -54,7 +55,7 @@ void write_fragment_series_csv(const std::string& path, const std::vector<FrameF
   for (const auto& f : frames)
     s << format_double(f.time) << ',' << f.fragment_count << ',' << f.debris_count << ','
       << format_double(f.largest_fragment_mass_fraction) << '\n';
-  write_file_atomically(path, s.str());
+  write_csv_with_units(path, s.str());
 }
 
 }  // namespace agglo

@@ -1,3 +1,4 @@
+#include "agglo/csv_units.hpp"
 #include "agglo/fragment_history.hpp"
 
 #include <algorithm>
@@ -50,7 +51,7 @@ void write_fragment_history_csv(const std::string& path, const std::vector<Fragm
     if (r.parent >= 0) s << r.parent;  // empty: no frame before
     s << '\n';
   }
-  write_file_atomically(path, s.str());
+  write_csv_with_units(path, s.str());
 }
 
 }  // namespace agglo

@@ -1,3 +1,4 @@
+#include "agglo/csv_units.hpp"
 #include "agglo/fragments.hpp"
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
@@ -197,7 +198,7 @@ void write_fragments_csv(const std::string& path, const FragmentReport& r) {
     }
     text << '\n';
   }
-  write_file_atomically(path, text.str());
+  write_csv_with_units(path, text.str());
 }
 
 }  // namespace agglo

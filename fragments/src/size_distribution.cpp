@@ -1,3 +1,4 @@
+#include "agglo/csv_units.hpp"
 #include "agglo/size_distribution.hpp"
 
 #include <algorithm>
@@ -73,7 +74,7 @@ void write_size_distribution_csv(const std::string& path, const SizeDistribution
   for (std::size_t k = 0; k < d.sieve.size(); ++k)
     s << format_double(d.sieve[k]) << ',' << format_double(d.retained[k]) << ',' << format_double(d.passing[k]) << ','
       << (d.sieve[k] >= resolved_size(d.resolution) ? 1 : 0) << '\n';
-  write_file_atomically(path, s.str());
+  write_csv_with_units(path, s.str());
 }
 
 }  // namespace agglo

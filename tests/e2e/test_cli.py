@@ -112,6 +112,23 @@ def read_vtu_arrays(path):
     return arrays
 
 
+def assert_tables_have_units(test, folder):
+    """Every CSV table under `folder` has its units sidecar (issue 16): X.units.json beside X.csv
+    naming the table and, in the header's order, a unit for each column (none unknown)."""
+    tables = sorted(Path(folder).rglob("*.csv"))
+    test.assertTrue(tables, folder)
+    for table in tables:
+        sidecar = table.with_suffix(".units.json")
+        test.assertTrue(sidecar.exists(), sidecar)
+        side = json.loads(sidecar.read_text())
+        test.assertEqual(side["table"], table.name)
+        header = next(l for l in table.read_text().splitlines() if not l.startswith("#")).split(",")
+        test.assertEqual(list(side["units"]), header, table)
+        unknown = [c for c, u in side["units"].items() if u is None]
+        test.assertEqual(unknown, [], f"{table}: columns without a unit")
+    return len(tables)
+
+
 class OutputContract(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
@@ -492,6 +509,10 @@ class RepeatedImpacts(unittest.TestCase):
         self.assertEqual(self.summary["impacts_done"], 3)
         self.assertEqual(self.summary["cumulative_damage_ratio"], rows[-1]["cumulative_damage_ratio"])
         self.assertEqual(self.summary["final_largest_fragment_of_original"], rows[-1]["largest_fragment_of_original"])
+        # every table of the case and of its later impacts has its units
+        self.assertGreaterEqual(assert_tables_have_units(self, self.case.out), 7)
+        units = json.loads((self.case.out / "impacts.units.json").read_text())["units"]
+        self.assertEqual((units["max_wall_force"], units["breakage"], units["impact"]), ("N", "1", "1"))
 
     def test_a_sequence_ends_when_nothing_is_left_to_relaunch(self):
         # at 40 m/s the first impact pulverises the ball: the second leaves no fragment of two
@@ -902,6 +923,11 @@ class Campaign(unittest.TestCase):
             self.assertIn(f"Between radii / 1 and radii / 1.25: {within} of {len(contrasts)} mode contrasts stayed within "
                           f"their intervals, {moved} moved", study)
             self.assertIn("## 12 m/s at 30°, radii / 1.25", study)
+            # units: every table of the campaign and its cases; a comparison's difference has its row's unit
+            assert_tables_have_units(self, out)
+            self.assertEqual(json.loads((out / "resolution.units.json").read_text())["units"]["change"], "row")
+            self.assertEqual({c["unit"] for c in checks if c["quantity"] == "max_wall_force"}, {"N"})
+            self.assertEqual(json.loads((out / "conditions.units.json").read_text())["units"]["max_wall_force_ci95_low"], "N")
             # a spin over a base case that turns the specimen itself is refused, by name
             (case.dir / "case.toml").write_text(case.case.read_text().replace('mode = "face"', 'mode = "face"\nrotation_angle = 10'))
             r = run(["campaign", str(campaign)])
@@ -1188,6 +1214,10 @@ class LabTests(unittest.TestCase):
             # the fitted material runs as a [material] file
             r2 = case.run("--set", f"material.file={case.dir / 'cal' / 'material.toml'}", "--set", "test.max_strain=1e-3")
             self.assertEqual(r2.returncode, 0, r2.stderr)
+            assert_tables_have_units(self, case.dir / "cal")
+            assert_tables_have_units(self, case.out)  # the lab test's stress_strain.csv
+            units = json.loads((case.out / "stress_strain.units.json").read_text())["units"]
+            self.assertEqual((units["stress"], units["strain"], units["time"]), ("Pa", "1", "s"))
         finally:
             case.close()
 

@@ -1,3 +1,4 @@
+#include "agglo/csv_units.hpp"
 #include "agglo/lab_test.hpp"
 
 #include <algorithm>
@@ -332,7 +333,7 @@ void write_stress_strain_csv(const std::string& path, const LabResult& r) {
     s << format_double(x.time) << ',' << format_double(x.strain) << ',' << format_double(x.stress) << ','
       << format_double(x.lateral_strain) << ',' << format_double(x.force_bottom) << ',' << format_double(x.force_top)
       << ',' << x.cracks_tensile << ',' << x.cracks_shear << '\n';
-  write_file_atomically(path, s.str());
+  write_csv_with_units(path, s.str());
 }
 
 LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ostream& log,

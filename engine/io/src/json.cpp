@@ -70,8 +70,8 @@ std::string json_escape(const std::string& s) {
   return out + "\"";
 }
 
-JsonObject summary_units() {
-  static const std::pair<const char*, const char*> units[] = {
+namespace {
+const std::pair<const char*, const char*> summary_unit_table[] = {
       {"velocity", "m/s"}, {"angle", "degree"}, {"sphericity", "1"}, {"particles", "1"}, {"bonds_initial", "1"}, {"bonds_broken", "1"},
       {"bonds_broken_tensile", "1"}, {"bonds_broken_shear", "1"}, {"damage_ratio", "1"}, {"max_wall_force", "N"}, {"max_wall_force_tangential", "N"},
       {"time_of_max_wall_force", "s"}, {"steps", "1"}, {"time_step", "s"}, {"critical_time_step", "s"},
@@ -89,9 +89,18 @@ JsonObject summary_units() {
       {"mean_overlap", "1"}, {"locked_in_radius_factor", "1"}, {"porosity", "1"}, {"isotropic_stress", "Pa"},
       {"floaters_grown", "1"}, {"particles_lost", "1"}, {"solid_fraction", "1"}, {"contact_coordination", "1"},
       {"bonded_coordination", "1"}, {"bond_effective_tensile_strength", "Pa"}, {"initial", "1"}, {"broken_tensile", "1"}, {"broken_shear", "1"}, {"unbalanced_force_ratio", "1"}, {"kinetic_energy", "J"}, {"launched_mass_fraction", "1"}, {"bonds_intact_at_launch", "1"}, {"cumulative_bonds_broken", "1"}, {"cumulative_damage_ratio", "1"}, {"breakage", "1"}, {"largest_fragment_of_original", "1"}, {"settle_steps", "1"}, {"settle_bonds_broken", "1"}, {"impact", "1"}, {"impacts_done", "1"}, {"final_largest_fragment_of_original", "1"}};
+}  // namespace
+
+JsonObject summary_units() {
   JsonObject o;
-  for (const auto& [key, unit] : units) o.set(key, unit);
+  for (const auto& [key, unit] : summary_unit_table) o.set(key, unit);
   return o;
+}
+
+const char* summary_unit(const std::string& key) {
+  for (const auto& [name, unit] : summary_unit_table)
+    if (key == name) return unit;
+  return nullptr;
 }
 
 std::string format_double(double v) {

@@ -30,6 +30,8 @@ std::string json_escape(const std::string& s);
 // The units of summary.json's numeric keys (impact and laboratory runs), SI: "1" for counts and
 // ratios. Written as the summary's "units" object, so a reader needs no documentation.
 JsonObject summary_units();
+// The unit of one of summary.json's numeric keys; null for a key it does not list.
+const char* summary_unit(const std::string& key);
 
 // Shortest decimal text that reads back as exactly `v` (std::to_chars).
 std::string format_double(double v);
