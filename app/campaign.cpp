@@ -261,14 +261,16 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     csv << "," << format_double(k.setting.resolution) << "\n";
   }
   write_csv_with_units((out / "campaign.csv").string(), csv.str());
-  // 3b. the ensembles: conditions.csv, comparisons.csv, correlations.csv and study.md
+  // 3b. the ensembles: conditions.csv, comparisons.csv, correlations.csv, breakage_parameters.json
+  // and study.md
+  BreakageFitPoints breakage;
   {
     std::vector<CampaignRun> report;
     for (const auto& k : cases) {
       const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");
       report.push_back(campaign_run(k.shape, k.mode, k.setting, k.seed, s));
     }
-    write_campaign_report(out, report, c, campaign_path);
+    breakage = write_campaign_report(out, report, c, campaign_path);
   }
   // provenance beside the table, not in its rows: two campaigns' tables compare line by line
   write_file_atomically((out / "campaign.json").string(), JsonObject()
@@ -301,6 +303,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   }
   try {
     write_campaign_figures(out.string(), records, c.shapes, c.modes, std::cerr);
+    if (!breakage.ecs.empty()) write_jk_figure(out.string(), breakage.ecs, breakage.t10, breakage.label);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "campaign: figures failed: %s\n", e.what());
     ++failures;

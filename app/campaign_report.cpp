@@ -8,9 +8,11 @@
 #include <sstream>
 #include <tuple>
 
+#include "agglo/breakage.hpp"
 #include "agglo/csv_units.hpp"
 #include "agglo/ensemble.hpp"
 #include "agglo/json.hpp"
+#include "agglo/size_distribution.hpp"
 
 namespace agglo {
 
@@ -256,6 +258,109 @@ void write_resolution_check(const fs::path& out, const std::map<Condition, std::
     md << "Too few replicates to judge whether the mode contrasts have converged.\n";
 }
 
+// The JK drop-weight relation over a campaign's velocities: breakage_parameters.json (pooled over
+// every completed run, the material's parameters as a drop-weight test over lumps of any shape
+// measures them, and per shape, mode, angle and resolution) and a section of study.md.
+BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vector<CampaignRun>& runs,
+                                            std::ostringstream& md) {
+  const auto& quantities = campaign_quantities();
+  const std::size_t t10 = static_cast<std::size_t>(std::find(quantities.begin(), quantities.end(), "t10") - quantities.begin());
+  const auto jk_json = [](JsonObject& o, const JkFit& f) {
+    o.set("points", static_cast<std::uint64_t>(f.n))
+        .set("jk_A", f.A)
+        .set("jk_A_low", f.A_low)
+        .set("jk_A_high", f.A_high)
+        .set("jk_b", f.b)
+        .set("jk_b_low", f.b_low)
+        .set("jk_b_high", f.b_high)
+        .set("jk_Ab", f.Ab)
+        .set("jk_Ab_low", f.Ab_low)
+        .set("jk_Ab_high", f.Ab_high)
+        .set("jk_identifiable", f.identifiable)
+        .set("jk_residual_std", f.residual_std);
+  };
+  BreakageFitPoints all;
+  bool resolved = true;
+  std::vector<JsonObject> points;
+  for (const auto& r : runs) {
+    if (!r.completed || !std::isfinite(r.values[t10])) continue;
+    all.ecs.push_back(specific_impact_energy_kwh_per_t(r.setting.velocity));
+    all.t10.push_back(100.0 * r.values[t10]);
+    all.label.push_back(r.shape == "sphere" ? r.shape : r.shape + " " + r.mode);
+    resolved = resolved && r.t10_resolved;
+    points.push_back(JsonObject()
+                         .set("shape", r.shape)
+                         .set("mode", r.mode)
+                         .set("velocity", r.setting.velocity)
+                         .set("angle", r.setting.angle)
+                         .set("resolution", r.setting.resolution)
+                         .set("seed", static_cast<std::int64_t>(r.seed))
+                         .set("ecs", all.ecs.back())
+                         .set("t10", all.t10.back()));
+  }
+  const JkFit pooled = fit_jk_drop_weight(all.ecs, all.t10);
+  JsonObject j;
+  j.set("relation", "t10 = A (1 - exp(-b Ecs)), the JK drop-weight relation (Napier-Munn et al. 1996)");
+  jk_json(j, pooled);
+  j.set("t10_resolved", resolved);
+  const std::string warning =
+      "t10 is not resolved: a tenth of the original size is below twice the smallest primary sphere's diameter, so "
+      "t10 counts primary spheres and pairs, not the material's progeny; use smaller spheres or larger lumps";
+  if (!resolved) j.set("warning", warning);
+  std::vector<JsonObject> groups;
+  std::vector<std::tuple<std::string, std::string, double, double>> keys;
+  for (const auto& r : runs) {
+    const auto key = std::tuple{r.shape, r.mode, r.setting.angle, r.setting.resolution};
+    if (std::find(keys.begin(), keys.end(), key) == keys.end()) keys.push_back(key);
+  }
+  for (const auto& [shape, mode, angle, resolution] : keys) {
+    std::vector<double> e, t;
+    for (const auto& r : runs)
+      if (r.completed && std::isfinite(r.values[t10]) && r.shape == shape && r.mode == mode &&
+          r.setting.angle == angle && r.setting.resolution == resolution) {
+        e.push_back(specific_impact_energy_kwh_per_t(r.setting.velocity));
+        t.push_back(100.0 * r.values[t10]);
+      }
+    JsonObject g;
+    g.set("shape", shape).set("mode", mode).set("angle", angle).set("resolution", resolution);
+    jk_json(g, fit_jk_drop_weight(e, t));
+    groups.push_back(g);
+  }
+  j.set("by_condition", groups);
+  j.set("fitted_points", points);
+  j.set("units", JsonObject()
+                     .set("jk_A", "%")
+                     .set("jk_b", "t/kWh")
+                     .set("jk_Ab", "% t/kWh")
+                     .set("jk_residual_std", "%")
+                     .set("ecs", "kWh/t")
+                     .set("t10", "%")
+                     .set("velocity", "m/s")
+                     .set("angle", "degree"));
+  write_file_atomically((out / "breakage_parameters.json").string(), j.str(2) + "\n");
+
+  const auto bounds = [](double low, double high) {
+    std::ostringstream b;
+    b << "[" << (std::isfinite(low) ? short_number(low) : "unbounded") << ", "
+      << (std::isfinite(high) ? short_number(high) : "unbounded") << "]";
+    return b.str();
+  };
+  md << "\n## Breakage parameters\n\nThe JK drop-weight relation t10 = A (1 − exp(−b Ecs)) (t10 and A in %, Ecs = v²/2 "
+     << "in kWh/t), fitted to every completed run by least squares, with 95 % profile-likelihood intervals "
+     << "(`breakage_parameters.json`, also per shape and mode): A = " << short_number(pooled.A) << " % "
+     << bounds(pooled.A_low, pooled.A_high) << ", b = " << short_number(pooled.b) << " t/kWh "
+     << bounds(pooled.b_low, pooled.b_high) << ", A·b = " << short_number(pooled.Ab) << " "
+     << bounds(pooled.Ab_low, pooled.Ab_high) << " over " << pooled.n << " runs.";
+  if (!std::isfinite(pooled.A))
+    md << " Nothing to fit: t10 is 0 in every run, or the runs cover fewer than two velocities.";
+  if (!pooled.identifiable && std::isfinite(pooled.A))
+    md << " A and b are not separately bounded by these energies (t10 stays far below its plateau): A·b, the initial "
+          "slope, is the parameter the data give.";
+  if (!resolved) md << " **" << warning << ".**";
+  md << "\n";
+  return all;
+}
+
 }  // namespace
 
 const std::vector<std::string>& campaign_quantities() {
@@ -270,11 +375,13 @@ CampaignRun campaign_run(const std::string& shape, const std::string& mode, cons
   CampaignRun r{shape, mode, setting, seed, summary.completed(), nan, {}};
   for (const auto& q : campaign_quantities()) r.values.push_back(r.completed ? summary.number(q) : nan);
   if (r.completed) r.sphericity = summary.number("sphericity");
+  r.t10_resolved = r.completed && summary.number("original_diameter") / 10.0 >=
+                                      resolved_size(summary.number("resolution_limit"));
   return r;
 }
 
-void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& runs, const CampaignConfig& c,
-                           const std::string& campaign_path) {
+BreakageFitPoints write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& runs, const CampaignConfig& c,
+                                        const std::string& campaign_path) {
   const auto& quantities = campaign_quantities();
   const auto values = by_condition(runs, c.seeds);
   const std::vector<Condition> order = conditions_in_order(runs);
@@ -399,7 +506,10 @@ void write_campaign_report(const fs::path& out, const std::vector<CampaignRun>& 
        << " differences between conditions.\n";
   }
   if (c.resolutions.size() > 1) write_resolution_check(out, values, c, settings, reported, md);
+  BreakageFitPoints breakage;
+  if (c.velocities.size() > 1) breakage = write_breakage_parameters(out, runs, md);
   write_file_atomically((out / "study.md").string(), md.str());
+  return breakage;
 }
 
 }  // namespace agglo

@@ -22,6 +22,16 @@ struct CampaignRun {
   bool completed = false;
   double sphericity;
   std::vector<double> values;
+  // t10 is the material's where a tenth of the original size is at least twice the smallest
+  // sphere's diameter (size_distribution.hpp); below, it counts primary spheres
+  bool t10_resolved = false;
+};
+
+// The JK drop-weight fit of a campaign over velocities (breakage_parameters.json): the points it
+// was fitted to (Ecs in kWh/t, t10 in percent) and the pooled fit, for the figure.
+struct BreakageFitPoints {
+  std::vector<double> ecs, t10;
+  std::vector<std::string> label;  // shape and mode of each point
 };
 
 // The quantities reported per condition, named as in summary.json: the tangential wall force only
@@ -33,8 +43,10 @@ CampaignRun campaign_run(const std::string& shape, const std::string& mode, cons
                          std::int64_t seed, const SummaryFile& summary);
 
 // Writes out/conditions.csv, comparisons.csv, correlations.csv, with two resolutions or more
-// resolution.csv, and study.md (format: docs/config.md, "agglo campaign").
-void write_campaign_report(const std::filesystem::path& out, const std::vector<CampaignRun>& runs,
-                           const CampaignConfig& campaign, const std::string& campaign_path);
+// resolution.csv, with two velocities or more breakage_parameters.json (the JK drop-weight fit,
+// pooled and per condition), and study.md (format: docs/config.md, "agglo campaign"). Returns
+// the pooled JK fit's points (empty without one).
+BreakageFitPoints write_campaign_report(const std::filesystem::path& out, const std::vector<CampaignRun>& runs,
+                                        const CampaignConfig& campaign, const std::string& campaign_path);
 
 }  // namespace agglo

@@ -1,6 +1,7 @@
 #include "figures.hpp"
 
 #include "agglo/csv_units.hpp"
+#include "agglo/breakage.hpp"
 #include "agglo/ensemble.hpp"
 
 #include <algorithm>
@@ -356,6 +357,40 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
     ++written;
   }
   log << "campaign: " << written << " figures in " << figures.string() << ", fragment_sizes.csv\n";
+}
+
+void write_jk_figure(const std::string& campaign_dir, const std::vector<double>& ecs, const std::vector<double>& t10,
+                     const std::vector<std::string>& label) {
+  render::Chart c;
+  c.title = "JK drop-weight relation: t10 against the specific impact energy";
+  c.x_label = "Ecs (kWh/t)";
+  c.y_label = "t10 (%)";
+  std::vector<std::string> names;
+  for (const auto& l : label)
+    if (std::find(names.begin(), names.end(), l) == names.end()) names.push_back(l);
+  for (const auto& name : names) {
+    render::Line points{name, {}, {}, true};
+    for (std::size_t i = 0; i < ecs.size(); ++i)
+      if (label[i] == name) {
+        points.x.push_back(ecs[i]);
+        points.y.push_back(t10[i]);
+      }
+    c.lines.push_back(points);
+  }
+  const JkFit f = fit_jk_drop_weight(ecs, t10);
+  if (std::isfinite(f.A) && std::isfinite(f.b)) {
+    render::Line curve{"t10 = " + format_double(std::round(f.A * 10) / 10) + " (1 - exp(-" +
+                           format_double(std::round(f.b * 1000) / 1000) + " Ecs))",
+                       {}, {}, false};
+    const double e_max = *std::max_element(ecs.begin(), ecs.end());
+    for (int k = 0; k <= 100; ++k) {
+      const double e = e_max * k / 100.0;
+      curve.x.push_back(e);
+      curve.y.push_back(f.A * -std::expm1(-f.b * e));
+    }
+    c.lines.push_back(curve);
+  }
+  write_chart(c, fs::path(campaign_dir) / "figures" / "jk_t10_vs_energy.png");
 }
 
 }  // namespace agglo

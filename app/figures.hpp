@@ -50,4 +50,10 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
                             const std::vector<std::string>& shapes, const std::vector<std::string>& modes,
                             std::ostream& log);
 
+// CAMPAIGN/figures/jk_t10_vs_energy.png: t10 (%) against the specific impact energy (kWh/t), the
+// runs as points per label (shape and mode) and the pooled JK fit of breakage_parameters.json
+// (fitted again here from the same points) as a curve.
+void write_jk_figure(const std::string& campaign_dir, const std::vector<double>& ecs, const std::vector<double>& t10,
+                     const std::vector<std::string>& label);
+
 }  // namespace agglo

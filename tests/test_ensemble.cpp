@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
 
+#include "agglo/breakage.hpp"
 #include "agglo/ensemble.hpp"
 
 using namespace agglo;
@@ -116,4 +118,90 @@ TEST(Ensemble, SpearmansRankCorrelationByHand) {
   EXPECT_NEAR(e.rho, -0.5, 1e-15);
   EXPECT_TRUE(std::isnan(e.ci95_low));
   EXPECT_FALSE(e.resolved);
+}
+
+// The JK drop-weight fit (issue 19): t10 = A (1 - exp(-b Ecs)).
+namespace {
+struct JkData {
+  std::vector<double> e, t;
+};
+// Two repeats at each of six energies from the linear part to the plateau, normal noise of
+// `sigma` percent (t10 points) drawn from `seed`.
+JkData jk_data(double A, double b, const std::vector<double>& energies, double sigma, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, sigma);
+  JkData d;
+  for (double e : energies)
+    for (int k = 0; k < 2; ++k) {
+      d.e.push_back(e);
+      d.t.push_back(A * (1.0 - std::exp(-b * e)) + noise(rng));
+    }
+  return d;
+}
+const std::vector<double> resolved_energies = {0.1, 0.25, 0.5, 1.0, 2.0, 3.5};  // kWh/t, b E up to 3
+}  // namespace
+
+TEST(JkDropWeight, SpecificEnergyIsHalfTheSquaredSpeedInKilowattHoursPerTonne) {
+  // 20 m/s: 200 J/kg; 1 kWh/t = 3.6e6 J / 1000 kg = 3600 J/kg
+  EXPECT_DOUBLE_EQ(specific_impact_energy_kwh_per_t(20.0), 200.0 / 3600.0);
+}
+
+TEST(JkDropWeight, AnExactCurveIsRecoveredToRoundOff) {
+  const JkData d = jk_data(55.0, 0.9, resolved_energies, 0.0, 1);
+  const JkFit f = fit_jk_drop_weight(d.e, d.t);
+  EXPECT_EQ(f.n, 12u);
+  EXPECT_NEAR(f.A, 55.0, 1e-6);
+  EXPECT_NEAR(f.b, 0.9, 1e-8);
+  EXPECT_NEAR(f.Ab, 55.0 * 0.9, 1e-6);
+  EXPECT_LT(f.residual_std, 1e-6);
+}
+
+TEST(JkDropWeight, ProfileIntervalsCoverTheTruthNineteenTimesInTwenty) {
+  // 300 noisy data sets of a known curve (noise 1.5 % t10): the 95 % profile intervals of A, b
+  // and A b each cover the truth in 95 % of them. Tolerance: the binomial spread of 300 trials is
+  // 1.3 %, and the profile interval is exact only asymptotically (Bates & Watts): 89-99 %.
+  const double A = 55.0, b = 0.9;
+  int cover_A = 0, cover_b = 0, cover_Ab = 0, identifiable = 0;
+  const int trials = 300;
+  for (int k = 0; k < trials; ++k) {
+    const JkData d = jk_data(A, b, resolved_energies, 1.5, 1000 + static_cast<std::uint64_t>(k));
+    const JkFit f = fit_jk_drop_weight(d.e, d.t);
+    identifiable += f.identifiable;
+    cover_A += f.A_low <= A && A <= f.A_high;
+    cover_b += f.b_low <= b && b <= f.b_high;
+    cover_Ab += f.Ab_low <= A * b && A * b <= f.Ab_high;
+    EXPECT_NEAR(f.Ab, f.A * f.b, 1e-9 * f.Ab);
+    EXPECT_LT(f.A_low, f.A);
+    EXPECT_GT(f.A_high, f.A);
+  }
+  EXPECT_EQ(identifiable, trials);
+  for (int cover : {cover_A, cover_b, cover_Ab}) {
+    EXPECT_GE(cover, static_cast<int>(0.89 * trials)) << cover;
+    EXPECT_LE(cover, static_cast<int>(0.99 * trials)) << cover;
+  }
+}
+
+TEST(JkDropWeight, FarBelowThePlateauOnlyTheSlopeIsBounded) {
+  // b E at most 0.02: the data are the line t10 = A b E to within the noise, so A (above) and b
+  // (below) are unbounded (null), and A b has its interval, covering the truth
+  const double A = 60.0, b = 0.02;
+  const JkData d = jk_data(A, b, {0.1, 0.2, 0.4, 0.6, 0.8, 1.0}, 0.05, 7);
+  const JkFit f = fit_jk_drop_weight(d.e, d.t);
+  EXPECT_FALSE(f.identifiable);
+  EXPECT_TRUE(std::isnan(f.A_high));
+  EXPECT_TRUE(std::isnan(f.b_low));
+  ASSERT_TRUE(std::isfinite(f.Ab_low) && std::isfinite(f.Ab_high));
+  EXPECT_LE(f.Ab_low, A * b);
+  EXPECT_GE(f.Ab_high, A * b);
+  // the slope is measured, if less closely than a line's would be: the curvature b stays free
+  EXPECT_LT(f.Ab_high - f.Ab_low, 0.5 * A * b) << f.Ab_low << " " << f.Ab_high;
+}
+
+TEST(JkDropWeight, TooFewPointsOrOneEnergyFitNothing) {
+  EXPECT_TRUE(std::isnan(fit_jk_drop_weight({0.1, 0.2}, {1.0, 2.0}).A));
+  const JkFit one = fit_jk_drop_weight({0.5, 0.5, 0.5}, {10.0, 11.0, 12.0});
+  EXPECT_EQ(one.n, 3u);
+  EXPECT_TRUE(std::isnan(one.b));
+  // nothing finer than a tenth anywhere: no curve to fit
+  EXPECT_TRUE(std::isnan(fit_jk_drop_weight({0.1, 0.2, 0.4}, {0.0, 0.0, 0.0}).A));
 }

@@ -961,6 +961,52 @@ class Campaign(unittest.TestCase):
         finally:
             case.close()
 
+    def test_a_campaign_over_velocities_fits_the_jk_breakage_parameters(self):
+        # issue 19: t10 = A (1 - exp(-b Ecs)) over the runs (t10 in %, Ecs = v^2/2 in kWh/t), checked
+        # against a brute-force profile on a grid of b here: the best fit, and the residual sum of
+        # squares at each reported bound of b at S_min (1 + t^2 / (n - 2))
+        import numpy as np
+        case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
+        try:
+            campaign = case.dir / "campaign.toml"
+            campaign.write_text(CAMPAIGN.replace('shapes = ["sphere", "cube"]', 'shapes = ["sphere"]').replace(
+                'modes = ["face", "vertex"]', 'modes = ["face"]').replace("velocities = [12.0]", "velocities = [10.0, 15.0, 20.0, 40.0]").replace(
+                '"specimen.equivalent_diameter" = 6e-3', '"specimen.equivalent_diameter" = 12e-3').replace(
+                '"impact.duration" = 6e-5', '"impact.duration" = 1e-4'))
+            r = run(["campaign", str(campaign)])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            out = case.dir / "campaign"
+            j = json.loads((out / "breakage_parameters.json").read_text())
+            every = list(csv.DictReader((out / "campaign.csv").read_text().splitlines()))
+            e = np.array([float(row["velocity"]) ** 2 / 2 / 3600 for row in every])
+            t = np.array([100 * float(row["t10"]) for row in every])
+            self.assertEqual(j["points"], 4)
+            self.assertEqual(sorted(p["t10"] for p in j["fitted_points"]), sorted(t.tolist()))
+            self.assertTrue(t.max() > 0)
+            b = np.exp(np.linspace(np.log(1e-3 / e.max()), np.log(1e3 / e.min()), 200001))
+            g = -np.expm1(-np.outer(b, e))  # 1 - exp(-b E), per b and point
+            a = (g @ t) / (g * g).sum(axis=1)
+            rss = ((t - a[:, None] * g) ** 2).sum(axis=1)
+            k = rss.argmin()
+            self.assertAlmostEqual(j["jk_b"] / b[k], 1.0, delta=2e-3)
+            self.assertAlmostEqual(j["jk_A"] / a[k], 1.0, delta=2e-3)
+            self.assertAlmostEqual(j["jk_Ab"], j["jk_A"] * j["jk_b"], delta=1e-9 * j["jk_Ab"])
+            level = rss[k] * (1 + 4.302652729749464 ** 2 / 2)  # t_0.975 with n - 2 = 2 dof
+            for bound in ("jk_b_low", "jk_b_high"):
+                if j[bound] is not None:
+                    gb = -np.expm1(-j[bound] * e)
+                    s = ((t - (gb @ t) / (gb @ gb) * gb) ** 2).sum()
+                    self.assertAlmostEqual(s / level, 1.0, delta=1e-6, msg=bound)
+            # t10 of 12 mm lumps of 0.8-1.2 mm spheres: a tenth is below twice the smallest sphere
+            self.assertFalse(j["t10_resolved"])
+            self.assertIn("not resolved", j["warning"])
+            self.assertEqual([(g["shape"], g["points"]) for g in j["by_condition"]], [("sphere", 4)])
+            self.assertEqual(j["units"]["jk_b"], "t/kWh")
+            self.assertIn("## Breakage parameters", (out / "study.md").read_text())
+            self.assertTrue((out / "figures" / "jk_t10_vs_energy.png").exists())
+        finally:
+            case.close()
+
     def test_bad_campaign_names_the_key(self):
         case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
         try:

@@ -1,0 +1,157 @@
+#include "agglo/breakage.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+
+#include "agglo/ensemble.hpp"
+
+namespace agglo {
+
+namespace {
+
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+struct Points {
+  std::vector<double> e, t;
+};
+
+// Residual sum of squares of t = (p / b) (1 - exp(-b E)): the curve by its initial slope p = A b,
+// which stays finite along the ridge where A and b are not identifiable.
+double rss_slope(const Points& d, double p, double b) {
+  double s = 0.0;
+  for (std::size_t i = 0; i < d.e.size(); ++i) {
+    const double g = b > 0.0 ? -std::expm1(-b * d.e[i]) / b : d.e[i];
+    const double r = d.t[i] - p * g;
+    s += r * r;
+  }
+  return s;
+}
+
+// min over ln b in [lo, hi] of f(b): a grid, then golden sections about its best point.
+double minimize_over_b(const std::function<double(double)>& f, double lo, double hi, double* arg = nullptr) {
+  const int grid = 160;
+  int best = 0;
+  double best_value = std::numeric_limits<double>::infinity();
+  for (int k = 0; k <= grid; ++k) {
+    const double v = f(std::exp(lo + (hi - lo) * k / grid));
+    if (v < best_value) best_value = v, best = k;
+  }
+  double a = lo + (hi - lo) * std::max(0, best - 1) / grid, c = lo + (hi - lo) * std::min(grid, best + 1) / grid;
+  const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
+  double x1 = c - phi * (c - a), x2 = a + phi * (c - a);
+  double f1 = f(std::exp(x1)), f2 = f(std::exp(x2));
+  for (int i = 0; i < 80; ++i) {
+    if (f1 < f2) {
+      c = x2, x2 = x1, f2 = f1, x1 = c - phi * (c - a), f1 = f(std::exp(x1));
+    } else {
+      a = x1, x1 = x2, f1 = f2, x2 = a + phi * (c - a), f2 = f(std::exp(x2));
+    }
+  }
+  const double x = f1 < f2 ? x1 : x2, v = std::min(f1, f2);
+  if (v < best_value) {
+    if (arg) *arg = std::exp(x);
+    return v;
+  }
+  if (arg) *arg = std::exp(lo + (hi - lo) * best / grid);
+  return best_value;
+}
+
+// The bound of a profile on one side of its best value `x0`: where profile(x) crosses `level`,
+// by doubling the distance from x0 (multiplicatively, the parameters being positive) up to a
+// factor `reach`, then bisection; NaN where the profile stays below the level that far.
+double profile_bound(const std::function<double(double)>& profile, double x0, double level, bool upper, double reach) {
+  double inside = x0, outside = nan;
+  for (double f = 2.0; f <= reach; f *= 2.0) {
+    const double x = upper ? x0 * f : x0 / f;
+    if (profile(x) > level) {
+      outside = x;
+      break;
+    }
+    inside = x;
+  }
+  if (std::isnan(outside)) return nan;
+  for (int i = 0; i < 100 && std::abs(outside - inside) > 1e-12 * x0; ++i) {
+    const double mid = std::sqrt(inside * outside);
+    (profile(mid) > level ? outside : inside) = mid;
+  }
+  return std::sqrt(inside * outside);
+}
+
+}  // namespace
+
+double specific_impact_energy_kwh_per_t(double velocity) { return 0.5 * velocity * velocity / 3600.0; }
+
+JkFit fit_jk_drop_weight(const std::vector<double>& ecs, const std::vector<double>& t10) {
+  JkFit fit{0, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, false};
+  Points d;
+  for (std::size_t i = 0; i < ecs.size() && i < t10.size(); ++i)
+    if (std::isfinite(ecs[i]) && std::isfinite(t10[i]) && ecs[i] > 0.0) {
+      d.e.push_back(ecs[i]);
+      d.t.push_back(t10[i]);
+    }
+  fit.n = d.e.size();
+  const auto [e_min, e_max] = std::minmax_element(d.e.begin(), d.e.end());
+  // no breakage finer than a tenth in any run: nothing to fit (every A b = 0 curve fits it)
+  const bool any_breakage = std::any_of(d.t.begin(), d.t.end(), [](double t) { return t > 0.0; });
+  if (fit.n < 3 || *e_min == *e_max || !any_breakage) return fit;
+  // b from a thousandth of the curve's bend over the largest energy to a thousand bends within the
+  // smallest: beyond, the curve is its linear or its plateau limit to round-off
+  const double lo = std::log(1e-3 / *e_max), hi = std::log(1e3 / *e_min);
+  // the best slope p for a given b is linear least squares: p = sum(t g) / sum(g g)
+  const auto best_slope = [&](double b) {
+    double tg = 0.0, gg = 0.0;
+    for (std::size_t i = 0; i < d.e.size(); ++i) {
+      const double g = -std::expm1(-b * d.e[i]) / b;
+      tg += d.t[i] * g;
+      gg += g * g;
+    }
+    return tg / gg;
+  };
+  const auto profile_b = [&](double b) { return rss_slope(d, best_slope(b), b); };
+  double b_hat = nan;
+  const double s_min = minimize_over_b(profile_b, lo, hi, &b_hat);
+  const double p_hat = best_slope(b_hat);
+  const double dof = static_cast<double>(fit.n - 2);
+  const double t = student_t_critical(0.05, dof);
+  const double level = s_min * (1.0 + t * t / dof);
+  fit.b = b_hat;
+  fit.Ab = p_hat;
+  fit.A = p_hat / b_hat;
+  fit.residual_std = std::sqrt(s_min / dof);
+  // The two limits of the curve: b -> 0, the line t = A b E through the origin (A -> infinity at
+  // fixed A b), and b -> infinity, the plateau t = A. Where a limit fits within the level, the
+  // parameters that run off in it are unbounded on that side.
+  double te = 0.0, ee = 0.0, mean = 0.0;
+  for (std::size_t i = 0; i < d.e.size(); ++i) {
+    te += d.t[i] * d.e[i];
+    ee += d.e[i] * d.e[i];
+    mean += d.t[i] / static_cast<double>(fit.n);
+  }
+  double s_line = 0.0, s_plateau = 0.0;
+  for (std::size_t i = 0; i < d.e.size(); ++i) {
+    s_line += (d.t[i] - te / ee * d.e[i]) * (d.t[i] - te / ee * d.e[i]);
+    s_plateau += (d.t[i] - mean) * (d.t[i] - mean);
+  }
+  const bool line_fits = s_line <= level, plateau_fits = s_plateau <= level;
+  const double reach = 1e6;
+  fit.b_low = line_fits ? nan : profile_bound(profile_b, b_hat, level, false, reach);
+  fit.b_high = plateau_fits ? nan : profile_bound(profile_b, b_hat, level, true, reach);
+  // A: for each A the best b (p = A b); Ab: for each p the best b
+  const auto profile_A = [&](double a) { return minimize_over_b([&](double b) { return rss_slope(d, a * b, b); }, lo, hi); };
+  const auto profile_p = [&](double p) { return minimize_over_b([&](double b) { return rss_slope(d, p, b); }, lo, hi); };
+  if (fit.A > 0.0) {
+    fit.A_low = profile_bound(profile_A, fit.A, level, false, reach);
+    fit.A_high = line_fits ? nan : profile_bound(profile_A, fit.A, level, true, reach);
+  }
+  if (fit.Ab > 0.0) {
+    fit.Ab_low = profile_bound(profile_p, fit.Ab, level, false, reach);
+    fit.Ab_high = plateau_fits ? nan : profile_bound(profile_p, fit.Ab, level, true, reach);
+  }
+  fit.identifiable = std::isfinite(fit.A_low) && std::isfinite(fit.A_high) && std::isfinite(fit.b_low) &&
+                     std::isfinite(fit.b_high);
+  return fit;
+}
+
+}  // namespace agglo
