@@ -268,7 +268,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     std::vector<CampaignRun> report;
     for (const auto& k : cases) {
       const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");
-      report.push_back(campaign_run(k.shape, k.mode, k.setting, k.seed, s));
+      report.push_back(campaign_run(k.shape, k.mode, k.setting, k.seed, s, out / "cases" / k.name));
     }
     breakage = write_campaign_report(out, report, c, campaign_path);
   }

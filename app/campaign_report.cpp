@@ -9,6 +9,7 @@
 #include <tuple>
 
 #include "agglo/breakage.hpp"
+#include "agglo/csv.hpp"
 #include "agglo/csv_units.hpp"
 #include "agglo/ensemble.hpp"
 #include "agglo/json.hpp"
@@ -261,6 +262,9 @@ void write_resolution_check(const fs::path& out, const std::map<Condition, std::
 // The JK drop-weight relation over a campaign's velocities: breakage_parameters.json (pooled over
 // every completed run, the material's parameters as a drop-weight test over lumps of any shape
 // measures them, and per shape, mode, angle and resolution) and a section of study.md.
+// a lump is broken when less than this fraction of its mass goes on (issue 19)
+constexpr double breakage_threshold = 0.8;
+
 BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vector<CampaignRun>& runs,
                                             std::ostringstream& md) {
   const auto& quantities = campaign_quantities();
@@ -302,6 +306,27 @@ BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vect
   JsonObject j;
   j.set("relation", "t10 = A (1 - exp(-b Ecs)), the JK drop-weight relation (Napier-Munn et al. 1996)");
   jk_json(j, pooled);
+  // Vogel & Peukert: a trial per run and impact, broken when less than 80 % of the original goes on
+  std::vector<BreakageTrial> trials;
+  for (const auto& r : runs) {
+    if (!r.completed) continue;
+    for (std::size_t k = 0; k < r.largest_of_original.size(); ++k)
+      if (std::isfinite(r.largest_of_original[k]))
+        trials.push_back({r.size, 0.5 * r.setting.velocity * r.setting.velocity, static_cast<double>(k + 1),
+                          r.largest_of_original[k] < breakage_threshold});
+  }
+  const VogelPeukertFit vp = fit_vogel_peukert(trials);
+  j.set("vp_relation", "S = 1 - exp(-f_Mat x k (W - W_min)), W = v^2/2, broken: largest fragment < 80 % of the mass "
+                       "(Vogel & Peukert 2003)")
+      .set("vp_trials", static_cast<std::uint64_t>(vp.trials))
+      .set("vp_broken", static_cast<std::uint64_t>(vp.broken))
+      .set("vp_f_mat", vp.f_mat)
+      .set("vp_f_mat_low", vp.f_mat_low)
+      .set("vp_f_mat_high", vp.f_mat_high)
+      .set("vp_x_w_min", vp.x_w_min)
+      .set("vp_x_w_min_low", vp.x_w_min_low)
+      .set("vp_x_w_min_high", vp.x_w_min_high)
+      .set("vp_identifiable", vp.identifiable);
   j.set("t10_resolved", resolved);
   const std::string warning =
       "t10 is not resolved: a tenth of the original size is below twice the smallest primary sphere's diameter, so "
@@ -336,7 +361,9 @@ BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vect
                      .set("ecs", "kWh/t")
                      .set("t10", "%")
                      .set("velocity", "m/s")
-                     .set("angle", "degree"));
+                     .set("angle", "degree")
+                     .set("vp_f_mat", "kg/(J m)")
+                     .set("vp_x_w_min", "J m/kg"));
   write_file_atomically((out / "breakage_parameters.json").string(), j.str(2) + "\n");
 
   const auto bounds = [](double low, double high) {
@@ -357,6 +384,13 @@ BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vect
     md << " A and b are not separately bounded by these energies (t10 stays far below its plateau): A·b, the initial "
           "slope, is the parameter the data give.";
   if (!resolved) md << " **" << warning << ".**";
+  md << "\n\nThe Vogel & Peukert breakage probability S = 1 − exp(−f_Mat x k (W − W_min)) (W = v²/2 in J/kg, x the lump's "
+     << "size, k the impacts; a lump is broken when less than 80 % of its mass goes on), by maximum likelihood over "
+     << vp.trials << " trials (" << vp.broken << " broken), 95 % profile-likelihood intervals: f_Mat = "
+     << short_number(vp.f_mat) << " kg/(J m) " << bounds(vp.f_mat_low, vp.f_mat_high) << ", x·W_min = "
+     << short_number(vp.x_w_min) << " J m/kg " << bounds(vp.x_w_min_low, vp.x_w_min_high) << ".";
+  if (!std::isfinite(vp.f_mat))
+    md << " Nothing to fit: every trial broke, or none did (the probability needs both).";
   md << "\n";
   return all;
 }
@@ -371,12 +405,31 @@ const std::vector<std::string>& campaign_quantities() {
 }
 
 CampaignRun campaign_run(const std::string& shape, const std::string& mode, const CampaignSetting& setting,
-                         std::int64_t seed, const SummaryFile& summary) {
-  CampaignRun r{shape, mode, setting, seed, summary.completed(), nan, {}};
+                         std::int64_t seed, const SummaryFile& summary, const fs::path& case_dir) {
+  CampaignRun r{shape, mode, setting, seed, summary.completed(), nan, {}, false, 0.0, {}};
   for (const auto& q : campaign_quantities()) r.values.push_back(r.completed ? summary.number(q) : nan);
   if (r.completed) r.sphericity = summary.number("sphericity");
   r.t10_resolved = r.completed && summary.number("original_diameter") / 10.0 >=
                                       resolved_size(summary.number("resolution_limit"));
+  if (r.completed) {
+    r.size = summary.number("original_diameter");
+    const fs::path impacts = case_dir / "impacts.csv";
+    if (std::filesystem::exists(impacts)) {
+      CsvReader in(impacts.string(), impacts.string());
+      CsvLine line;
+      std::size_t column = 0;
+      for (bool header = true; in.next(line); header = false) {
+        if (header) {
+          column = static_cast<std::size_t>(std::find(line.cells.begin(), line.cells.end(), "largest_fragment_of_original") -
+                                            line.cells.begin());
+          continue;
+        }
+        if (column < line.cells.size()) r.largest_of_original.push_back(std::strtod(line.cells[column].c_str(), nullptr));
+      }
+    } else {
+      r.largest_of_original.push_back(summary.number("largest_fragment_mass_fraction"));
+    }
+  }
   return r;
 }
 

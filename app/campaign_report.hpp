@@ -25,6 +25,10 @@ struct CampaignRun {
   // t10 is the material's where a tenth of the original size is at least twice the smallest
   // sphere's diameter (size_distribution.hpp); below, it counts primary spheres
   bool t10_resolved = false;
+  // the breakage trials of the run (Vogel & Peukert): the lump's equal-volume size, and after each
+  // impact (one, or each of a repeated impact's) the mass fraction of the original that goes on
+  double size = 0.0;  // m
+  std::vector<double> largest_of_original;
 };
 
 // The JK drop-weight fit of a campaign over velocities (breakage_parameters.json): the points it
@@ -39,8 +43,9 @@ struct BreakageFitPoints {
 // impacts (cumulative damage, the original's mass that goes on) only where the runs made them.
 const std::vector<std::string>& campaign_quantities();
 
+// `case_dir` holds the run's impacts.csv where it made repeated impacts.
 CampaignRun campaign_run(const std::string& shape, const std::string& mode, const CampaignSetting& setting,
-                         std::int64_t seed, const SummaryFile& summary);
+                         std::int64_t seed, const SummaryFile& summary, const std::filesystem::path& case_dir);
 
 // Writes out/conditions.csv, comparisons.csv, correlations.csv, with two resolutions or more
 // resolution.csv, with two velocities or more breakage_parameters.json (the JK drop-weight fit,

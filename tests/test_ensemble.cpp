@@ -205,3 +205,59 @@ TEST(JkDropWeight, TooFewPointsOrOneEnergyFitNothing) {
   // nothing finer than a tenth anywhere: no curve to fit
   EXPECT_TRUE(std::isnan(fit_jk_drop_weight({0.1, 0.2, 0.4}, {0.0, 0.0, 0.0}).A));
 }
+
+// The Vogel & Peukert breakage probability (issue 19): S = 1 - exp(-f x k (W - W_min)).
+namespace {
+// Lumps of 16 mm at six speeds and one to three impacts, `replicates` each, broken with the
+// probability of a known (f, x W_min), drawn from `seed`.
+std::vector<BreakageTrial> vp_trials(double f, double x_w_min, int replicates, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<BreakageTrial> t;
+  const double x = 0.016;
+  for (double v : {5.0, 10.0, 15.0, 20.0, 30.0, 40.0})
+    for (double k : {1.0, 2.0, 3.0})
+      for (int r = 0; r < replicates; ++r) {
+        const double w = 0.5 * v * v;
+        const double s = -std::expm1(-f * x * k * std::max(0.0, w - x_w_min / x));
+        t.push_back({x, w, k, u(rng) < s});
+      }
+  return t;
+}
+}  // namespace
+
+TEST(VogelPeukert, MaximumLikelihoodIntervalsCoverTheTruthNineteenTimesInTwenty) {
+  // f = 0.25 kg/(J m), x W_min = 1 J m/kg (W_min 62.5 J/kg, 11 m/s at 16 mm): 100 data sets of
+  // 180 trials; the 95 % profile intervals cover each parameter in 95 % of them. Tolerance: the
+  // binomial spread of 100 trials is 2.2 %, and the intervals are asymptotic: 86-100 %.
+  const double f = 0.25, theta = 1.0;
+  int cover_f = 0, cover_theta = 0;
+  const int sets = 100;
+  for (int k = 0; k < sets; ++k) {
+    const VogelPeukertFit fit = fit_vogel_peukert(vp_trials(f, theta, 10, 500 + static_cast<std::uint64_t>(k)));
+    ASSERT_EQ(fit.trials, 180u);
+    cover_f += fit.f_mat_low <= f && f <= fit.f_mat_high;
+    cover_theta += fit.x_w_min_low <= theta && theta <= fit.x_w_min_high;
+    EXPECT_LE(fit.f_mat_low, fit.f_mat);
+    EXPECT_GE(fit.f_mat_high, fit.f_mat);
+  }
+  EXPECT_GE(cover_f, 86) << cover_f;
+  EXPECT_GE(cover_theta, 86) << cover_theta;
+}
+
+TEST(VogelPeukert, ManyTrialsPinTheParametersDown) {
+  const VogelPeukertFit fit = fit_vogel_peukert(vp_trials(0.25, 1.0, 400, 3));
+  EXPECT_TRUE(fit.identifiable);
+  EXPECT_NEAR(fit.f_mat / 0.25, 1.0, 0.1);    // 7200 trials: a few per cent
+  EXPECT_NEAR(fit.x_w_min, 1.0, 0.15);
+  EXPECT_LT(fit.f_mat_high - fit.f_mat_low, 0.2 * 0.25);
+}
+
+TEST(VogelPeukert, NothingOrEverythingBrokenFitsNothing) {
+  std::vector<BreakageTrial> none = {{0.01, 100, 1, false}, {0.01, 200, 1, false}, {0.01, 400, 1, false}};
+  EXPECT_TRUE(std::isnan(fit_vogel_peukert(none).f_mat));
+  for (auto& t : none) t.broken = true;
+  const VogelPeukertFit all = fit_vogel_peukert(none);
+  EXPECT_EQ(all.broken, 3u);
+  EXPECT_TRUE(std::isnan(all.f_mat));
+}

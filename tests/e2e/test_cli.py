@@ -1003,6 +1003,23 @@ class Campaign(unittest.TestCase):
             self.assertEqual([(g["shape"], g["points"]) for g in j["by_condition"]], [("sphere", 4)])
             self.assertEqual(j["units"]["jk_b"], "t/kWh")
             self.assertIn("## Breakage parameters", (out / "study.md").read_text())
+            # Vogel & Peukert: one trial per run (one impact each), broken below 80 % of the mass;
+            # no (f, x W_min) on a grid here has a higher binomial log-likelihood than the fit's
+            broken = np.array([float(row["largest_fragment_mass_fraction"]) < 0.8 for row in every])
+            self.assertEqual((j["vp_trials"], j["vp_broken"]), (4, int(broken.sum())))
+            x = json.loads((out / "cases" / every[0]["case"] / "summary.json").read_text())["original_diameter"]
+            xw = x * np.array([float(row["velocity"]) ** 2 / 2 for row in every])
+
+            def log_likelihood(f, theta):
+                a = np.maximum(0.0, xw - theta)
+                with np.errstate(divide="ignore"):
+                    return np.where(broken, np.log(-np.expm1(-f * a)), -f * a).sum()
+            self.assertEqual(j["vp_f_mat"] is not None, 0 < broken.sum() < 4)  # a fit needs both outcomes
+            if j["vp_f_mat"] is not None:
+                best = log_likelihood(j["vp_f_mat"], j["vp_x_w_min"])
+                for f in np.geomspace(j["vp_f_mat"] / 100, j["vp_f_mat"] * 100, 61):
+                    for theta in np.linspace(0, xw[broken].min() * (1 - 1e-9), 61):
+                        self.assertLessEqual(log_likelihood(f, theta), best + 1e-6 * abs(best) + 1e-9)
             self.assertTrue((out / "figures" / "jk_t10_vs_energy.png").exists())
         finally:
             case.close()

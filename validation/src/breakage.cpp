@@ -154,4 +154,116 @@ JkFit fit_jk_drop_weight(const std::vector<double>& ecs, const std::vector<doubl
   return fit;
 }
 
+namespace {
+
+// Trials at one (x, W, k), counted: the binomial log-likelihood needs only the counts.
+struct TrialGroup {
+  double a0;  // k x W
+  double k;   // impacts
+  double broken, intact;
+};
+
+// The log-likelihood of the groups at (f, theta), theta = x W_min: a broken trial adds
+// ln S = ln(1 - exp(-f a)), an unbroken one ln(1 - S) = -f a, with a = k (x W - theta)+.
+double vp_log_likelihood(const std::vector<TrialGroup>& t, double f, double theta) {
+  double ll = 0.0;
+  for (const auto& g : t) {
+    const double a = std::max(0.0, g.a0 - g.k * theta);
+    if (g.broken > 0.0) ll += a > 0.0 ? g.broken * std::log(-std::expm1(-f * a)) : -std::numeric_limits<double>::infinity();
+    ll -= g.intact * f * a;
+  }
+  return ll;
+}
+
+// (argument, value) of the maximum of g over [a, b]: a grid of 200, then golden sections about its
+// best point
+std::pair<double, double> maximize_linear(const std::function<double(double)>& g, double a, double b) {
+  const int grid = 200;
+  double best_x = a, best = -std::numeric_limits<double>::infinity();
+  for (int k = 0; k <= grid; ++k) {
+    const double x = a + (b - a) * k / grid, v = g(x);
+    if (v > best) best = v, best_x = x;
+  }
+  double lo = std::max(a, best_x - (b - a) / grid), hi = std::min(b, best_x + (b - a) / grid);
+  const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
+  double x1 = hi - phi * (hi - lo), x2 = lo + phi * (hi - lo);
+  double f1 = g(x1), f2 = g(x2);
+  for (int i = 0; i < 80; ++i) {
+    if (f1 > f2) hi = x2, x2 = x1, f2 = f1, x1 = hi - phi * (hi - lo), f1 = g(x1);
+    else lo = x1, x1 = x2, f1 = f2, x2 = lo + phi * (hi - lo), f2 = g(x2);
+  }
+  if (std::max(f1, f2) > best) return f1 > f2 ? std::pair{x1, f1} : std::pair{x2, f2};
+  return {best_x, best};
+}
+
+// max over ln f in [lo, hi] (the log-likelihood is concave in f: a grid and golden sections do)
+double vp_best_over_f(const std::vector<TrialGroup>& t, double theta, double lo, double hi, double* f_arg = nullptr) {
+  const auto neg = [&](double f) { return -vp_log_likelihood(t, f, theta); };
+  return -minimize_over_b(neg, lo, hi, f_arg);
+}
+
+}  // namespace
+
+VogelPeukertFit fit_vogel_peukert(const std::vector<BreakageTrial>& trials) {
+  VogelPeukertFit fit{0, 0, nan, nan, nan, nan, nan, nan, nan, false};
+  std::vector<TrialGroup> t;
+  double theta_max = std::numeric_limits<double>::infinity(), a_min = std::numeric_limits<double>::infinity(), a_max = 0.0;
+  for (const auto& x : trials) {
+    if (!(std::isfinite(x.size) && std::isfinite(x.energy) && std::isfinite(x.impacts) && x.size > 0.0 &&
+          x.energy >= 0.0 && x.impacts > 0.0))
+      continue;
+    ++fit.trials;
+    fit.broken += x.broken;
+    const double xw = x.size * x.energy;
+    if (x.broken) theta_max = std::min(theta_max, xw);
+    if (xw > 0.0) {
+      a_min = std::min(a_min, x.impacts * xw);
+      a_max = std::max(a_max, x.impacts * xw);
+    }
+    // a = k (x W - theta): the group is its k x W and its k
+    const double a0 = x.impacts * xw;
+    auto g = std::find_if(t.begin(), t.end(), [&](const TrialGroup& y) { return y.a0 == a0 && y.k == x.impacts; });
+    if (g == t.end()) g = t.insert(t.end(), TrialGroup{a0, x.impacts, 0.0, 0.0});
+    (x.broken ? g->broken : g->intact) += 1.0;
+  }
+  // nothing broken or everything broken: the likelihood rises without bound toward f = 0 or infinity
+  if (fit.trials < 3 || fit.broken == 0 || fit.broken == fit.trials || !(theta_max > 0.0)) return fit;
+  // f over a range wide enough that f a spans 1e-6 ... 1e6 over the trials' a = k x W
+  const double lo = std::log(1e-6 / a_max), hi = std::log(1e6 / a_min);
+  // theta in [0, theta_max): the profile over theta (the best f for each theta)
+  const auto profile_theta = [&](double theta) { return vp_best_over_f(t, theta, lo, hi); };
+  const auto [best_theta, best_ll] = maximize_linear(profile_theta, 0.0, theta_max * (1.0 - 1e-12));
+  double f_hat = nan;
+  vp_best_over_f(t, best_theta, lo, hi, &f_hat);
+  fit.f_mat = f_hat;
+  fit.x_w_min = best_theta;
+  fit.log_likelihood = best_ll;
+  const double level = best_ll - 0.5 * 3.841458820694124;  // chi^2_{1, 0.95} / 2
+  // theta's bounds: bisection between the best and the ends of its range, where the profile
+  // crosses the level; an end still within the level leaves that side unbounded (theta = 0 is a
+  // physical end: no threshold is a bounded answer, the bound 0)
+  const auto theta_bound = [&](double end) {
+    if (profile_theta(end) >= level) return end == 0.0 ? 0.0 : nan;
+    double inside = best_theta, outside = end;
+    for (int i = 0; i < 100; ++i) {
+      const double mid = 0.5 * (inside + outside);
+      (profile_theta(mid) >= level ? inside : outside) = mid;
+    }
+    return 0.5 * (inside + outside);
+  };
+  fit.x_w_min_low = theta_bound(0.0);
+  fit.x_w_min_high = theta_bound(theta_max * (1.0 - 1e-9));
+  // f's bounds: the profile over f (the best theta for each f), by doubling and bisection
+  const auto profile_f = [&](double f) {
+    return -maximize_linear([&](double theta) { return vp_log_likelihood(t, f, theta); }, 0.0,
+                            theta_max * (1.0 - 1e-12))
+                .second;  // as a cost for profile_bound
+  };
+  fit.f_mat_low = profile_bound(profile_f, f_hat, -level, false, 1e6);
+  fit.f_mat_high = profile_bound(profile_f, f_hat, -level, true, 1e6);
+  fit.identifiable = std::isfinite(fit.f_mat_low) && std::isfinite(fit.f_mat_high) && std::isfinite(fit.x_w_min_low) &&
+                     std::isfinite(fit.x_w_min_high);
+  return fit;
+}
+
 }  // namespace agglo

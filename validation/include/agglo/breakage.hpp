@@ -26,4 +26,29 @@ struct JkFit {
 // Needs three points at two energies or more, and some t10 above 0; otherwise every value is NaN.
 JkFit fit_jk_drop_weight(const std::vector<double>& ecs, const std::vector<double>& t10);
 
+// The Vogel & Peukert (2003, 2004) breakage probability S = 1 - exp(-f_Mat x k (W - W_min)) of a
+// lump of size x after k impacts at the mass-specific kinetic energy W = v^2 / 2 (J/kg), 0 where
+// W <= W_min; W_min scales as 1 / x, so x W_min is the material's constant beside f_Mat. Each
+// trial is one lump after k impacts, broken or not (issue 19: its largest fragment holds less
+// than 80 % of the original mass).
+struct BreakageTrial {
+  double size;    // m, x
+  double energy;  // J/kg, W = v^2 / 2
+  double impacts; // k
+  bool broken;
+};
+// Maximum likelihood over the trials (binomial), with 95 % profile-likelihood intervals (the
+// values whose best log-likelihood over the other parameter lies within chi^2_{1, 0.95} / 2 =
+// 1.92 of the maximum). x W_min is at least 0 and below the smallest x W of a broken trial (where
+// S would be 0). A bound is NaN where the data do not bound it: no trial left unbroken above
+// the threshold leaves f_Mat unbounded above, and so on; `identifiable` when all four are bounded.
+struct VogelPeukertFit {
+  std::size_t trials = 0, broken = 0;
+  double f_mat, f_mat_low, f_mat_high;          // kg / (J m)
+  double x_w_min, x_w_min_low, x_w_min_high;    // J m / kg
+  double log_likelihood;
+  bool identifiable = false;
+};
+VogelPeukertFit fit_vogel_peukert(const std::vector<BreakageTrial>& trials);
+
 }  // namespace agglo
