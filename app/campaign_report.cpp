@@ -316,6 +316,7 @@ BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vect
                           r.largest_of_original[k] < breakage_threshold});
   }
   const VogelPeukertFit vp = fit_vogel_peukert(trials);
+  all.trials = trials;
   j.set("vp_relation", "S = 1 - exp(-f_Mat x k (W - W_min)), W = v^2/2, broken: largest fragment < 80 % of the mass "
                        "(Vogel & Peukert 2003)")
       .set("vp_trials", static_cast<std::uint64_t>(vp.trials))

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "agglo/breakage.hpp"
 #include "agglo/case_config.hpp"
 #include "agglo/summary_file.hpp"
 #include "campaign_setting.hpp"
@@ -36,6 +37,7 @@ struct CampaignRun {
 struct BreakageFitPoints {
   std::vector<double> ecs, t10;
   std::vector<std::string> label;  // shape and mode of each point
+  std::vector<BreakageTrial> trials;  // the Vogel & Peukert fit's
 };
 
 // The quantities reported per condition, named as in summary.json: the tangential wall force only

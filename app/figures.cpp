@@ -362,19 +362,29 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
 void write_jk_figure(const std::string& campaign_dir, const std::vector<double>& ecs, const std::vector<double>& t10,
                      const std::vector<std::string>& label) {
   render::Chart c;
-  c.title = "JK drop-weight relation: t10 against the specific impact energy";
+  c.title = "JK drop-weight relation: t10 against the specific impact energy (mean and 95 % interval)";
   c.x_label = "Ecs (kWh/t)";
   c.y_label = "t10 (%)";
   std::vector<std::string> names;
   for (const auto& l : label)
     if (std::find(names.begin(), names.end(), l) == names.end()) names.push_back(l);
+  // per label and energy, the replicates' mean with its 95 % interval
   for (const auto& name : names) {
     render::Line points{name, {}, {}, true};
+    std::set<double> energies;
     for (std::size_t i = 0; i < ecs.size(); ++i)
-      if (label[i] == name) {
-        points.x.push_back(ecs[i]);
-        points.y.push_back(t10[i]);
-      }
+      if (label[i] == name) energies.insert(ecs[i]);
+    for (double e : energies) {
+      std::vector<double> values;
+      for (std::size_t i = 0; i < ecs.size(); ++i)
+        if (label[i] == name && ecs[i] == e) values.push_back(t10[i]);
+      const EnsembleSummary s = summarize_ensemble(values);
+      points.x.push_back(e);
+      points.y.push_back(s.mean);
+      points.y_low.push_back(s.ci95_low);
+      points.y_high.push_back(s.ci95_high);
+    }
+    points.bar_offset = 0.004 * (static_cast<double>(c.lines.size()) - 0.5 * static_cast<double>(names.size() - 1));
     c.lines.push_back(points);
   }
   const JkFit f = fit_jk_drop_weight(ecs, t10);
@@ -391,6 +401,52 @@ void write_jk_figure(const std::string& campaign_dir, const std::vector<double>&
     c.lines.push_back(curve);
   }
   write_chart(c, fs::path(campaign_dir) / "figures" / "jk_t10_vs_energy.png");
+}
+
+void write_vp_figure(const std::string& campaign_dir, const std::vector<BreakageTrial>& trials) {
+  render::Chart c;
+  c.title = "Breakage probability (Vogel & Peukert): fraction broken and 95 % Wilson interval";
+  c.x_label = "x W (J m/kg)";
+  c.y_label = "fraction broken (largest fragment < 80 % of the mass)";
+  std::set<double> ks;
+  double xw_max = 0.0;
+  for (const auto& t : trials) {
+    ks.insert(t.impacts);
+    xw_max = std::max(xw_max, t.size * t.energy);
+  }
+  const VogelPeukertFit fit = fit_vogel_peukert(trials);
+  for (double k : ks) {
+    std::map<double, std::pair<int, int>> counts;  // x W -> (broken, trials)
+    for (const auto& t : trials)
+      if (t.impacts == k) {
+        auto& n = counts[t.size * t.energy];
+        n.first += t.broken;
+        n.second += 1;
+      }
+    const std::string name = format_double(k) + (k == 1.0 ? " impact" : " impacts");
+    render::Line points{name, {}, {}, true};
+    for (const auto& [xw, n] : counts) {
+      // Wilson's score interval (Wilson 1927): sensible at 0 and at 1 of few trials
+      const double z = 1.959963984540054, m = n.second, p = n.first / m;
+      const double centre = (p + z * z / (2 * m)) / (1 + z * z / m);
+      const double half = z / (1 + z * z / m) * std::sqrt(p * (1 - p) / m + z * z / (4 * m * m));
+      points.x.push_back(xw);
+      points.y.push_back(p);
+      points.y_low.push_back(centre - half);
+      points.y_high.push_back(centre + half);
+    }
+    c.lines.push_back(points);
+    if (std::isfinite(fit.f_mat)) {
+      render::Line curve{"fit, " + name, {}, {}, false};
+      for (int i = 0; i <= 100; ++i) {
+        const double xw = xw_max * i / 100.0;
+        curve.x.push_back(xw);
+        curve.y.push_back(-std::expm1(-fit.f_mat * k * std::max(0.0, xw - fit.x_w_min)));
+      }
+      c.lines.push_back(curve);
+    }
+  }
+  write_chart(c, fs::path(campaign_dir) / "figures" / "vp_breakage_probability.png");
 }
 
 }  // namespace agglo

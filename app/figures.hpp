@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "agglo/breakage.hpp"
 #include "agglo/fragments.hpp"
 #include "agglo/lab_test.hpp"
 #include "campaign_setting.hpp"
@@ -55,5 +56,8 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
 // (fitted again here from the same points) as a curve.
 void write_jk_figure(const std::string& campaign_dir, const std::vector<double>& ecs, const std::vector<double>& t10,
                      const std::vector<std::string>& label);
+// CAMPAIGN/figures/vp_breakage_probability.png: the fraction broken of each (x W, k) with its 95 %
+// Wilson interval against x W (J m/kg), and the fitted Vogel & Peukert curve for each k.
+void write_vp_figure(const std::string& campaign_dir, const std::vector<BreakageTrial>& trials);
 
 }  // namespace agglo

@@ -1021,6 +1021,7 @@ class Campaign(unittest.TestCase):
                     for theta in np.linspace(0, xw[broken].min() * (1 - 1e-9), 61):
                         self.assertLessEqual(log_likelihood(f, theta), best + 1e-6 * abs(best) + 1e-9)
             self.assertTrue((out / "figures" / "jk_t10_vs_energy.png").exists())
+            self.assertTrue((out / "figures" / "vp_breakage_probability.png").exists())
         finally:
             case.close()
 
