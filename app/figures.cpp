@@ -104,9 +104,11 @@ render::Line in_mm(std::string name, const SizeCurve& c) {
   return l;
 }
 
+// PNG for the screen and SVG beside it for a paper
 void write_chart(const render::Chart& chart, const fs::path& path) {
   fs::create_directories(path.parent_path());
   render::write_png(render::render_chart(chart), path.string());
+  render::write_svg(render::chart_svg(chart), fs::path(path).replace_extension(".svg").string());
 }
 
 

@@ -5,7 +5,7 @@ find_package(VTK 9.1 REQUIRED COMPONENTS
 find_library(OSMESA_LIBRARY OSMesa REQUIRED)
 find_package(Threads REQUIRED)
 
-add_library(agglo_render src/osmesa_context.cpp src/frame_renderer.cpp src/images.cpp src/charts.cpp
+add_library(agglo_render src/osmesa_context.cpp src/frame_renderer.cpp src/images.cpp src/charts.cpp src/chart_svg.cpp
   src/case_images.cpp)
 target_include_directories(agglo_render PUBLIC include)
 # OSMesa ahead of libGL/libOpenGL, kept even though nothing names it directly at link time, so

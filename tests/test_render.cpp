@@ -2,6 +2,9 @@
 // unset (main below and the ctest environment): OSMesa never needs an X server.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <sstream>
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -325,4 +328,46 @@ int main(int argc, char** argv) {
   unsetenv("DISPLAY");
   ::testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();
+}
+
+// The SVG twin of a chart (issue 16): one polyline per line of two points or more, its points the
+// data mapped linearly into the frame (checked against the frame's corners read back from the
+// SVG), a marker per point of a line with markers, an error bar per bar, the legend naming each.
+TEST(Render, ChartSvgMapsTheDataIntoItsFrame) {
+  Chart c;
+  c.title = "a & b";
+  c.x_label = "x (m)";
+  c.y_label = "y";
+  Line a{"rising", {0, 1, 2, 3}, {0, 1, 4, 9}, false};
+  Line b{"falling <2>", {0, 1, 2, 3}, {9, 4, 1, 0}, true};
+  b.y_low = {8, 3, 0, -1};
+  b.y_high = {10, 5, 2, 1};
+  Line lone{"one point", {1.5}, {2.0}, false};
+  c.lines = {a, b, lone};
+  const std::string svg = chart_svg(c);
+  auto count = [&](const std::string& what) {
+    std::size_t n = 0;
+    for (std::size_t at = svg.find(what); at != std::string::npos; at = svg.find(what, at + 1)) ++n;
+    return n;
+  };
+  EXPECT_EQ(count("<polyline"), 2u);  // the lone point is a marker, not a line
+  EXPECT_EQ(count("<circle"), 4u + 1u);
+  EXPECT_EQ(count("class=\"error\""), 4u);
+  EXPECT_NE(svg.find("a &amp; b"), std::string::npos);
+  EXPECT_NE(svg.find("falling &lt;2&gt;"), std::string::npos);
+  // the frame, and the first polyline's points in it: x from 0 to 3 and y from -1 to 10 padded
+  // by 3 % and 5 % of the range (the extent includes the error bars)
+  double fx, fy, fw, fh;
+  ASSERT_EQ(std::sscanf(svg.c_str() + svg.find("class=\"frame\""), "class=\"frame\" x=\"%lf\" y=\"%lf\" width=\"%lf\" height=\"%lf\"",
+                        &fx, &fy, &fw, &fh), 4);
+  const double x0 = -0.09, x1 = 3.09, y0 = -1.55, y1 = 10.55;
+  const std::size_t at = svg.find("<polyline points=\"") + 18;
+  std::vector<std::pair<double, double>> pts;
+  std::istringstream in(svg.substr(at, svg.find('"', at) - at));
+  for (std::string p; in >> p;) pts.emplace_back(std::stod(p.substr(0, p.find(','))), std::stod(p.substr(p.find(',') + 1)));
+  ASSERT_EQ(pts.size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_NEAR(pts[i].first, fx + (a.x[i] - x0) / (x1 - x0) * fw, 1e-3 * fw);
+    EXPECT_NEAR(pts[i].second, fy + fh - (a.y[i] - y0) / (y1 - y0) * fh, 1e-3 * fh);
+  }
 }

@@ -87,7 +87,8 @@ Image render_chart(const Chart& chart) {
     table->AddColumn(x);
     table->AddColumn(y);
     tables.push_back(table);
-    vtkPlot* plot = xy->AddPlot(vtkChart::LINE);
+    // a line of one point is a marker (vtkContext2D refuses to paint a line of fewer than two)
+    vtkPlot* plot = xy->AddPlot(x->GetNumberOfTuples() < 2 ? vtkChart::POINTS : vtkChart::LINE);
     plot->SetInputData(table, 0, 1);
     const auto c = palette_colour(k);
     plot->SetColor(c[0], c[1], c[2], 255);

@@ -735,6 +735,15 @@ class Campaign(unittest.TestCase):
             for name in ("max_wall_force_vs_sphericity_v12", "damage_ratio_vs_sphericity_v12", "wall_force_vs_time_cube",
                          "damage_ratio_vs_time_sphere", "fragment_sizes_v12", "montage_v12"):
                 self.assertTrue((figures / (name + ".png")).exists(), name)
+            # each chart has its SVG twin, well-formed XML with a line per mode (the montage is an image)
+            import xml.etree.ElementTree as ET
+            for name in ("max_wall_force_vs_sphericity_v12", "damage_ratio_vs_time_sphere", "fragment_sizes_v12"):
+                root = ET.parse(figures / (name + ".svg")).getroot()
+                self.assertTrue(root.tag.endswith("svg"), name)
+            root = ET.parse(figures / "damage_ratio_vs_sphericity_v12.svg").getroot()
+            names = [g.get("data-name") for g in root.iter("{http://www.w3.org/2000/svg}g") if g.get("class") == "line"]
+            self.assertEqual(names, ["face", "vertex"])
+            self.assertFalse((figures / "montage_v12.svg").exists())
             w, h, _ = read_png(figures / "montage_v12.png")
             self.assertEqual(w, 2 * 480 + 3 * 4)  # modes face and vertex across
             table = (case.dir / "campaign" / "fragment_sizes.csv").read_text().splitlines()

@@ -105,5 +105,10 @@ struct Chart {
   int width = 960, height = 600;
 };
 Image render_chart(const Chart& chart);
+// The same chart as SVG text (a vector figure: the data in a frame with 1-2-5 ticks, each line in
+// its palette colour with its markers and error bars, the legend right of the data), and a
+// writer that never leaves a half-written file.
+std::string chart_svg(const Chart& chart);
+void write_svg(const std::string& svg, const std::string& path);
 
 }  // namespace agglo::render
