@@ -492,7 +492,7 @@ int pack(const std::string& case_path, const std::string& out, const std::vector
   if (c.specimen.shape == "particles") throw agglo::InputError(case_path + ": [specimen] shape is a particle file: nothing to pack");
   const auto start = std::chrono::steady_clock::now();
   bool from_cache = false;
-  const agglo::Specimen sp = agglo::case_specimen(c, &from_cache);
+  const agglo::Specimen sp = agglo::case_specimen(c, &from_cache, &info_stream());
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const agglo::Bonds b = agglo::install_bonds(sp.particles, c.material.bond, static_cast<std::uint64_t>(c.specimen.seed));
   const auto& r = sp.report;

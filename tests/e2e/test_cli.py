@@ -6,6 +6,7 @@ here independently (bond counts from an O(N^2) search, damage ratio from counts)
 import csv
 import json
 import math
+import re
 import os
 import shutil
 import statistics
@@ -602,6 +603,12 @@ class PackedSpecimen(unittest.TestCase):
             r = case.run()
             self.assertEqual(r.returncode, 0, r.stderr)
             self.assertIn("packed", r.stderr)
+            # the packing says how it goes (issue 16): its stages in order, each with steps and seconds
+            stages = [l for l in r.stderr.splitlines() if l.startswith("agglo: packing: ")]
+            self.assertIn("spheres placed in the container", stages[0])
+            self.assertTrue(any("grown to full size" in l for l in stages), stages)
+            self.assertIn("carved to the octahedron", stages[-1])
+            self.assertTrue(all(re.search(r"\(\d+ steps, [\d.]+ s\)$", l) for l in stages[:-1]), stages)
             s = json.loads((case.out / "summary.json").read_text())
             sp = s["specimen"]
             self.assertEqual(s["shape"], "octahedron")
@@ -625,6 +632,7 @@ class PackedSpecimen(unittest.TestCase):
             r2 = run(["run", str(case.case), "--out", str(out2)])
             self.assertEqual(r2.returncode, 0, r2.stderr)
             self.assertIn("reloaded", r2.stderr)
+            self.assertNotIn("agglo: packing:", r2.stderr)  # nothing packed
             s2 = json.loads((out2 / "summary.json").read_text())
             for key in ["particles", "bonds_initial", "bonds_broken", "max_wall_force", "steps"]:
                 self.assertEqual(s2[key], s[key], key)

@@ -71,7 +71,7 @@ Shape case_shape(const CaseConfig& c) {
   return make_shape(sp.shape, sp.equivalent_diameter);
 }
 
-Specimen case_specimen(const CaseConfig& c, bool* from_cache) {
+Specimen case_specimen(const CaseConfig& c, bool* from_cache, std::ostream* log) {
   if (from_cache) *from_cache = false;
   Specimen sp;
   if (c.specimen.shape == "particles") {
@@ -82,8 +82,13 @@ Specimen case_specimen(const CaseConfig& c, bool* from_cache) {
     return sp;
   }
   const Shape shape = case_shape(c);
-  const SpecimenOptions o = specimen_options(c);
+  SpecimenOptions o = specimen_options(c);
   const std::string description = describe(shape, o);
+  if (log)
+    o.progress = [log](const std::string& what) {
+      *log << "agglo: packing: " << what << "\n";
+      log->flush();
+    };
   const std::string& cache = c.specimen.cache;
   if (!cache.empty() && std::filesystem::exists(cache) && agglomerate_description(cache) == description) {
     sp.shape = shape;
@@ -292,9 +297,9 @@ void launch(ImpactSetup& s, const CaseConfig& c) {
 }
 }  // namespace
 
-ImpactSetup prepare_impact(const CaseConfig& c) {
+ImpactSetup prepare_impact(const CaseConfig& c, std::ostream* log) {
   ImpactSetup s;
-  Specimen sp = case_specimen(c, &s.from_cache);
+  Specimen sp = case_specimen(c, &s.from_cache, log);
   s.packed = c.specimen.shape != "particles";
   s.specimen = sp.report;
   s.sphericity = s.packed ? sp.shape.sphericity : 1.0;
@@ -379,7 +384,7 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
   fs::create_directories(out_dir);
   check_run_cost(c);
   write_file_atomically((fs::path(out_dir) / "case.resolved.toml").string(), provenance_comment() + resolved_toml(c));
-  return run_prepared_impact(c, prepare_impact(c), out_dir, log, sinks, progress, extra_series);
+  return run_prepared_impact(c, prepare_impact(c, &log), out_dir, log, sinks, progress, extra_series);
 }
 
 RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std::string& out_dir, std::ostream& log,

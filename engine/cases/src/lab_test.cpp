@@ -22,10 +22,10 @@ namespace agglo {
 
 namespace fs = std::filesystem;
 
-Specimen lab_specimen(const CaseConfig& c, bool* from_cache) {
+Specimen lab_specimen(const CaseConfig& c, bool* from_cache, std::ostream* log) {
   if (c.specimen.shape != "cylinder" && c.specimen.shape != "disc")
     throw InputError(c.source + ": a laboratory test needs [specimen] shape = \"cylinder\" or \"disc\"");
-  return case_specimen(c, from_cache);
+  return case_specimen(c, from_cache, log);
 }
 
 double brazilian_tensile_strength(double force, double diameter, double thickness) {
@@ -344,7 +344,7 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
   fs::create_directories(out_dir);
   write_file_atomically((fs::path(out_dir) / "case.resolved.toml").string(), provenance_comment() + resolved_toml(c));
   bool from_cache = false;
-  Specimen sp = lab_specimen(c, &from_cache);
+  Specimen sp = lab_specimen(c, &from_cache, &log);
   const SpecimenReport& sr = sp.report;
   log_specimen(log, sr, from_cache, c.specimen.cache);
   LabRunHooks hooks;

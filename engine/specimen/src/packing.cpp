@@ -1,6 +1,8 @@
 #include "agglo/packing.hpp"
 
 #include <algorithm>
+#include <iomanip>
+#include <chrono>
 #include <cmath>
 #include <sstream>
 
@@ -181,6 +183,21 @@ PackingResult pack_container(const PackingContainer& c, const PackingOptions& o)
   so.runaway_speed = 1e4;  // the few random initial overlaps fling particles apart: not a blow-up
 
   PackingResult result;
+  const auto started = std::chrono::steady_clock::now();
+  auto last_report = started;
+  const auto report = [&](const std::string& what) {
+    if (!o.progress) return;
+    last_report = std::chrono::steady_clock::now();
+    std::ostringstream s;
+    s << what << " (" << result.steps << " steps, " << std::fixed << std::setprecision(1)
+      << std::chrono::duration<double>(last_report - started).count() << " s)";
+    o.progress(s.str());
+  };
+  {
+    std::ostringstream s;
+    s << p.size() << " spheres placed in the container at 30 % of their radii";
+    report(s.str());
+  }
   // Relaxes at radii `factor` x radii for `steps` and returns the mean stress away from the
   // walls (their ordered layers), 4 R_max deep.
   const double stress_depth = 4.0 * o.radius_max;
@@ -204,12 +221,24 @@ PackingResult pack_container(const PackingContainer& c, const PackingOptions& o)
       if (settled) break;
     }
     p = sim.particles();
+    // a line every five seconds while the packing relaxes toward its target
+    if (o.progress && std::chrono::steady_clock::now() - last_report > std::chrono::seconds(5)) {
+      std::ostringstream s;
+      s << "relaxing at " << std::setprecision(4) << factor << " x the radii, mean stress " << std::setprecision(3)
+        << stress << " Pa";
+      report(s.str());
+    }
     return stress;
   };
   // grow in stages, each relaxed, then settle at full size
   const int stages = 10;
   for (int s = 1; s <= stages; ++s) relax(f0 + (1.0 - f0) * s / stages, 120);
   double pressure = relax(1.0, 600);
+  {
+    std::ostringstream s;
+    s << "grown to full size, mean stress " << std::setprecision(3) << pressure << " Pa";
+    report(s.str());
+  }
   double factor = 1.0;
   if (o.genesis == Genesis::relaxed) {
     // Shrink slightly while the overlaps are not small (locked-in stress), as P&C shrink
@@ -302,6 +331,12 @@ PackingResult pack_container(const PackingContainer& c, const PackingOptions& o)
     result.isotropic_stress = pressure;
   }
   set_radii(p, radii, factor, o.density);
+  {
+    std::ostringstream s;
+    s << (o.genesis == Genesis::isotropic_stress ? "jammed at the isotropic stress, " : "relaxed, ")
+      << "mean stress " << std::setprecision(3) << pressure << " Pa";
+    report(s.str());
+  }
   const auto [mean, largest] = overlap_stats(p);
   result.mean_overlap = mean;
   result.max_overlap = largest;

@@ -201,6 +201,7 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
   po.genesis = o.genesis;
   po.isotropic_stress = o.isotropic_stress;
   po.min_contacts = o.min_neighbours;
+  po.progress = o.progress;
   s.report.genesis = to_string(o.genesis);
   PackingResult packed = pack_container(container, po);
   s.report.packed = packed.particles.size();
@@ -229,6 +230,12 @@ Specimen build_specimen(const Shape& shape, const SpecimenOptions& o) {
     if (removed == 0) break;
     s.report.floaters_removed += removed;
     carved = subset(carved, stay);
+  }
+  if (o.progress) {
+    std::ostringstream m;
+    m << s.report.carved << " of " << s.report.packed << " carved to the " << shape.name << ", "
+      << s.report.floaters_removed << " floaters removed";
+    o.progress(m.str());
   }
   if (carved.size() == 0) {
     std::ostringstream m;

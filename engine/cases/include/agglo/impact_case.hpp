@@ -57,14 +57,15 @@ Shape case_shape(const CaseConfig& c);
 // The specimen of a case in its shape's frame: a particle file taken as it is, or a packed
 // shape (reloaded from [specimen] cache when that file was built with the same parameters,
 // otherwise built and, with a cache path, saved there).
-Specimen case_specimen(const CaseConfig& c, bool* from_cache = nullptr);
+// With `log`, the packing says how it goes there ("agglo: packing: ...").
+Specimen case_specimen(const CaseConfig& c, bool* from_cache = nullptr, std::ostream* log = nullptr);
 
 // The log line of how a case's specimen was made: reloaded from `cache`, or packed and carved.
 void log_specimen(std::ostream& log, const SpecimenReport& report, bool from_cache, const std::string& cache);
 
 // Builds the specimen, orients it for the impact mode, places it at the gap above the wall and
 // gives it the impact velocity.
-ImpactSetup prepare_impact(const CaseConfig& c);
+ImpactSetup prepare_impact(const CaseConfig& c, std::ostream* log = nullptr);
 
 // The relaunch of a repeated impact ([impact] impacts): the particles `members` (ascending) of a
 // final state, the largest fragment, at rest and with the bonds among them as they ended (broken

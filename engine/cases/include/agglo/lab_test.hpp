@@ -84,7 +84,7 @@ struct LabRunHooks {
 };
 
 // The packed (or cached) specimen of a lab-test case, in its shape's frame.
-Specimen lab_specimen(const CaseConfig& c, bool* from_cache = nullptr);
+Specimen lab_specimen(const CaseConfig& c, bool* from_cache = nullptr, std::ostream* log = nullptr);
 
 // Runs the case's test on `particles` (in the shape's frame, e.g. from lab_specimen): installs
 // the bonds with the case's material and seed, sets the platens, runs until the stress falls

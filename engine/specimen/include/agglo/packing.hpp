@@ -8,6 +8,8 @@
 // steps 2-3: the packing is jammed, with the contact coordination of a dense random packing).
 #include <cstdint>
 #include <functional>
+#include <string>
+#include <functional>
 #include <vector>
 
 #include "agglo/particles.hpp"
@@ -30,6 +32,8 @@ struct PackingOptions {
   Genesis genesis = Genesis::relaxed;
   double isotropic_stress = 1e5;  // Pa, Genesis::isotropic_stress: the mean wall pressure installed
   int min_contacts = 3;           // Genesis::isotropic_stress: a particle with fewer is a floater, grown
+  // Told how the packing goes: at each stage, and every few seconds while it relaxes (null: silent).
+  std::function<void(const std::string&)> progress;
 };
 
 struct PackingResult {

@@ -1,4 +1,5 @@
 #pragma once
+#include <functional>
 // Building an agglomerate: pack a box around the shape, carve it to the shape, remove
 // floaters, and orient it for an impact mode. Bonds are installed afterwards by install_bonds
 // with the material's installation gap (the same rule for packed and file specimens).
@@ -32,6 +33,8 @@ struct SpecimenOptions {
   // the shape's volume) and mean bonded coordination at least these, or it is refused.
   double min_solid_fraction = 0.5;
   double min_coordination = 5.0;
+  // Told how the packing goes (PackingOptions::progress) and what carving kept (null: silent).
+  std::function<void(const std::string&)> progress;
 };
 
 [[nodiscard]] const char* to_string(Genesis genesis);
