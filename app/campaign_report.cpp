@@ -379,9 +379,9 @@ BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vect
      << bounds(pooled.A_low, pooled.A_high) << ", b = " << short_number(pooled.b) << " t/kWh "
      << bounds(pooled.b_low, pooled.b_high) << ", A·b = " << short_number(pooled.Ab) << " "
      << bounds(pooled.Ab_low, pooled.Ab_high) << " over " << pooled.n << " runs.";
-  if (!std::isfinite(pooled.A))
+  if (!std::isfinite(pooled.A) && !std::isfinite(pooled.Ab))
     md << " Nothing to fit: t10 is 0 in every run, or the runs cover fewer than two velocities.";
-  if (!pooled.identifiable && std::isfinite(pooled.A))
+  if (!pooled.identifiable && std::isfinite(pooled.Ab))
     md << " A and b are not separately bounded by these energies (t10 stays far below its plateau): A·b, the initial "
           "slope, is the parameter the data give.";
   if (!resolved) md << " **" << warning << ".**";

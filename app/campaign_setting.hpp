@@ -19,16 +19,19 @@ struct CampaignSetting {
 
   // the file-name tag: v10, v10_a30, v10_r1.5, v10_a30_r1.5
   [[nodiscard]] std::string tag() const {
-    std::string t = "v" + format_double(velocity);
-    if (angle != 0.0) t += "_a" + format_double(angle);
-    if (resolution != 1.0) t += "_r" + format_double(resolution);
+    // appended piece by piece: GCC 12 warns (-Wrestrict, a false positive) on "v" + std::string
+    std::string t = "v";
+    t += format_double(velocity);
+    if (angle != 0.0) t.append("_a").append(format_double(angle));
+    if (resolution != 1.0) t.append("_r").append(format_double(resolution));
     return t;
   }
   // in words: "10 m/s", "10 m/s at 30°", "10 m/s, radii / 1.5"
   [[nodiscard]] std::string label() const {
-    std::string l = format_double(velocity) + " m/s";
-    if (angle != 0.0) l += " at " + format_double(angle) + "°";
-    if (resolution != 1.0) l += ", radii / " + format_double(resolution);
+    std::string l = format_double(velocity);
+    l += " m/s";
+    if (angle != 0.0) l.append(" at ").append(format_double(angle)).append("°");
+    if (resolution != 1.0) l.append(", radii / ").append(format_double(resolution));
     return l;
   }
 };

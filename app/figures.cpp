@@ -390,6 +390,11 @@ void write_jk_figure(const std::string& campaign_dir, const std::vector<double>&
     c.lines.push_back(points);
   }
   const JkFit f = fit_jk_drop_weight(ecs, t10);
+  const double e_top = ecs.empty() ? 0.0 : *std::max_element(ecs.begin(), ecs.end());
+  if (!std::isfinite(f.A) && std::isfinite(f.Ab)) {  // the linear limit: only the slope is known
+    c.lines.push_back({"t10 = " + format_double(std::round(f.Ab * 10) / 10) + " Ecs (the linear limit: A, b unbounded)",
+                       {0.0, e_top}, {0.0, f.Ab * e_top}, false});
+  }
   if (std::isfinite(f.A) && std::isfinite(f.b)) {
     render::Line curve{"t10 = " + format_double(std::round(f.A * 10) / 10) + " (1 - exp(-" +
                            format_double(std::round(f.b * 1000) / 1000) + " Ecs))",

@@ -189,12 +189,30 @@ TEST(JkDropWeight, FarBelowThePlateauOnlyTheSlopeIsBounded) {
   const JkFit f = fit_jk_drop_weight(d.e, d.t);
   EXPECT_FALSE(f.identifiable);
   EXPECT_TRUE(std::isnan(f.A_high));
+  if (std::isfinite(f.A)) {  // a best fit inside b's range: its A and b lie within their bounds
+    EXPECT_GE(f.A, f.A_low);
+    EXPECT_LE(f.b, f.b_high);
+  }
   EXPECT_TRUE(std::isnan(f.b_low));
   ASSERT_TRUE(std::isfinite(f.Ab_low) && std::isfinite(f.Ab_high));
   EXPECT_LE(f.Ab_low, A * b);
   EXPECT_GE(f.Ab_high, A * b);
   // the slope is measured, if less closely than a line's would be: the curvature b stays free
   EXPECT_LT(f.Ab_high - f.Ab_low, 0.5 * A * b) << f.Ab_low << " " << f.Ab_high;
+}
+
+TEST(JkDropWeight, AnExactLineIsTheLinearLimitWithOnlyItsSlope) {
+  // t10 = 40 Ecs exactly: the best fit is the limit b -> 0 itself; A and b are no numbers there,
+  // A's lower and b's upper bounds still are, and A b is the slope
+  const std::vector<double> e = {0.05, 0.1, 0.2, 0.4};
+  std::vector<double> t;
+  for (double x : e) t.push_back(40.0 * x + (x == 0.1 ? 0.01 : x == 0.2 ? -0.01 : 0.0));
+  const JkFit f = fit_jk_drop_weight(e, t);
+  EXPECT_TRUE(std::isnan(f.A));
+  EXPECT_TRUE(std::isnan(f.b));
+  EXPECT_NEAR(f.Ab, 40.0, 0.1);
+  EXPECT_TRUE(std::isfinite(f.A_low));
+  EXPECT_TRUE(std::isnan(f.A_high));
 }
 
 TEST(JkDropWeight, TooFewPointsOrOneEnergyFitNothing) {

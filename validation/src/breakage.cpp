@@ -151,6 +151,11 @@ JkFit fit_jk_drop_weight(const std::vector<double>& ecs, const std::vector<doubl
   }
   fit.identifiable = std::isfinite(fit.A_low) && std::isfinite(fit.A_high) && std::isfinite(fit.b_low) &&
                      std::isfinite(fit.b_high);
+  // A best fit at an end of b's range is that limit itself, and its numbers the range's, not the
+  // data's: at the line's end A and b are no values (only A b is), at the plateau's b and A b
+  const double edge = 1e-6 * (hi - lo);
+  if (std::log(b_hat) <= lo + edge) fit.A = fit.b = nan;
+  if (std::log(b_hat) >= hi - edge) fit.b = fit.Ab = nan;
   return fit;
 }
 

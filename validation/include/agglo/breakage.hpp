@@ -16,6 +16,8 @@ double specific_impact_energy_kwh_per_t(double velocity);
 // linear model this is the t interval). A bound is NaN (null in JSON) where the data do not bound
 // it: with t10 far below its plateau only the initial slope A b is identifiable, and A (above) and
 // b (below) run off to infinity along the ridge A b = const; the fit says so (`identifiable`).
+// Where the best fit is that limit itself (the line t10 = A b Ecs), A and b are NaN, their other
+// bounds and A b still given; at the plateau's limit, b and A b are NaN.
 struct JkFit {
   std::size_t n = 0;           // points used (finite, Ecs > 0)
   double A, b, Ab;             // %, t/kWh, % t/kWh
