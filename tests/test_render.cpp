@@ -219,6 +219,21 @@ TEST(Render, CutAwayDropsTheNearHalf) {
   EXPECT_GT(changed, 500u);
 }
 
+// output.background = "light" (issue 16): the scene on white, for print; the default's slate
+// (0.13, 0.15, 0.19 x 255) otherwise. The corner holds no particle and no wall in either.
+TEST(Render, ALightBackgroundIsWhite) {
+  const Scene s = two_blocks();
+  ImageOptions o = side(Colouring::fragment, 320, 180);
+  const Image dark = FrameRenderer(o, frame_scene(s.position, s.radius, 10.0)).render(s.view());
+  o.light_background = true;
+  const Image light = FrameRenderer(o, frame_scene(s.position, s.radius, 10.0)).render(s.view());
+  const std::uint8_t* d = dark.pixel(318, 90);
+  const std::uint8_t* l = light.pixel(318, 90);
+  EXPECT_NEAR(d[0], 33, 2);
+  EXPECT_NEAR(d[2], 48, 2);
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(l[k], 255);
+}
+
 TEST(Render, PngRoundTripAndMontage) {
   const Scene s = two_blocks();
   FrameRenderer r(side(Colouring::fragment, 320, 180), frame_scene(s.position, s.radius, 10.0));

@@ -136,7 +136,8 @@ struct FrameRenderer::Impl {
   Impl(const ImageOptions& o, const SceneFrame& s)
       : options(o), scene(s), context(o.width, o.height), window(context) {
     window.window()->AddRenderer(renderer);
-    renderer->SetBackground(background[0], background[1], background[2]);
+    if (o.light_background) renderer->SetBackground(1.0, 1.0, 1.0);
+    else renderer->SetBackground(background[0], background[1], background[2]);
 
     radii->SetName("radius");
     colours->SetName("colour");
@@ -177,7 +178,8 @@ struct FrameRenderer::Impl {
     renderer->AddActor(wall);
 
     caption->GetTextProperty()->SetFontSize(std::max(10, o.height / 34));
-    caption->GetTextProperty()->SetColor(0.95, 0.95, 0.95);
+    const double text = o.light_background ? 0.1 : 0.95;  // dark text on white, light on the slate
+    caption->GetTextProperty()->SetColor(text, text, text);
     caption->GetTextProperty()->SetFontFamilyToArial();
     caption->GetTextProperty()->SetVerticalJustificationToTop();
     caption->SetPosition(0.02 * o.width, 0.97 * o.height);
@@ -202,6 +204,8 @@ struct FrameRenderer::Impl {
       legend->SetHeight(0.6);
       legend->GetTitleTextProperty()->SetFontSize(std::max(10, o.height / 40));
       legend->GetLabelTextProperty()->SetFontSize(std::max(9, o.height / 48));
+      legend->GetTitleTextProperty()->SetColor(text, text, text);
+      legend->GetLabelTextProperty()->SetColor(text, text, text);
       legend->UnconstrainedFontSizeOn();
       renderer->AddActor2D(legend);
     }

@@ -24,6 +24,7 @@ struct ImageOptions {
   int width = 1280, height = 720;  // pixels
   Colouring colouring = Colouring::fragment;
   Camera camera = Camera::oblique;
+  bool light_background = false;  // white behind the scene, dark text (for print); else the dark slate
 };
 
 // One frame as the renderer sees it. Arrays are per particle; fragment_id, velocity and

@@ -88,6 +88,7 @@ struct OutputConfig {
   double image_interval = 0.0;      // s between images; 0 = one per saved frame
   std::string colouring = "fragment";  // fragment | speed | broken_bonds | cutaway
   std::string camera = "oblique";   // oblique | side
+  std::string background = "dark";  // dark | light (white, for print)
   std::int64_t image_width = 1280, image_height = 720;  // pixels
   bool movie = false;               // images/movie.mp4 with ffmpeg, when installed
 };
