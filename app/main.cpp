@@ -77,6 +77,7 @@ agglo::render::CaseImageOptions image_options(const agglo::CaseConfig& c) {
   o.image.colouring = agglo::render::parse_colouring(c.output.colouring);
   o.image.camera = agglo::render::parse_camera(c.output.camera);
   o.image.light_background = c.output.background == "light";
+  o.image.scale_bar = c.output.scale_bar;
   o.image_interval = c.output.image_interval;
   o.title = agglo::render::case_title(c.specimen.shape, c.impact.mode, c.impact.velocity);
   return o;

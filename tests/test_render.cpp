@@ -234,6 +234,36 @@ TEST(Render, ALightBackgroundIsWhite) {
   for (int k = 0; k < 3; ++k) EXPECT_EQ(l[k], 255);
 }
 
+// output.scale_bar (issue 16): in the orthographic side view a metre is height / (2 x the
+// parallel scale) pixels everywhere, the parallel scale 0.8 x the specimen's size (x 1.6 / aspect
+// for narrow images) by the camera rule; the bar is the 1-2-5 length nearest below a fifth of
+// the width. Measured here as the run of dark pixels on its row of a light image, +-2 px (its
+// line's ends).
+TEST(Render, TheScaleBarIsItsLengthInPixels) {
+  const Scene s = two_blocks();
+  ImageOptions o = side(Colouring::fragment, 640, 360);
+  o.light_background = true;
+  o.scale_bar = true;
+  const SceneFrame scene = frame_scene(s.position, s.radius, 10.0);
+  const Image im = FrameRenderer(o, scene).render(s.view());
+  const double m_per_px = 2.0 * 0.8 * scene.size * std::max(1.0, 1.6 / (640.0 / 360.0)) / 360.0;
+  const double target = 0.2 * 640 * m_per_px;
+  const double decade = std::pow(10.0, std::floor(std::log10(target)));
+  double length = decade;
+  for (double m : {2.0, 5.0})
+    if (m * decade <= target) length = m * decade;
+  const int row = 360 - 1 - static_cast<int>(std::lround(0.05 * 360));
+  int first = -1, last = -1;
+  for (int x = 0; x < 320; ++x)
+    if (im.pixel(x, row)[0] < 100) {
+      if (first < 0) first = x;
+      last = x;
+    }
+  ASSERT_GE(first, 0) << "no bar on row " << row;
+  EXPECT_NEAR(first, 0.03 * 640, 2.0);
+  EXPECT_NEAR(last - first, length / m_per_px, 2.0) << length;
+}
+
 TEST(Render, PngRoundTripAndMontage) {
   const Scene s = two_blocks();
   FrameRenderer r(side(Colouring::fragment, 320, 180), frame_scene(s.position, s.radius, 10.0));

@@ -3,6 +3,10 @@
 // normal: at 50,000 particles several times faster on llvmpipe than sphere glyphs), the target
 // wall as a slab, a caption, and a colour legend where the colouring has a scale.
 #include <vtkActor.h>
+#include <vtkActor2D.h>
+#include <vtkCellArray.h>
+#include <vtkPolyDataMapper2D.h>
+#include <vtkProperty2D.h>
 #include <vtkCamera.h>
 #include <vtkCubeSource.h>
 #include <vtkDoubleArray.h>
@@ -127,6 +131,8 @@ struct FrameRenderer::Impl {
   vtkNew<vtkActor> particles;
   vtkNew<vtkActor> wall;
   vtkNew<vtkTextActor> caption;
+  vtkNew<vtkActor2D> scale_bar;
+  vtkNew<vtkTextActor> scale_label;
   vtkNew<vtkScalarBarActor> legend;
   vtkNew<vtkLookupTable> legend_table;
 
@@ -210,6 +216,47 @@ struct FrameRenderer::Impl {
       renderer->AddActor2D(legend);
     }
     set_camera();
+    if (o.scale_bar) add_scale_bar(text);
+  }
+
+  // m per pixel at the focal point (the specimen's centre at the start): the orthographic side
+  // view's is the same everywhere, the perspective view's holds at the focal distance only
+  double metres_per_pixel = 0.0;
+
+  // A bar of a round length (1, 2 or 5 times a power of ten, about a fifth of the width) at the
+  // bottom left, labelled with its length
+  void add_scale_bar(double text) {
+    const double target = 0.2 * options.width * metres_per_pixel;
+    const double decade = std::pow(10.0, std::floor(std::log10(target)));
+    double length = decade;
+    for (double m : {2.0, 5.0})
+      if (m * decade <= target) length = m * decade;
+    const double pixels = length / metres_per_pixel;
+    const double x0 = 0.03 * options.width, y0 = 0.05 * options.height;
+    vtkNew<vtkPoints> ends;
+    ends->InsertNextPoint(x0, y0, 0.0);
+    ends->InsertNextPoint(x0 + pixels, y0, 0.0);
+    vtkNew<vtkCellArray> line;
+    const vtkIdType ids[2] = {0, 1};
+    line->InsertNextCell(2, ids);
+    vtkNew<vtkPolyData> bar;
+    bar->SetPoints(ends);
+    bar->SetLines(line);
+    vtkNew<vtkPolyDataMapper2D> bar_mapper;
+    bar_mapper->SetInputData(bar);
+    scale_bar->SetMapper(bar_mapper);
+    scale_bar->GetProperty()->SetColor(text, text, text);
+    scale_bar->GetProperty()->SetLineWidth(std::max(2.0, options.height / 180.0));
+    renderer->AddActor2D(scale_bar);
+    char label[48];
+    if (length >= 1e-3) std::snprintf(label, sizeof label, "%g mm", length * 1e3);
+    else std::snprintf(label, sizeof label, "%g um", length * 1e6);
+    scale_label->SetInput(label);
+    scale_label->GetTextProperty()->SetFontSize(std::max(10, options.height / 40));
+    scale_label->GetTextProperty()->SetColor(text, text, text);
+    scale_label->GetTextProperty()->SetFontFamilyToArial();
+    scale_label->SetPosition(x0, y0 + 0.01 * options.height);
+    renderer->AddActor2D(scale_label);
   }
 
   void set_camera() {
@@ -226,6 +273,7 @@ struct FrameRenderer::Impl {
       cam->ParallelProjectionOn();
       cam->SetPosition(focal.x(), focal.y() - 10.0 * size, focal.z());
       cam->SetParallelScale(0.8 * size * std::max(1.0, 1.6 / aspect));
+      metres_per_pixel = 2.0 * cam->GetParallelScale() / options.height;
       cam->SetClippingRange(5.0 * size, 15.0 * size);
     } else {
       cam->ParallelProjectionOff();
@@ -237,6 +285,7 @@ struct FrameRenderer::Impl {
       const Vec3 eye = focal + distance * direction;
       cam->SetPosition(eye.data());
       cam->SetClippingRange(0.2 * distance, 3.0 * distance);
+      metres_per_pixel = 2.0 * distance * std::tan(0.5 * 30.0 * M_PI / 180.0) / options.height;
     }
   }
 

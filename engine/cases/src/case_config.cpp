@@ -571,6 +571,7 @@ CaseConfig read_case_root(const toml::table& root, const std::string& path, std:
   r.string("output.colouring", o.colouring, {"fragment", "speed", "broken_bonds", "cutaway"});
   r.string("output.camera", o.camera, {"oblique", "side"});
   r.string("output.background", o.background, {"dark", "light"});
+  r.boolean("output.scale_bar", o.scale_bar);
   r.integer("output.image_width", o.image_width, 16, 16384);
   r.integer("output.image_height", o.image_height, 16, 16384);
   r.boolean("output.movie", o.movie);
@@ -909,6 +910,7 @@ std::string resolved_rest(const CaseConfig& c, const std::string& head) {
     << "colouring = " << quoted(o.colouring) << "\n"
     << "camera = " << quoted(o.camera) << "\n"
     << "background = " << quoted(o.background) << "\n"
+    << "scale_bar = " << (o.scale_bar ? "true" : "false") << "\n"
     << "image_width = " << o.image_width << "\n"
     << "image_height = " << o.image_height << "\n"
     << "movie = " << (o.movie ? "true" : "false") << "\n";

@@ -25,6 +25,7 @@ struct ImageOptions {
   Colouring colouring = Colouring::fragment;
   Camera camera = Camera::oblique;
   bool light_background = false;  // white behind the scene, dark text (for print); else the dark slate
+  bool scale_bar = false;         // a bar of a round length at the bottom left (exact at the specimen's centre)
 };
 
 // One frame as the renderer sees it. Arrays are per particle; fragment_id, velocity and

@@ -89,6 +89,7 @@ struct OutputConfig {
   std::string colouring = "fragment";  // fragment | speed | broken_bonds | cutaway
   std::string camera = "oblique";   // oblique | side
   std::string background = "dark";  // dark | light (white, for print)
+  bool scale_bar = false;           // a scale bar on the images
   std::int64_t image_width = 1280, image_height = 720;  // pixels
   bool movie = false;               // images/movie.mp4 with ffmpeg, when installed
 };
