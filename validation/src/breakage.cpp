@@ -29,33 +29,33 @@ double rss_slope(const Points& d, double p, double b) {
   return s;
 }
 
-// min over ln b in [lo, hi] of f(b): a grid, then golden sections about its best point.
-double minimize_over_b(const std::function<double(double)>& f, double lo, double hi, double* arg = nullptr) {
-  const int grid = 160;
+// (argument, value) of the minimum of `cost` over [a, b]: a grid of `grid` intervals, then golden
+// sections between the grid points beside its best one (the profiles here are unimodal there).
+std::pair<double, double> grid_golden_minimum(const std::function<double(double)>& cost, double a, double b, int grid) {
+  const auto at = [&](int k) { return a + (b - a) * k / grid; };
   int best = 0;
   double best_value = std::numeric_limits<double>::infinity();
   for (int k = 0; k <= grid; ++k) {
-    const double v = f(std::exp(lo + (hi - lo) * k / grid));
+    const double v = cost(at(k));
     if (v < best_value) best_value = v, best = k;
   }
-  double a = lo + (hi - lo) * std::max(0, best - 1) / grid, c = lo + (hi - lo) * std::min(grid, best + 1) / grid;
+  double lo = at(std::max(0, best - 1)), hi = at(std::min(grid, best + 1));
   const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
-  double x1 = c - phi * (c - a), x2 = a + phi * (c - a);
-  double f1 = f(std::exp(x1)), f2 = f(std::exp(x2));
+  double x1 = hi - phi * (hi - lo), x2 = lo + phi * (hi - lo);
+  double f1 = cost(x1), f2 = cost(x2);
   for (int i = 0; i < 80; ++i) {
-    if (f1 < f2) {
-      c = x2, x2 = x1, f2 = f1, x1 = c - phi * (c - a), f1 = f(std::exp(x1));
-    } else {
-      a = x1, x1 = x2, f1 = f2, x2 = a + phi * (c - a), f2 = f(std::exp(x2));
-    }
+    if (f1 < f2) hi = x2, x2 = x1, f2 = f1, x1 = hi - phi * (hi - lo), f1 = cost(x1);
+    else lo = x1, x1 = x2, f1 = f2, x2 = lo + phi * (hi - lo), f2 = cost(x2);
   }
-  const double x = f1 < f2 ? x1 : x2, v = std::min(f1, f2);
-  if (v < best_value) {
-    if (arg) *arg = std::exp(x);
-    return v;
-  }
-  if (arg) *arg = std::exp(lo + (hi - lo) * best / grid);
-  return best_value;
+  if (std::min(f1, f2) < best_value) return f1 < f2 ? std::pair{x1, f1} : std::pair{x2, f2};
+  return {at(best), best_value};
+}
+
+// min over ln b in [lo, hi] of f(b)
+double minimize_over_b(const std::function<double(double)>& f, double lo, double hi, double* arg = nullptr) {
+  const auto [ln_b, value] = grid_golden_minimum([&](double u) { return f(std::exp(u)); }, lo, hi, 160);
+  if (arg) *arg = std::exp(ln_b);
+  return value;
 }
 
 // The bound of a profile on one side of its best value `x0`: where profile(x) crosses `level`,
@@ -180,25 +180,10 @@ double vp_log_likelihood(const std::vector<TrialGroup>& t, double f, double thet
   return ll;
 }
 
-// (argument, value) of the maximum of g over [a, b]: a grid of 200, then golden sections about its
-// best point
+// (argument, value) of the maximum of g over [a, b]
 std::pair<double, double> maximize_linear(const std::function<double(double)>& g, double a, double b) {
-  const int grid = 200;
-  double best_x = a, best = -std::numeric_limits<double>::infinity();
-  for (int k = 0; k <= grid; ++k) {
-    const double x = a + (b - a) * k / grid, v = g(x);
-    if (v > best) best = v, best_x = x;
-  }
-  double lo = std::max(a, best_x - (b - a) / grid), hi = std::min(b, best_x + (b - a) / grid);
-  const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
-  double x1 = hi - phi * (hi - lo), x2 = lo + phi * (hi - lo);
-  double f1 = g(x1), f2 = g(x2);
-  for (int i = 0; i < 80; ++i) {
-    if (f1 > f2) hi = x2, x2 = x1, f2 = f1, x1 = hi - phi * (hi - lo), f1 = g(x1);
-    else lo = x1, x1 = x2, f1 = f2, x2 = lo + phi * (hi - lo), f2 = g(x2);
-  }
-  if (std::max(f1, f2) > best) return f1 > f2 ? std::pair{x1, f1} : std::pair{x2, f2};
-  return {best_x, best};
+  const auto [arg, cost] = grid_golden_minimum([&](double x) { return -g(x); }, a, b, 200);
+  return {arg, -cost};
 }
 
 // max over ln f in [lo, hi] (the log-likelihood is concave in f: a grid and golden sections do)
