@@ -303,8 +303,8 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   }
   try {
     write_campaign_figures(out.string(), records, c.shapes, c.modes, std::cerr);
-    if (!breakage.ecs.empty()) write_jk_figure(out.string(), breakage.ecs, breakage.t10, breakage.label);
-    if (!breakage.trials.empty()) write_vp_figure(out.string(), breakage.trials);
+    if (!breakage.ecs.empty()) write_jk_figure(out.string(), breakage.ecs, breakage.t10, breakage.label, breakage.jk);
+    if (!breakage.trials.empty()) write_vp_figure(out.string(), breakage.trials, breakage.vp);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "campaign: figures failed: %s\n", e.what());
     ++failures;

@@ -302,7 +302,8 @@ BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vect
                          .set("ecs", all.ecs.back())
                          .set("t10", all.t10.back()));
   }
-  const JkFit pooled = fit_jk_drop_weight(all.ecs, all.t10);
+  all.jk = fit_jk_drop_weight(all.ecs, all.t10);
+  const JkFit& pooled = all.jk;
   JsonObject j;
   j.set("relation", "t10 = A (1 - exp(-b Ecs)), the JK drop-weight relation (Napier-Munn et al. 1996)");
   jk_json(j, pooled);
@@ -315,7 +316,8 @@ BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vect
         trials.push_back({r.size, 0.5 * r.setting.velocity * r.setting.velocity, static_cast<double>(k + 1),
                           r.largest_of_original[k] < breakage_threshold});
   }
-  const VogelPeukertFit vp = fit_vogel_peukert(trials);
+  all.vp = fit_vogel_peukert(trials);
+  const VogelPeukertFit& vp = all.vp;
   all.trials = trials;
   j.set("vp_relation", "S = 1 - exp(-f_Mat x k (W - W_min)), W = v^2/2, broken: largest fragment < 80 % of the mass "
                        "(Vogel & Peukert 2003)")

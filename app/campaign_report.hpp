@@ -38,6 +38,8 @@ struct BreakageFitPoints {
   std::vector<double> ecs, t10;
   std::vector<std::string> label;  // shape and mode of each point
   std::vector<BreakageTrial> trials;  // the Vogel & Peukert fit's
+  JkFit jk;                           // the pooled fits of breakage_parameters.json
+  VogelPeukertFit vp;
 };
 
 // The quantities reported per condition, named as in summary.json: the tangential wall force only

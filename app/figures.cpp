@@ -362,7 +362,7 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
 }
 
 void write_jk_figure(const std::string& campaign_dir, const std::vector<double>& ecs, const std::vector<double>& t10,
-                     const std::vector<std::string>& label) {
+                     const std::vector<std::string>& label, const JkFit& f) {
   render::Chart c;
   c.title = "JK drop-weight relation: t10 against the specific impact energy (mean and 95 % interval)";
   c.x_label = "Ecs (kWh/t)";
@@ -389,7 +389,6 @@ void write_jk_figure(const std::string& campaign_dir, const std::vector<double>&
     points.bar_offset = 0.004 * (static_cast<double>(c.lines.size()) - 0.5 * static_cast<double>(names.size() - 1));
     c.lines.push_back(points);
   }
-  const JkFit f = fit_jk_drop_weight(ecs, t10);
   const double e_top = ecs.empty() ? 0.0 : *std::max_element(ecs.begin(), ecs.end());
   if (!std::isfinite(f.A) && std::isfinite(f.Ab)) {  // the linear limit: only the slope is known
     c.lines.push_back({"t10 = " + format_double(std::round(f.Ab * 10) / 10) + " Ecs (the linear limit: A, b unbounded)",
@@ -410,7 +409,7 @@ void write_jk_figure(const std::string& campaign_dir, const std::vector<double>&
   write_chart(c, fs::path(campaign_dir) / "figures" / "jk_t10_vs_energy.png");
 }
 
-void write_vp_figure(const std::string& campaign_dir, const std::vector<BreakageTrial>& trials) {
+void write_vp_figure(const std::string& campaign_dir, const std::vector<BreakageTrial>& trials, const VogelPeukertFit& fit) {
   render::Chart c;
   c.title = "Breakage probability (Vogel & Peukert): fraction broken and 95 % Wilson interval";
   c.x_label = "x W (J m/kg)";
@@ -421,7 +420,6 @@ void write_vp_figure(const std::string& campaign_dir, const std::vector<Breakage
     ks.insert(t.impacts);
     xw_max = std::max(xw_max, t.size * t.energy);
   }
-  const VogelPeukertFit fit = fit_vogel_peukert(trials);
   for (double k : ks) {
     std::map<double, std::pair<int, int>> counts;  // x W -> (broken, trials)
     for (const auto& t : trials)

@@ -53,11 +53,11 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
 
 // CAMPAIGN/figures/jk_t10_vs_energy.png: t10 (%) against the specific impact energy (kWh/t), the
 // runs as points per label (shape and mode) and the pooled JK fit of breakage_parameters.json
-// (fitted again here from the same points) as a curve.
+// as a curve.
 void write_jk_figure(const std::string& campaign_dir, const std::vector<double>& ecs, const std::vector<double>& t10,
-                     const std::vector<std::string>& label);
+                     const std::vector<std::string>& label, const JkFit& fit);
 // CAMPAIGN/figures/vp_breakage_probability.png: the fraction broken of each (x W, k) with its 95 %
 // Wilson interval against x W (J m/kg), and the fitted Vogel & Peukert curve for each k.
-void write_vp_figure(const std::string& campaign_dir, const std::vector<BreakageTrial>& trials);
+void write_vp_figure(const std::string& campaign_dir, const std::vector<BreakageTrial>& trials, const VogelPeukertFit& fit);
 
 }  // namespace agglo
