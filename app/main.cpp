@@ -152,8 +152,10 @@ ImpactRun run_one_impact(const agglo::CaseConfig& c, agglo::ImpactSetup* prepare
                                         }
                                         return static_cast<double>(fragment_count);
                                       }};
+  // the final state (a copy of every particle and bond) only where a relaunch will start from it
   FinalState final_state(&run);
-  std::vector<agglo::FrameSink*> sinks = {&fragments, &frames, &final_state};
+  std::vector<agglo::FrameSink*> sinks = {&fragments, &frames};
+  if (c.impact.impacts > 1) sinks.push_back(&final_state);
   std::unique_ptr<agglo::render::RenderSink> images;
   if (c.output.render) {
     // after the fragment sink, which labels the frame first
@@ -283,7 +285,7 @@ std::vector<agglo::JsonObject> repeat_impacts(const agglo::CaseConfig& c, Impact
     // the storage of the run before is no longer read: keep only the newest final state
     run = &previous_storage;
   }
-  if (c.impact.impacts > 1) agglo::write_csv_with_units((fs::path(out) / "impacts.csv").string(), csv.str());
+  agglo::write_csv_with_units((fs::path(out) / "impacts.csv").string(), csv.str());
   return rows;
 }
 
@@ -343,7 +345,8 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
     const agglo::SizeDistribution& sizes = first.sizes;
     // [impact] impacts: the largest fragment strikes again (damage accumulation, Tavares 2009)
     ImpactTotals last_impact;
-    const std::vector<agglo::JsonObject> impacts = repeat_impacts(c, first, out, log, progress, last_impact);
+    const std::vector<agglo::JsonObject> impacts =
+        c.impact.impacts > 1 ? repeat_impacts(c, first, out, log, progress, last_impact) : std::vector<agglo::JsonObject>{};
     if (tty) std::fputs("\n", stderr);
     const double wall_clock = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     agglo::JsonObject timers;
