@@ -204,12 +204,7 @@ std::vector<agglo::JsonObject> repeat_impacts(const agglo::CaseConfig& c, Impact
   const double original_mass = first.fragments.total_mass;
   const double original_bonds = static_cast<double>(first.summary.bonds_initial);
   std::vector<agglo::JsonObject> rows;
-  std::ostringstream csv;
-  csv.precision(17);
-  csv << "impact,particles,launched_mass_fraction,bonds_intact_at_launch,bonds_broken,damage_ratio,"
-         "cumulative_bonds_broken,cumulative_damage_ratio,max_wall_force,max_wall_force_tangential,fragment_count,"
-         "debris_count,largest_fragment_mass_fraction,breakage,largest_fragment_of_original,t10,"
-         "settle_steps,settle_bonds_broken\n";
+  std::ostringstream header, body;
   std::size_t cumulative_broken = 0;
   ImpactRun previous_storage;
   ImpactRun* run = &first;
@@ -226,35 +221,39 @@ std::vector<agglo::JsonObject> repeat_impacts(const agglo::CaseConfig& c, Impact
     cumulative_broken += broken_now;
     const double largest_fraction = fr.largest_fragment_mass_fraction;  // of the launched mass
     const double of_original = original_mass > 0.0 ? largest_fraction * launched_mass / original_mass : 0.0;
+    // one list of the row's values for summary.json and impacts.csv alike (counts are exact as doubles)
+    const double damage_ratio = intact_at_launch ? static_cast<double>(broken_now) / static_cast<double>(intact_at_launch) : 0.0;
+    const double cumulative_ratio = original_bonds > 0.0 ? static_cast<double>(cumulative_broken) / original_bonds : 0.0;
+    const std::pair<const char*, double> fields[] = {
+        {"impact", static_cast<double>(impact)},
+        {"particles", static_cast<double>(launched_particles)},
+        {"launched_mass_fraction", original_mass > 0.0 ? launched_mass / original_mass : 0.0},
+        {"bonds_intact_at_launch", static_cast<double>(intact_at_launch)},
+        {"bonds_broken", static_cast<double>(broken_now)},
+        {"damage_ratio", damage_ratio},
+        {"cumulative_bonds_broken", static_cast<double>(cumulative_broken)},
+        {"cumulative_damage_ratio", cumulative_ratio},
+        {"max_wall_force", r.max_wall_force},
+        {"max_wall_force_tangential", r.max_wall_force_tangential},
+        {"fragment_count", static_cast<double>(fr.fragment_count)},
+        {"debris_count", static_cast<double>(fr.debris_count)},
+        {"largest_fragment_mass_fraction", largest_fraction},
+        {"breakage", 1.0 - largest_fraction},
+        {"largest_fragment_of_original", of_original},
+        {"t10", fr.t10},
+        {"settle_steps", static_cast<double>(run->settle.steps)},
+        {"settle_bonds_broken", static_cast<double>(run->settle.bonds_broken)},
+    };
     agglo::JsonObject row;
-    row.set("impact", impact)
-        .set("particles", static_cast<std::uint64_t>(launched_particles))
-        .set("launched_mass_fraction", original_mass > 0.0 ? launched_mass / original_mass : 0.0)
-        .set("bonds_intact_at_launch", static_cast<std::uint64_t>(intact_at_launch))
-        .set("bonds_broken", static_cast<std::uint64_t>(broken_now))
-        .set("damage_ratio", intact_at_launch ? static_cast<double>(broken_now) / static_cast<double>(intact_at_launch) : 0.0)
-        .set("cumulative_bonds_broken", static_cast<std::uint64_t>(cumulative_broken))
-        .set("cumulative_damage_ratio", original_bonds > 0.0 ? static_cast<double>(cumulative_broken) / original_bonds : 0.0)
-        .set("max_wall_force", r.max_wall_force)
-        .set("max_wall_force_tangential", r.max_wall_force_tangential)
-        .set("fragment_count", static_cast<std::uint64_t>(fr.fragment_count))
-        .set("debris_count", static_cast<std::uint64_t>(fr.debris_count))
-        .set("largest_fragment_mass_fraction", largest_fraction)
-        .set("breakage", 1.0 - largest_fraction)
-        .set("largest_fragment_of_original", of_original)
-        .set("t10", fr.t10)
-        .set("settle_steps", static_cast<std::uint64_t>(run->settle.steps))
-        .set("settle_bonds_broken", static_cast<std::uint64_t>(run->settle.bonds_broken));
+    for (std::size_t k = 0; k < std::size(fields); ++k) {
+      row.set(fields[k].first, fields[k].second);
+      if (impact == 1) header << (k ? "," : "") << fields[k].first;
+      body << (k ? "," : "") << agglo::format_double(fields[k].second);
+    }
+    body << "\n";
     rows.push_back(row);
-    totals.cumulative_damage_ratio = original_bonds > 0.0 ? static_cast<double>(cumulative_broken) / original_bonds : 0.0;
+    totals.cumulative_damage_ratio = cumulative_ratio;
     totals.largest_fragment_of_original = of_original;
-    csv << impact << "," << launched_particles << "," << (original_mass > 0.0 ? launched_mass / original_mass : 0.0) << ","
-        << intact_at_launch << "," << broken_now << ","
-        << (intact_at_launch ? static_cast<double>(broken_now) / static_cast<double>(intact_at_launch) : 0.0) << ","
-        << cumulative_broken << "," << (original_bonds > 0.0 ? static_cast<double>(cumulative_broken) / original_bonds : 0.0)
-        << "," << r.max_wall_force << "," << r.max_wall_force_tangential << "," << fr.fragment_count << ","
-        << fr.debris_count << "," << largest_fraction << "," << 1.0 - largest_fraction << "," << of_original << ","
-        << fr.t10 << "," << run->settle.steps << "," << run->settle.bonds_broken << "\n";
     if (impact >= c.impact.impacts) break;
     // the largest fragment (fragments are by mass, largest first; debris has one particle)
     if (fr.fragments.empty() || fr.fragments.front().particles < 2) {
@@ -285,7 +284,7 @@ std::vector<agglo::JsonObject> repeat_impacts(const agglo::CaseConfig& c, Impact
     // the storage of the run before is no longer read: keep only the newest final state
     run = &previous_storage;
   }
-  agglo::write_csv_with_units((fs::path(out) / "impacts.csv").string(), csv.str());
+  agglo::write_csv_with_units((fs::path(out) / "impacts.csv").string(), header.str() + "\n" + body.str());
   return rows;
 }
 

@@ -1,6 +1,5 @@
 #include "agglo/csv_units.hpp"
 
-#include <array>
 #include <filesystem>
 #include <limits>
 #include <sstream>
@@ -19,7 +18,7 @@ bool ends_with(std::string_view s, std::string_view tail) {
 
 // Columns of the tables beyond summary.json's keys (fragments, size distributions, lab curves,
 // calibration iterations, campaign reports).
-constexpr std::array<std::pair<std::string_view, std::string_view>, 50> column_units = {{
+constexpr std::pair<std::string_view, std::string_view> column_units[] = {
     {"fragment_id", "1"}, {"parent_fragment", "1"}, {"mass", "kg"}, {"equivalent_diameter", "m"},
     {"centroid_x", "m"}, {"centroid_y", "m"}, {"centroid_z", "m"}, {"velocity_x", "m/s"}, {"velocity_y", "m/s"},
     {"velocity_z", "m/s"}, {"hull_volume", "m^3"}, {"hull_area", "m^2"}, {"hull_sphericity", "1"},
@@ -31,9 +30,9 @@ constexpr std::array<std::pair<std::string_view, std::string_view>, 50> column_u
     {"seconds", "s"}, {"seed", "1"}, {"replicates", "1"}, {"n", "1"}, {"n_a", "1"}, {"n_b", "1"},
     {"n_coarse", "1"}, {"n_fine", "1"}, {"dof", "1"}, {"replicates_needed", "1"}, {"shapes", "1"},
     {"spearman_rho", "1"}, {"resolution", "1"}, {"resolution_coarse", "1"}, {"resolution_fine", "1"}, {"fragments", "1"},
-}};
+};
 
-constexpr std::array<std::string_view, 15> text_columns = {"case", "status", "shape", "mode", "kind", "quantity",
+constexpr std::string_view text_columns[] = {"case", "status", "shape", "mode", "kind", "quantity",
                                                            "comparison", "shape_a", "mode_a", "shape_b", "mode_b",
                                                            "paired", "converged", "unit", "fragments_file"};
 
