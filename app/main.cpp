@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -12,6 +13,7 @@
 #include "agglo/agglomerate_file.hpp"
 #include "agglo/calibration.hpp"
 #include "agglo/case_config.hpp"
+#include "agglo/frame_files.hpp"
 #include "agglo/impact_case.hpp"
 #include "agglo/json.hpp"
 #include "agglo/lab_test.hpp"
@@ -47,6 +49,15 @@ std::vector<std::pair<std::string, std::string>> parse_sets(const std::vector<st
     out.emplace_back(s.substr(0, eq), s.substr(eq + 1));
   }
   return out;
+}
+
+// SIGTERM and SIGINT (a cluster's wall-time limit, Ctrl-C) during an impact: the run writes a
+// checkpoint at its next step and exits (impact_case.hpp, RunControl). A second signal is not
+// caught: the default action ends the process at once.
+volatile std::sig_atomic_t stop_signal = 0;
+extern "C" void on_stop_signal(int signal_number) {
+  stop_signal = signal_number;
+  std::signal(signal_number, SIG_DFL);
 }
 
 // -q: errors and warnings only; -v: progress lines every 1 % in batch jobs (every 10 % otherwise).
@@ -137,7 +148,7 @@ struct FinalState final : agglo::FrameSink {
 
 template <class Progress>
 ImpactRun run_one_impact(const agglo::CaseConfig& c, agglo::ImpactSetup* prepared, const std::string& dir,
-                         double original, std::ostream& log, Progress& progress) {
+                         double original, std::ostream& log, Progress& progress, const agglo::RunControl& control = {}) {
   ImpactRun run;
   agglo::VtkFrameWriter frames(dir);
   agglo::FragmentSink fragments(original);
@@ -168,7 +179,7 @@ ImpactRun run_one_impact(const agglo::CaseConfig& c, agglo::ImpactSetup* prepare
     run.settle = prepared->settle;
     run.summary = agglo::run_prepared_impact(c, std::move(*prepared), dir, log, sinks, progress, {fragment_column});
   } else {
-    run.summary = agglo::run_impact_case(c, dir, log, sinks, progress, {fragment_column});
+    run.summary = agglo::run_impact_case(c, dir, log, sinks, progress, {fragment_column}, control);
   }
   run.fragments = fragments.report();
   run.final_labels = fragments.labels();
@@ -288,14 +299,21 @@ std::vector<agglo::JsonObject> repeat_impacts(const agglo::CaseConfig& c, Impact
   return rows;
 }
 
-int run_case(const std::string& case_path, const std::string& out_override, const std::vector<std::string>& sets,
-             bool overwrite) {
-  const auto start = std::chrono::steady_clock::now();
-  agglo::CaseConfig c = agglo::read_case_config(case_path, parse_sets(sets));
-  if (!out_override.empty()) c.output.dir = out_override;
+// A run into its folder (owned by the caller): the case from the start, or continued from
+// `restart` (agglo run --restart, agglo resume).
+int execute_run(const agglo::CaseConfig& c, const std::string& case_path, std::chrono::steady_clock::time_point start,
+                const agglo::Checkpoint* restart = nullptr, const std::string& restart_dir = "") {
   const std::string out = c.output.dir;
-  // the config is valid before the folder is touched; from here the run owns the folder
-  const agglo::OutputFolder folder(out, agglo::run_outputs(), overwrite, out_override.empty() ? "[output] dir" : "--out");
+  agglo::RunControl control;
+  control.restart = restart;
+  control.restart_dir = restart_dir;
+  // checkpoints cover single impacts; a signal then stops the run at a checkpoint
+  const bool checkpointed = c.test.kind == agglo::TestKind::impact && c.impact.impacts == 1;
+  if (checkpointed) {
+    control.stop = &stop_signal;
+    std::signal(SIGTERM, on_stop_signal);
+    std::signal(SIGINT, on_stop_signal);
+  }
   const std::string summary_path = (std::filesystem::path(out) / "summary.json").string();
   const std::string hash = agglo::config_hash(c);
   // a killed run leaves this: never "completed", so a campaign runs the case again
@@ -338,7 +356,7 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
     }
     // the original size for t10: the equal-volume diameter of the shape, or of the file's particles
     const double original = c.specimen.shape == "particles" ? 0.0 : c.specimen.equivalent_diameter;
-    ImpactRun first = run_one_impact(c, nullptr, out, original, log, progress);
+    ImpactRun first = run_one_impact(c, nullptr, out, original, log, progress, control);
     const agglo::RunSummary& r = first.summary;
     const agglo::FragmentReport& fr = first.fragments;
     const agglo::SizeDistribution& sizes = first.sizes;
@@ -437,6 +455,17 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
     log << "agglo: " << r.steps << " steps in " << r.loop_seconds << " s; damage ratio " << r.damage_ratio
               << ", max wall force " << r.max_wall_force << " N; wrote " << out << "\n";
     return 0;
+  } catch (const agglo::RunInterrupted& e) {
+    if (tty) std::fputs("\n", stderr);
+    agglo::JsonObject s;
+    s.set("status", "interrupted")
+        .set("config_hash", hash)
+        .set("checkpoint", e.checkpoint)
+        .set("error", e.what())
+        .set("provenance", agglo::provenance_json());
+    agglo::write_file_atomically(summary_path, s.str() + "\n");
+    std::cerr << "agglo: " << e.what() << "\n";
+    return 128 + static_cast<int>(stop_signal);
   } catch (const std::exception& e) {
     if (tty) std::fputs("\n", stderr);
     // a failed run still leaves a valid summary that says so; series.h5 is closed cleanly. When
@@ -450,6 +479,59 @@ int run_case(const std::string& case_path, const std::string& out_override, cons
     }
     throw;
   }
+}
+
+// The newest checkpoint of `dir`, read and checked against `c`.
+agglo::Checkpoint checked_checkpoint(const std::string& dir, const agglo::CaseConfig& c, const std::string& option,
+                                     std::string* path_out) {
+  const std::string path = agglo::latest_checkpoint(dir);
+  if (path.empty())
+    throw agglo::InputError(option + " " + dir + ": no checkpoint in " + dir +
+                            "/checkpoints (a run writes one every output.checkpoint_interval seconds, at a SIGTERM "
+                            "or SIGINT, and when it ends)");
+  agglo::Checkpoint checkpoint = agglo::read_checkpoint(path);
+  agglo::check_checkpoint(checkpoint, path, c);
+  *path_out = path;
+  return checkpoint;
+}
+
+int run_case(const std::string& case_path, const std::string& out_override, const std::vector<std::string>& sets,
+             bool overwrite, const std::string& restart_dir) {
+  const auto start = std::chrono::steady_clock::now();
+  agglo::CaseConfig c = agglo::read_case_config(case_path, parse_sets(sets));
+  if (!out_override.empty()) c.output.dir = out_override;
+  const std::string out = c.output.dir;
+  agglo::Checkpoint checkpoint;
+  if (!restart_dir.empty()) {
+    if (!std::filesystem::is_directory(restart_dir))
+      throw agglo::InputError("--restart " + restart_dir + ": no such folder");
+    if (agglo::same_folder(restart_dir, out))
+      throw agglo::InputError("--restart " + restart_dir + " is the output folder itself: continue a run in place with "
+                              "agglo resume " + restart_dir);
+    std::string path;
+    checkpoint = checked_checkpoint(restart_dir, c, "--restart", &path);
+    info_stream() << "agglo: restart from " << path << "\n";
+  }
+  // the config is valid before the folder is touched; from here the run owns the folder
+  const agglo::OutputFolder folder(out, agglo::run_outputs(), overwrite, out_override.empty() ? "[output] dir" : "--out");
+  return execute_run(c, case_path, start, restart_dir.empty() ? nullptr : &checkpoint, restart_dir);
+}
+
+// agglo resume DIR: the run in DIR continued in place from its newest checkpoint, with its own
+// config (DIR/case.resolved.toml) and --set on top (impact.duration, to run longer).
+int resume_case(const std::string& dir, const std::vector<std::string>& sets) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::string resolved = (std::filesystem::path(dir) / "case.resolved.toml").string();
+  if (!std::filesystem::is_regular_file(resolved))
+    throw agglo::InputError("resume " + dir + ": no case.resolved.toml (not the folder of an agglo run)");
+  agglo::CaseConfig c = agglo::read_case_config(resolved, parse_sets(sets));
+  c.output.dir = dir;
+  // owned as a run owns its folder (a second run or resume is refused), its files kept
+  const agglo::OutputFolder folder(dir, {}, false, "resume");
+  std::string path;
+  const agglo::Checkpoint checkpoint = checked_checkpoint(dir, c, "resume", &path);
+  info_stream() << "agglo: resume from " << path << "\n";
+  return execute_run(c, resolved, start, &checkpoint, dir);
 }
 
 // agglo check: the config resolved and checked, and what the run will cost, in milliseconds.
@@ -565,6 +647,16 @@ int main(int argc, char** argv) {
   run->add_option("--set", sets, "override a config key: --set impact.velocity=5 (repeatable)");
   bool overwrite = false;
   run->add_flag("--overwrite", overwrite, "remove an earlier run's files from the output folder first (else refused)");
+  std::string restart_dir;
+  run->add_option("--restart", restart_dir,
+                  "continue from the newest checkpoint of this run folder; the output folder then holds the whole run")
+      ->check(CLI::ExistingDirectory);
+
+  auto* resume_cmd = app.add_subcommand("resume", "Continue a run in its own folder from its newest checkpoint");
+  std::string resume_dir;
+  std::vector<std::string> resume_sets;
+  resume_cmd->add_option("case_dir", resume_dir, "output folder of the run")->required()->check(CLI::ExistingDirectory);
+  resume_cmd->add_option("--set", resume_sets, "override a key: --set impact.duration=4e-4 runs on to a longer duration");
 
   auto* check_cmd = app.add_subcommand("check", "Resolve and check a case; print its time step, particles, steps and run time (no packing)");
   std::string check_path;
@@ -643,7 +735,8 @@ int main(int argc, char** argv) {
   if (thread_count > 0) omp_set_num_threads(thread_count);
 #endif
   try {
-    if (run->parsed()) return run_case(case_path, out_dir, sets, overwrite);
+    if (run->parsed()) return run_case(case_path, out_dir, sets, overwrite, restart_dir);
+    if (resume_cmd->parsed()) return resume_case(resume_dir, resume_sets);
     if (shapes->parsed()) return print_shapes(diameter);
     if (keys_cmd->parsed()) {
       keys_markdown ? agglo::print_material_markdown(std::cout) : agglo::print_case_keys(std::cout);

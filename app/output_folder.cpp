@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 const std::vector<std::string>& run_outputs() {
   static const std::vector<std::string> names = {
       "summary.json", "case.resolved.toml", "series.h5",  "particles.pvd", "bonds.pvd", "frames",
-      "images",       "figures",            "fragments.csv", "fragments_series.csv", "fragments_history.csv", "size_distribution.csv", "stress_strain.csv", "impacts", "impacts.csv",
+      "images",       "figures",            "fragments.csv", "fragments_series.csv", "fragments_history.csv", "size_distribution.csv", "stress_strain.csv", "impacts", "impacts.csv", "checkpoints",
       // the tables' unit sidecars (csv_units.hpp)
       "fragments.units.json", "fragments_series.units.json", "fragments_history.units.json",
       "size_distribution.units.json", "stress_strain.units.json", "impacts.units.json"};

@@ -37,6 +37,8 @@ add_library(agglo_io
   io/src/agglomerate_file.cpp
   io/src/series_h5.cpp
   io/src/series_reader.cpp
+  io/src/checkpoint_h5.cpp
+  io/src/frame_files.cpp
   io/src/vtk_frames.cpp
   io/src/vtu_reader.cpp
   io/src/summary_file.cpp

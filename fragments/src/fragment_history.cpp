@@ -54,4 +54,52 @@ void write_fragment_history_csv(const std::string& path, const std::vector<Fragm
   write_csv_with_units(path, s.str());
 }
 
+void FragmentHistory::save_state(StateArchive& archive, const std::string& prefix) const {
+  const std::size_t n = rows_.size();
+  std::vector<double> time(n), mass(n), diameter(n);
+  std::vector<std::int64_t> id(n), parent(n);
+  std::vector<std::uint64_t> particles(n);
+  std::vector<Vec3> velocity(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const FragmentHistoryRow& r = rows_[k];
+    time[k] = r.time;
+    id[k] = r.id;
+    particles[k] = r.particles;
+    mass[k] = r.mass;
+    diameter[k] = r.equivalent_diameter;
+    velocity[k] = r.velocity;
+    parent[k] = r.parent;
+  }
+  archive.put(prefix + "time", time);
+  archive.put(prefix + "id", id);
+  archive.put(prefix + "particles", particles);
+  archive.put(prefix + "mass", mass);
+  archive.put(prefix + "equivalent_diameter", diameter);
+  archive.put(prefix + "velocity", velocity);
+  archive.put(prefix + "parent", parent);
+  archive.put(prefix + "previous_labels", previous_);
+}
+
+void FragmentHistory::restore_state(const StateArchive& archive, const std::string& prefix) {
+  std::vector<double> time, mass, diameter;
+  std::vector<std::int64_t> id, parent;
+  std::vector<std::uint64_t> particles;
+  std::vector<Vec3> velocity;
+  archive.get(prefix + "time", time);
+  archive.get(prefix + "id", id);
+  archive.get(prefix + "particles", particles);
+  archive.get(prefix + "mass", mass);
+  archive.get(prefix + "equivalent_diameter", diameter);
+  archive.get(prefix + "velocity", velocity);
+  archive.get(prefix + "parent", parent);
+  archive.get(prefix + "previous_labels", previous_);
+  const std::size_t n = time.size();
+  if (id.size() != n || particles.size() != n || mass.size() != n || diameter.size() != n || velocity.size() != n ||
+      parent.size() != n)
+    throw InputError("checkpoint: the fragment history's arrays disagree in length");
+  rows_.resize(n);
+  for (std::size_t k = 0; k < n; ++k)
+    rows_[k] = {time[k], id[k], static_cast<std::size_t>(particles[k]), mass[k], diameter[k], velocity[k], parent[k]};
+}
+
 }  // namespace agglo

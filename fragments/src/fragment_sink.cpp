@@ -21,6 +21,18 @@ void FragmentSink::finish(const Simulation& sim) {
   resolution_ = 2.0 * smallest;
 }
 
+void FragmentSink::save_state(StateArchive& archive) {
+  archive.put_scalar("fragments/original_diameter", original_diameter_);
+  labeller_.save_state(archive, "fragments/labeller/");
+  history_.save_state(archive, "fragments/history/");
+}
+
+void FragmentSink::restore_state(const StateArchive& archive, const std::string& /*from_dir*/, std::size_t /*frames*/) {
+  original_diameter_ = archive.scalar<double>("fragments/original_diameter");
+  labeller_.restore_state(archive, "fragments/labeller/");
+  history_.restore_state(archive, "fragments/history/");
+}
+
 double equivalent_diameter(const Particles& p) {
   double volume = 0.0;
   for (double r : p.radius) volume += 4.0 / 3.0 * pi * r * r * r;

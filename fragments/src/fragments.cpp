@@ -201,4 +201,14 @@ void write_fragments_csv(const std::string& path, const FragmentReport& r) {
   write_csv_with_units(path, text.str());
 }
 
+void FragmentLabeller::save_state(StateArchive& archive, const std::string& prefix) const {
+  archive.put(prefix + "labels", labels_);
+  archive.put_scalar(prefix + "next_id", next_id_);
+}
+
+void FragmentLabeller::restore_state(const StateArchive& archive, const std::string& prefix) {
+  archive.get(prefix + "labels", labels_);
+  next_id_ = archive.scalar<std::int64_t>(prefix + "next_id");
+}
+
 }  // namespace agglo

@@ -1,5 +1,7 @@
 #include "agglo/case_images.hpp"
 
+#include "agglo/frame_files.hpp"
+
 
 #include <chrono>
 #include <condition_variable>
@@ -104,6 +106,7 @@ struct RenderSink::Worker {
   struct Job {
     FrameData frame;
     std::string path;
+    SceneFrame scene;
   };
   Job job;  // filled by the simulation thread while the worker is idle
   bool has_job = false, stop = false;
@@ -135,7 +138,7 @@ struct RenderSink::Worker {
       const auto t0 = std::chrono::steady_clock::now();
       try {
         const FrameData& f = current.frame;
-        if (!renderer) renderer = std::make_unique<FrameRenderer>(options, frame_scene(f.position, f.radius, speed_scale));
+        if (!renderer) renderer = std::make_unique<FrameRenderer>(options, current.scene);
         renderer->render_png(view_of(f), current.path);
       } catch (...) {
         std::lock_guard<std::mutex> lock(mutex);
@@ -191,6 +194,11 @@ void RenderSink::submit(const Simulation& sim, std::size_t frame) {
   s.broken = broken_bonds_per_particle(p.size(), sim.bonds());
   s.wall = !sim.walls().empty();
   s.caption = frame_caption(options_.title, sim.time(), sim.damage_ratio(), count_fragments_of(labels));
+  if (!has_scene_) {
+    scene_ = frame_scene(p.position, p.radius, speed_scale_);
+    has_scene_ = true;
+  }
+  worker_->job.scene = scene_;
   worker_->job.path = (fs::path(dir_) / image_name(frame)).string();
   worker_->has_job = true;
   lock.unlock();
@@ -207,6 +215,36 @@ void RenderSink::finish(const Simulation& sim) {
   // the final frame always gets its image
   if (!last_rendered_) submit(sim, last_frame_);
   worker_->idle();
+}
+
+void RenderSink::save_state(StateArchive& archive) {
+  const auto lock = worker_->idle();
+  archive.put_scalar("render/schedule_next", schedule_.next());
+  archive.put_scalar("render/schedule_started", static_cast<std::uint8_t>(schedule_.started() ? 1 : 0));
+  archive.put_scalar("render/last_frame", static_cast<std::uint64_t>(last_frame_));
+  archive.put_scalar("render/last_rendered", static_cast<std::uint8_t>(last_rendered_ ? 1 : 0));
+  archive.put_scalar("render/has_scene", static_cast<std::uint8_t>(has_scene_ ? 1 : 0));
+  archive.put_scalar("render/scene_centre", scene_.centre);
+  archive.put_scalar("render/scene_size", scene_.size);
+  archive.put_scalar("render/scene_speed_scale", scene_.speed_scale);
+  archive.put_scalar("render/images", static_cast<std::uint64_t>(worker_->images));
+}
+
+void RenderSink::restore_state(const StateArchive& archive, const std::string& from_dir, std::size_t frames) {
+  if (!archive.has("render/schedule_next"))
+    throw InputError("checkpoint: the run it continues rendered no images (output.render was off)");
+  schedule_.restore(archive.scalar<double>("render/schedule_next"), archive.scalar<std::uint8_t>("render/schedule_started") != 0);
+  last_frame_ = static_cast<std::size_t>(archive.scalar<std::uint64_t>("render/last_frame"));
+  last_rendered_ = archive.scalar<std::uint8_t>("render/last_rendered") != 0;
+  has_scene_ = archive.scalar<std::uint8_t>("render/has_scene") != 0;
+  scene_.centre = archive.vec3("render/scene_centre");
+  scene_.size = archive.scalar<double>("render/scene_size");
+  scene_.speed_scale = archive.scalar<double>("render/scene_speed_scale");
+  {
+    const auto lock = worker_->idle();
+    worker_->images = static_cast<std::size_t>(archive.scalar<std::uint64_t>("render/images"));
+  }
+  adopt_frame_files((fs::path(from_dir) / "images").string(), dir_, ".", "frame_", ".png", frames);
 }
 
 std::size_t RenderSink::images() const {

@@ -393,6 +393,7 @@ std::string config_hash(const CaseConfig& c) {
   while (std::getline(text, line)) {
     if (!line.empty() && line[0] == '#') continue;
     if (line.rfind("dir = ", 0) == 0) continue;  // where the outputs go does not change them
+    if (line.rfind("checkpoint_", 0) == 0 || line.rfind("final_checkpoint", 0) == 0) continue;  // nor do checkpoints
     for (const char ch : line + "\n") {
       h ^= static_cast<unsigned char>(ch);
       h *= 1099511628211ull;
@@ -401,6 +402,13 @@ std::string config_hash(const CaseConfig& c) {
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
   return buf;
+}
+
+std::string restart_hash(const CaseConfig& c) {
+  CaseConfig d = c;
+  d.impact.duration = 0.0;
+  d.limits = LimitsConfig{};
+  return config_hash(d);
 }
 
 namespace {
@@ -575,6 +583,9 @@ CaseConfig read_case_root(const toml::table& root, const std::string& path, std:
   r.integer("output.image_width", o.image_width, 16, 16384);
   r.integer("output.image_height", o.image_height, 16, 16384);
   r.boolean("output.movie", o.movie);
+  r.number("output.checkpoint_interval", o.checkpoint_interval, Range::non_negative);
+  r.integer("output.checkpoint_keep", o.checkpoint_keep, 1, 1000);
+  r.boolean("output.final_checkpoint", o.final_checkpoint);
   r.number("limits.particles", c.limits.particles, Range::positive);
   r.number("limits.steps", c.limits.steps, Range::positive);
   if (const toml::node* n = r.node("limits.steps"); n && c.limits.steps > 9007199254740992.0)
@@ -914,6 +925,13 @@ std::string resolved_rest(const CaseConfig& c, const std::string& head) {
     << "image_width = " << o.image_width << "\n"
     << "image_height = " << o.image_height << "\n"
     << "movie = " << (o.movie ? "true" : "false") << "\n";
+  // only when set: the resolved configs (and the hashes) of earlier runs stay as they were
+  const OutputConfig defaults;
+  if (o.checkpoint_interval != defaults.checkpoint_interval)
+    s << "checkpoint_interval = " << fmt(o.checkpoint_interval) << "\n";
+  if (o.checkpoint_keep != defaults.checkpoint_keep) s << "checkpoint_keep = " << o.checkpoint_keep << "\n";
+  if (o.final_checkpoint != defaults.final_checkpoint)
+    s << "final_checkpoint = " << (o.final_checkpoint ? "true" : "false") << "\n";
   s << "\n[limits]\n"
     << "particles = " << fmt(c.limits.particles) << "\n"
     << "steps = " << fmt(c.limits.steps) << "\n"

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -16,6 +17,7 @@
 #include "agglo/particles_csv.hpp"
 #include "agglo/provenance.hpp"
 #include "agglo/series_h5.hpp"
+#include "agglo/series_reader.hpp"
 
 namespace agglo {
 
@@ -379,29 +381,135 @@ ImpactSetup prepare_relaunch(const CaseConfig& c, const Particles& particles, co
 RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std::ostream& log,
                            const std::vector<FrameSink*>& sinks,
                            const std::function<void(double, const Simulation&)>& progress,
-                           const std::vector<SeriesColumn>& extra_series) {
+                           const std::vector<SeriesColumn>& extra_series, const RunControl& control) {
   namespace fs = std::filesystem;
   fs::create_directories(out_dir);
   check_run_cost(c);
   write_file_atomically((fs::path(out_dir) / "case.resolved.toml").string(), provenance_comment() + resolved_toml(c));
-  return run_prepared_impact(c, prepare_impact(c, &log), out_dir, log, sinks, progress, extra_series);
+  // a continued run does not pack: its specimen is in the checkpoint
+  return run_prepared_impact(c, control.restart ? ImpactSetup{} : prepare_impact(c, &log), out_dir, log, sinks,
+                             progress, extra_series, control);
+}
+
+namespace {
+
+// How the specimen was made and settled, for the summary of a continued run.
+void save_setup(StateArchive& a, const ImpactSetup& s) {
+  a.put_scalar("setup/packed", static_cast<std::uint8_t>(s.packed));
+  a.put_scalar("setup/from_cache", static_cast<std::uint8_t>(s.from_cache));
+  a.put_scalar("setup/relaunch", static_cast<std::uint8_t>(s.relaunch));
+  a.put_scalar("setup/sphericity", s.sphericity);
+  const SpecimenReport& r = s.specimen;
+  a.put_string("setup/specimen/shape", r.shape);
+  a.put_string("setup/specimen/genesis", r.genesis);
+  a.put("setup/specimen/counts", std::vector<std::uint64_t>{r.packed, r.carved, r.floaters_removed, r.particles,
+                                                             r.floaters_grown, r.particles_lost});
+  a.put("setup/specimen/values",
+        std::vector<double>{r.packing_porosity, r.packing_mean_overlap, r.porosity, r.locked_in_radius_factor,
+                            r.mean_overlap, r.isotropic_stress, r.solid_fraction, r.contact_coordination,
+                            r.bonded_coordination});
+  const SettleReport& st = s.settle;
+  a.put("setup/settle/flags", std::vector<std::uint8_t>{st.requested, st.settled});
+  a.put("setup/settle/counts", std::vector<std::uint64_t>{st.steps, st.bonds_broken});
+  a.put("setup/settle/values", std::vector<double>{st.force_ratio, st.kinetic_energy});
+}
+
+ImpactSetup setup_of(const StateArchive& a) {
+  ImpactSetup s;
+  s.packed = a.scalar<std::uint8_t>("setup/packed") != 0;
+  s.from_cache = a.scalar<std::uint8_t>("setup/from_cache") != 0;
+  s.relaunch = a.scalar<std::uint8_t>("setup/relaunch") != 0;
+  s.sphericity = a.scalar<double>("setup/sphericity");
+  SpecimenReport& r = s.specimen;
+  r.shape = a.string("setup/specimen/shape");
+  r.genesis = a.string("setup/specimen/genesis");
+  std::vector<std::uint64_t> n;
+  std::vector<double> v;
+  std::vector<std::uint8_t> f;
+  a.get("setup/specimen/counts", n);
+  a.get("setup/specimen/values", v);
+  if (n.size() != 6 || v.size() != 9) throw InputError("checkpoint: setup/specimen has the wrong length");
+  r.packed = n[0], r.carved = n[1], r.floaters_removed = n[2], r.particles = n[3], r.floaters_grown = n[4],
+  r.particles_lost = n[5];
+  r.packing_porosity = v[0], r.packing_mean_overlap = v[1], r.porosity = v[2], r.locked_in_radius_factor = v[3],
+  r.mean_overlap = v[4], r.isotropic_stress = v[5], r.solid_fraction = v[6], r.contact_coordination = v[7],
+  r.bonded_coordination = v[8];
+  a.get("setup/settle/flags", f);
+  a.get("setup/settle/counts", n);
+  a.get("setup/settle/values", v);
+  if (f.size() != 2 || n.size() != 2 || v.size() != 2) throw InputError("checkpoint: setup/settle has the wrong length");
+  s.settle.requested = f[0] != 0, s.settle.settled = f[1] != 0;
+  s.settle.steps = n[0], s.settle.bonds_broken = n[1];
+  s.settle.force_ratio = v[0], s.settle.kinetic_energy = v[1];
+  return s;
+}
+
+std::string checkpoint_name(std::uint64_t step) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "checkpoint_%012llu.h5", static_cast<unsigned long long>(step));
+  return buf;
+}
+
+// The checkpoints of a folder, oldest first (names sort by step).
+std::vector<std::filesystem::path> checkpoints_in(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::vector<fs::path> out;
+  std::error_code ec;
+  const fs::path folder = fs::path(dir) / "checkpoints";
+  if (!fs::is_directory(folder, ec)) return out;
+  for (const auto& e : fs::directory_iterator(folder, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("checkpoint_", 0) == 0 && e.path().extension() == ".h5" && e.is_regular_file()) out.push_back(e.path());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace
+
+std::string latest_checkpoint(const std::string& dir) {
+  const auto all = checkpoints_in(dir);
+  return all.empty() ? std::string() : all.back().string();
+}
+
+void check_checkpoint(const Checkpoint& checkpoint, const std::string& path, const CaseConfig& c) {
+  auto attribute = [&](const std::string& key) {
+    const auto it = checkpoint.attributes.find(key);
+    return it == checkpoint.attributes.end() ? std::string("(none)") : it->second;
+  };
+  const Provenance& here = provenance();
+  if (attribute("agglo_version") != here.version || attribute("agglo_commit") != here.commit || attribute("build_type") != here.build_type)
+    throw InputError("checkpoint " + path + " was written by agglo " + attribute("agglo_version") + " (commit " +
+                     attribute("agglo_commit") + ", " + attribute("build_type") + "), not by this build (" + version_line() +
+                     "): a continued run is bit-identical only on the build that started it; rerun the case from the "
+                     "start, or continue it with that build");
+  if (attribute("restart_hash") != restart_hash(c))
+    throw InputError("checkpoint " + path + " belongs to another config (restart hash " + attribute("restart_hash") +
+                     ", this config's " + restart_hash(c) + "): only impact.duration and [limits] may change when a "
+                     "run is continued");
+  if (c.test.kind != TestKind::impact || c.impact.impacts != 1)
+    throw InputError("checkpoint " + path + ": restarts cover single impacts (a laboratory test, or impact.impacts > 1, "
+                     "runs from the start)");
 }
 
 RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std::string& out_dir, std::ostream& log,
                                const std::vector<FrameSink*>& sinks,
                                const std::function<void(double, const Simulation&)>& progress,
-                               const std::vector<SeriesColumn>& extra_series) {
+                               const std::vector<SeriesColumn>& extra_series, const RunControl& control) {
   namespace fs = std::filesystem;
+  const StateArchive* restart = control.restart ? &control.restart->archive : nullptr;
+  if (restart) setup = setup_of(*restart);
   fs::create_directories(out_dir);
   setup.options.time_step = c.time.step;  // the Simulation estimates the critical step and resolves it
   log.precision(4);
   if (setup.packed) {
     const SpecimenReport& sr = setup.specimen;
     log_specimen(log, sr, setup.from_cache, c.specimen.cache);
-    log << "agglo: specimen porosity " << sr.porosity << ", mean bonded coordination "
-        << mean_coordination(setup.bonds, setup.particles.size()) << "\n";
+    if (!restart)
+      log << "agglo: specimen porosity " << sr.porosity << ", mean bonded coordination "
+          << mean_coordination(setup.bonds, setup.particles.size()) << "\n";
   }
-  log << "agglo: " << setup.particles.size() << " particles, " << setup.bonds.size() << " bonds\n";
+  if (!restart) log << "agglo: " << setup.particles.size() << " particles, " << setup.bonds.size() << " bonds\n";
   const SettleReport& settle = setup.settle;
   std::vector<std::string> settle_warnings;
   if (settle.requested) {
@@ -421,8 +529,13 @@ RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std
     for (const auto& w : settle_warnings) log << "agglo: warning: " << w << "\n";
   }
 
-  Simulation sim(std::move(setup.particles), std::move(setup.bonds), std::move(setup.walls), c.material,
-                 setup.options);
+  // the run's own simulation, or the checkpoint's continued: built on its particles, bonds and
+  // walls, every array of its state then restored
+  std::unique_ptr<Simulation> simulation =
+      restart ? restore_simulation(*restart, c.material, setup.options)
+              : std::make_unique<Simulation>(std::move(setup.particles), std::move(setup.bonds), std::move(setup.walls),
+                                             c.material, setup.options);
+  Simulation& sim = *simulation;
   const double dt = sim.time_step();
   const TimeStepEstimate& est = sim.critical_step();
   log << "agglo: critical time step " << est.critical << " s (" << (est.rotational ? "rotational" : "translational")
@@ -462,7 +575,28 @@ RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std
                                      "wall_force_tangential"};
   const std::size_t first_extra = columns.size();
   for (const auto& e : extra_series) columns.push_back(e.name);
-  SeriesWriter series((fs::path(out_dir) / "series.h5").string(), columns);
+  // a continued run's series starts with the rows of the run it continues, up to its checkpoint
+  std::vector<std::vector<double>> initial_rows;
+  std::size_t frame = 0;
+  if (restart) {
+    const auto rows = static_cast<std::size_t>(restart->scalar<std::uint64_t>("run/series_rows"));
+    frame = static_cast<std::size_t>(restart->scalar<std::uint64_t>("run/frames"));
+    const std::string from = (fs::path(control.restart_dir) / "series.h5").string();
+    for (const auto& name : columns) {
+      std::vector<double> v = read_series(from, name);
+      if (v.size() < rows)
+        throw InputError(from + ": /series/" + name + " holds " + std::to_string(v.size()) + " rows, fewer than the " +
+                         std::to_string(rows) + " its checkpoint counts");
+      v.resize(rows);
+      initial_rows.push_back(std::move(v));
+    }
+    if (sim.step_count() > steps)
+      throw InputError("the checkpoint is at step " + std::to_string(sim.step_count()) + ", beyond the " +
+                       std::to_string(steps) + " steps of impact.duration = " + format_double(c.impact.duration) + " s");
+    log << "agglo: continuing from " << control.restart_dir << " at step " << sim.step_count() << " (t = " << sim.time()
+        << " s, " << rows << " series rows, " << frame << " frames)\n";
+  }
+  SeriesWriter series((fs::path(out_dir) / "series.h5").string(), columns, 4096, initial_rows);
   for (const auto& e : extra_series) {
     series.set_attribute(e.name, "units", e.units);
     series.set_attribute(e.name, "description", e.description);
@@ -547,33 +681,107 @@ RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std
     interval_peak = 0.0;
   };
 
-  interval_peak = has_wall ? sim.wall_force(0) : 0.0;
-  sample();
-  std::size_t frame = 0;
-  for (auto* sink : sinks) sink->on_frame(sim, frame);
-  ++frame;
-  const auto loop_start = std::chrono::steady_clock::now();
-  const std::uint64_t progress_every = std::max<std::uint64_t>(1, steps / 200);
-  for (std::uint64_t s = 1; s <= steps; ++s) {
-    sim.step();
-    // the peak is taken every step, whatever the sampling interval
-    if (has_wall) {
-      const double f = sim.wall_force(0);
-      interval_peak = std::max(interval_peak, f);
-      if (f > r.max_wall_force) {
-        r.max_wall_force = f;
-        r.time_of_max_wall_force = sim.time();
-      }
-      const Vec3 fv = sim.wall_force_vector(0);
-      const Vec3& n = sim.walls()[0].normal;
-      r.max_wall_force_tangential = std::max(r.max_wall_force_tangential, (fv - fv.dot(n) * n).norm());
+  // Checkpoints: the simulation, the sinks, this loop's peaks and counters and the setup, after the
+  // regular outputs of a step (series flushed first, so the rows it counts are on disk).
+  const bool checkpoints = control.checkpoints && c.impact.impacts == 1;
+  std::string last_checkpoint;
+  auto write_checkpoint_now = [&](bool final_state) {
+    series.flush();
+    StateArchive a;
+    sim.save_state(a);
+    for (auto* sink : sinks) sink->save_state(a);
+    save_setup(a, setup);
+    a.put_scalar("run/series_rows", static_cast<std::uint64_t>(series.rows()));
+    a.put_scalar("run/frames", static_cast<std::uint64_t>(frame));
+    a.put("run/peaks", std::vector<double>{interval_peak, r.max_wall_force, r.time_of_max_wall_force,
+                                           r.max_wall_force_tangential, max_energy_error, max_input_energy});
+    std::vector<std::pair<std::string, std::string>> attributes = provenance_attributes();
+    attributes.emplace_back("config_hash", config_hash(c));
+    attributes.emplace_back("restart_hash", restart_hash(c));
+    attributes.emplace_back("step", std::to_string(sim.step_count()));
+    attributes.emplace_back("time", format_double(sim.time()));
+    attributes.emplace_back("final", final_state ? "true" : "false");
+    const fs::path folder = fs::path(out_dir) / "checkpoints";
+    fs::create_directories(folder);
+    last_checkpoint = (folder / checkpoint_name(sim.step_count())).string();
+    write_checkpoint(last_checkpoint, a, attributes);
+    // the newest output.checkpoint_keep stay
+    auto all = checkpoints_in(out_dir);
+    const auto keep = static_cast<std::size_t>(c.output.checkpoint_keep);
+    for (std::size_t k = 0; k + keep < all.size(); ++k) {
+      std::error_code ec;
+      fs::remove(all[k], ec);
     }
-    if (s % series_every == 0 || s == steps) sample();
-    if (!sinks.empty() && (s % frame_every == 0 || s == steps)) {
+  };
+
+  std::uint64_t first_step = 1;
+  if (restart) {
+    std::vector<double> peaks;
+    restart->get("run/peaks", peaks);
+    if (peaks.size() != 6) throw InputError("checkpoint: run/peaks has the wrong length");
+    interval_peak = peaks[0], r.max_wall_force = peaks[1], r.time_of_max_wall_force = peaks[2],
+    r.max_wall_force_tangential = peaks[3], max_energy_error = peaks[4], max_input_energy = peaks[5];
+    for (auto* sink : sinks) sink->restore_state(*restart, control.restart_dir, frame);
+    first_step = sim.step_count() + 1;
+  } else {
+    interval_peak = has_wall ? sim.wall_force(0) : 0.0;
+    sample();
+    for (auto* sink : sinks) sink->on_frame(sim, frame);
+    ++frame;
+  }
+  const auto loop_start = std::chrono::steady_clock::now();
+  auto last_checkpoint_time = loop_start;
+  const std::uint64_t progress_every = std::max<std::uint64_t>(1, steps / 200);
+  const bool stop_at_end = first_step > steps;  // a finished run continued at its own duration
+  for (std::uint64_t s = first_step; s <= std::max(steps, first_step); ++s) {
+    if (!stop_at_end) {
+      sim.step();
+      // the peak is taken every step, whatever the sampling interval
+      if (has_wall) {
+        const double f = sim.wall_force(0);
+        interval_peak = std::max(interval_peak, f);
+        if (f > r.max_wall_force) {
+          r.max_wall_force = f;
+          r.time_of_max_wall_force = sim.time();
+        }
+        const Vec3 fv = sim.wall_force_vector(0);
+        const Vec3& n = sim.walls()[0].normal;
+        r.max_wall_force_tangential = std::max(r.max_wall_force_tangential, (fv - fv.dot(n) * n).norm());
+      }
+    }
+    const std::uint64_t at = sim.step_count();
+    const bool regular_sample = at % series_every == 0, regular_frame = at % frame_every == 0;
+    if (!stop_at_end && regular_sample) sample();
+    if (!stop_at_end && !sinks.empty() && regular_frame) {
       for (auto* sink : sinks) sink->on_frame(sim, frame);
       ++frame;
     }
-    if (progress && (s % progress_every == 0 || s == steps)) progress(static_cast<double>(s) / static_cast<double>(steps), sim);
+    const bool last = at >= steps;
+    if (checkpoints) {
+      // the final state before the last step's extra sample and frame, so that a run continued to
+      // a longer duration (agglo resume --set impact.duration=T) is the longer run itself
+      if (last && c.output.final_checkpoint) {
+        write_checkpoint_now(true);
+      } else if (!last && control.stop && *control.stop) {
+        write_checkpoint_now(false);
+        throw RunInterrupted("stopped by a signal at step " + std::to_string(at) + " (t = " + format_double(sim.time()) +
+                                 " s); continue with: agglo resume " + out_dir,
+                             last_checkpoint);
+      } else if (!last && c.output.checkpoint_interval > 0.0 && at % 16 == 0 &&
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint_time).count() >=
+                     c.output.checkpoint_interval) {
+        write_checkpoint_now(false);
+        last_checkpoint_time = std::chrono::steady_clock::now();
+      }
+    }
+    if (last) {
+      if (!regular_sample) sample();
+      if (!sinks.empty() && !regular_frame) {
+        for (auto* sink : sinks) sink->on_frame(sim, frame);
+        ++frame;
+      }
+    }
+    if (progress && (at % progress_every == 0 || last)) progress(static_cast<double>(at) / static_cast<double>(steps), sim);
   }
   r.loop_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
   series.flush();

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <stdexcept>
 
 #include "agglo/output_error.hpp"
 #include "agglo/types.hpp"
@@ -45,7 +46,8 @@ struct SeriesWriter::Impl {
 
 void keep_hdf5_out_of_exit() { H5dont_atexit(); }
 
-SeriesWriter::SeriesWriter(const std::string& path, std::vector<std::string> names, std::size_t chunk)
+SeriesWriter::SeriesWriter(const std::string& path, std::vector<std::string> names, std::size_t chunk,
+                           const std::vector<std::vector<double>>& initial)
     : impl_(std::make_unique<Impl>()), names_(std::move(names)), chunk_(chunk), buffer_(names_.size() * chunk) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   // made under a temporary name and renamed once flushed: series.h5 never exists unreadable
@@ -66,6 +68,14 @@ SeriesWriter::SeriesWriter(const std::string& path, std::vector<std::string> nam
     H5Sclose(space);
     if (ds < 0) impl_->fail("cannot create dataset /series/" + name);
     impl_->datasets.push_back(ds);
+  }
+  if (!initial.empty()) {
+    if (initial.size() != names_.size()) throw std::invalid_argument("SeriesWriter: one initial column per name");
+    std::vector<double> row(names_.size());
+    for (std::size_t r = 0; r < initial.front().size(); ++r) {
+      for (std::size_t k = 0; k < names_.size(); ++k) row[k] = initial[k].at(r);
+      append(row.data());
+    }
   }
   // on disk at once: a run killed before its first rows still leaves a readable (empty) series
   flush();

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "agglo/frame_files.hpp"
 #include "agglo/json.hpp"
 #include "agglo/output_error.hpp"
 
@@ -183,6 +184,34 @@ void VtkFrameWriter::on_frame(const Simulation& sim, std::size_t frame) {
     f.write((fs::path(dir_) / frame_name("bonds", frame)).string());
   }
   frames_.emplace_back(sim.time(), frame);
+  write_pvd("particles");
+  write_pvd("bonds");
+}
+
+void VtkFrameWriter::save_state(StateArchive& archive) {
+  std::vector<double> times;
+  std::vector<std::uint64_t> index;
+  for (const auto& [t, k] : frames_) {
+    times.push_back(t);
+    index.push_back(k);
+  }
+  archive.put("frames/time", times);
+  archive.put("frames/index", index);
+  archive.put("frames/initial_position", initial_position_);
+}
+
+void VtkFrameWriter::restore_state(const StateArchive& archive, const std::string& from_dir, std::size_t frames) {
+  std::vector<double> times;
+  std::vector<std::uint64_t> index;
+  archive.get("frames/time", times);
+  archive.get("frames/index", index);
+  archive.get("frames/initial_position", initial_position_);
+  if (times.size() != index.size()) throw InputError("checkpoint: frames/time and frames/index disagree in length");
+  frames_.clear();
+  for (std::size_t k = 0; k < times.size(); ++k)
+    if (index[k] < frames) frames_.emplace_back(times[k], static_cast<std::size_t>(index[k]));
+  adopt_frame_files(from_dir, dir_, "frames", "particles_", ".vtu", frames);
+  adopt_frame_files(from_dir, dir_, "frames", "bonds_", ".vtu", frames);
   write_pvd("particles");
   write_pvd("bonds");
 }

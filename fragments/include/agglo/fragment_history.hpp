@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "agglo/particles.hpp"
+#include "agglo/state_archive.hpp"
 
 namespace agglo {
 
@@ -27,6 +28,9 @@ class FragmentHistory {
   // The rows of one labelled frame (debris included), by id; O(N).
   void add_frame(double time, const Particles& p, const std::vector<std::int64_t>& labels);
   [[nodiscard]] const std::vector<FragmentHistoryRow>& rows() const { return rows_; }
+  // Restart: the rows so far and the labels of the frame before, under `prefix`
+  void save_state(StateArchive& archive, const std::string& prefix) const;
+  void restore_state(const StateArchive& archive, const std::string& prefix);
 
  private:
   std::vector<std::int64_t> previous_;

@@ -12,6 +12,8 @@ class FragmentSink final : public FrameSink {
   explicit FragmentSink(double original_diameter) : original_diameter_(original_diameter) {}
   void on_frame(const Simulation& sim, std::size_t frame) override;
   void finish(const Simulation& sim) override;
+  void save_state(StateArchive& archive) override;
+  void restore_state(const StateArchive& archive, const std::string& from_dir, std::size_t frames) override;
   [[nodiscard]] const std::vector<std::int64_t>& labels() const { return labeller_.labels(); }
   [[nodiscard]] const FragmentReport& report() const { return report_; }
   // every saved frame's fragments (fragments_history.csv)

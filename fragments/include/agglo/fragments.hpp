@@ -8,6 +8,7 @@
 
 #include "agglo/bonds.hpp"
 #include "agglo/particles.hpp"
+#include "agglo/state_archive.hpp"
 
 namespace agglo {
 
@@ -22,6 +23,9 @@ class FragmentLabeller {
   // Labels the particles; ids persist across calls where fragments persist.
   const std::vector<std::int64_t>& label(const Particles& p, const Bonds& bonds);
   [[nodiscard]] const std::vector<std::int64_t>& labels() const { return labels_; }
+  // Restart: the labels and the next id, under `prefix`
+  void save_state(StateArchive& archive, const std::string& prefix) const;
+  void restore_state(const StateArchive& archive, const std::string& prefix);
 
  private:
   std::vector<std::int64_t> labels_;

@@ -24,6 +24,13 @@ class ImageSchedule {
  public:
   explicit ImageSchedule(double interval) : interval_(interval) {}
   bool take(double time, bool last);
+  // restart: where the schedule stands
+  [[nodiscard]] double next() const { return next_; }
+  [[nodiscard]] bool started() const { return started_; }
+  void restore(double next, bool started) {
+    next_ = next;
+    started_ = started;
+  }
 
  private:
   double interval_, next_ = 0.0;
@@ -48,6 +55,10 @@ class RenderSink final : public FrameSink {
   void on_frame(const Simulation& sim, std::size_t frame) override;
   // Renders the last frame if it has no image yet, waits for the worker; rethrows its error.
   void finish(const Simulation& sim) override;
+  // the schedule, the camera's framing and the images so far (the worker is drained first, so
+  // every image before the checkpoint is on disk)
+  void save_state(StateArchive& archive) override;
+  void restore_state(const StateArchive& archive, const std::string& from_dir, std::size_t frames) override;
   [[nodiscard]] std::size_t images() const;
   [[nodiscard]] double seconds() const;       // s, rendering and writing on the worker
   [[nodiscard]] double wait_seconds() const;  // s, the simulation waited for the worker
@@ -62,6 +73,9 @@ class RenderSink final : public FrameSink {
   ImageSchedule schedule_;
   std::size_t last_frame_ = 0;
   bool last_rendered_ = false;
+  // the camera frames the specimen as it was at the first image, for every image of the run
+  SceneFrame scene_;
+  bool has_scene_ = false;
   std::unique_ptr<Worker> worker_;
 };
 

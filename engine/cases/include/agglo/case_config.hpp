@@ -92,6 +92,13 @@ struct OutputConfig {
   bool scale_bar = false;           // a scale bar on the images
   std::int64_t image_width = 1280, image_height = 720;  // pixels
   bool movie = false;               // images/movie.mp4 with ffmpeg, when installed
+  // Restart: the complete state into checkpoints/ every checkpoint_interval seconds of wall time
+  // while stepping (0: none on the way), the last checkpoint_keep of them kept, and the final
+  // state when the run ends (final_checkpoint). They do not change the run: left out of the
+  // config hash, and written to case.resolved.toml only when not the defaults.
+  double checkpoint_interval = 300.0;  // s of wall-clock time
+  std::int64_t checkpoint_keep = 3;
+  bool final_checkpoint = true;
 };
 
 // What a run may cost before it is refused as a mistake (a frame interval of 5e-324 s, radii of
@@ -173,6 +180,10 @@ std::string resolved_toml(const CaseConfig& c);
 // A hash of resolved_toml(c) (FNV-1a, 64 bits, 16 hex digits): two configs that resolve alike
 // have the same hash; summary.json records it, and a campaign reruns a case whose hash moved.
 std::string config_hash(const CaseConfig& c);
+// The hash a checkpoint must match to be continued with `c`: config_hash with impact.duration and
+// [limits] left out, so that a run may be continued to a longer duration (agglo resume --set
+// impact.duration=T).
+std::string restart_hash(const CaseConfig& c);
 
 // The [material] tables alone, in the format of configs/materials/*.toml.
 std::string material_toml(const Material& m);

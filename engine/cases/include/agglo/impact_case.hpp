@@ -2,12 +2,15 @@
 // The impact scenario: a specimen moving toward the wall z = 0 (normal +z), run for a set
 // duration, streaming the time series and writing the summary. Output sinks that live outside
 // the cases room (VTK frames, fragments, images) plug in through FrameSink (frame_sink.hpp).
+#include <csignal>
 #include <functional>
 #include <iosfwd>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "agglo/case_config.hpp"
+#include "agglo/checkpoint_h5.hpp"
 #include "agglo/frame_sink.hpp"
 #include "agglo/simulation.hpp"
 #include "agglo/specimen.hpp"
@@ -101,6 +104,33 @@ std::uint64_t checked_step_count(double duration, double dt, const std::string& 
 // error stays below 1e-3 in the tests, so a larger one means a step too large or a law leaking.
 inline constexpr double energy_balance_bound = 1e-2;
 
+// Restart: how a run keeps checkpoints and what it continues from. A checkpoint holds the whole
+// state (the simulation's, every sink's, the run loop's peaks and counters, how the specimen was
+// made) in OUT/checkpoints/checkpoint_SSSSSSSSSSSS.h5 (S the step); the last
+// output.checkpoint_keep of them are kept.
+struct RunControl {
+  const Checkpoint* restart = nullptr;  // continue from this checkpoint
+  std::string restart_dir;              // the folder of the run that wrote it (may be the run's own)
+  // set by a signal handler: the run writes a checkpoint at the next step and throws RunInterrupted
+  const volatile std::sig_atomic_t* stop = nullptr;
+  bool checkpoints = true;              // write them (periodic and final, as [output] says)
+};
+
+// A run stopped by a signal once its checkpoint was written.
+class RunInterrupted : public std::runtime_error {
+ public:
+  RunInterrupted(const std::string& what, std::string checkpoint_path)
+      : std::runtime_error(what), checkpoint(std::move(checkpoint_path)) {}
+  std::string checkpoint;
+};
+
+// The newest checkpoint in DIR/checkpoints ("" when there is none).
+std::string latest_checkpoint(const std::string& dir);
+
+// Refuses (InputError naming the file and what differs) a checkpoint written by another build or
+// for a config that cannot continue it (restart_hash), or one beyond the config's duration.
+void check_checkpoint(const Checkpoint& checkpoint, const std::string& path, const CaseConfig& c);
+
 struct RunSummary {
   std::size_t particles = 0, bonds_initial = 0, bonds_broken = 0, bonds_broken_tensile = 0, bonds_broken_shear = 0;
   double damage_ratio = 0.0, max_wall_force = 0.0, time_of_max_wall_force = 0.0, time_step = 0.0,
@@ -124,16 +154,18 @@ struct RunSummary {
 // Runs the case into `out_dir` (series.h5 and case.resolved.toml; the caller writes
 // summary.json with the whole-run wall clock). Messages go to `log`; `progress` is called now
 // and then with the fraction done.
+// With control.restart, the run continues from that checkpoint (no packing): series.h5 and the
+// sinks' files then hold the whole run from t = 0, those of the checkpointed run included.
 RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std::ostream& log,
                            const std::vector<FrameSink*>& sinks = {},
                            const std::function<void(double, const Simulation&)>& progress = {},
-                           const std::vector<SeriesColumn>& extra_series = {});
+                           const std::vector<SeriesColumn>& extra_series = {}, const RunControl& control = {});
 
 // Runs an impact already prepared (prepare_impact, prepare_relaunch) into `out_dir` (series.h5
 // and the sinks' outputs), as run_impact_case does after preparing it.
 RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std::string& out_dir, std::ostream& log,
                                const std::vector<FrameSink*>& sinks = {},
                                const std::function<void(double, const Simulation&)>& progress = {},
-                               const std::vector<SeriesColumn>& extra_series = {});
+                               const std::vector<SeriesColumn>& extra_series = {}, const RunControl& control = {});
 
 }  // namespace agglo

@@ -16,7 +16,10 @@ void keep_hdf5_out_of_exit();
 
 class SeriesWriter {
  public:
-  SeriesWriter(const std::string& path, std::vector<std::string> names, std::size_t chunk = 4096);
+  // `initial`, when given, holds the first rows of a run continued from a checkpoint, a column per
+  // name: they are in the file before it takes its name, so series.h5 never lacks them.
+  SeriesWriter(const std::string& path, std::vector<std::string> names, std::size_t chunk = 4096,
+               const std::vector<std::vector<double>>& initial = {});
   ~SeriesWriter();
   SeriesWriter(const SeriesWriter&) = delete;
   SeriesWriter& operator=(const SeriesWriter&) = delete;

@@ -16,6 +16,9 @@ class VtkFrameWriter final : public FrameSink {
  public:
   explicit VtkFrameWriter(std::string out_dir);
   void on_frame(const Simulation& sim, std::size_t frame) override;
+  // the frames listed so far and the first frame's positions (the displacement's origin)
+  void save_state(StateArchive& archive) override;
+  void restore_state(const StateArchive& archive, const std::string& from_dir, std::size_t frames) override;
   // A per-particle integer field supplied by another sink (e.g. the fragment detector's
   // `fragment_id`), written as a point array of every frame; the source is read at write time.
   void add_point_field(std::string name, std::function<const std::vector<std::int64_t>&()> source) {

@@ -8,6 +8,7 @@
 
 #include "agglo/cell_grid.hpp"
 #include "agglo/particles.hpp"
+#include "agglo/state_archive.hpp"
 #include "agglo/types.hpp"
 
 namespace agglo {
@@ -28,6 +29,10 @@ class NeighbourList {
   [[nodiscard]] bool needs_rebuild(const Particles& p) const;
   [[nodiscard]] std::size_t pair_count() const { return partner.size(); }
   [[nodiscard]] std::size_t build_count() const { return builds_; }
+  // Restart: the pairs, their histories and the positions of the last build under `prefix`, and
+  // back (the grid and the scratch arrays are rebuilt by the next build, as they are by every one).
+  void save_state(StateArchive& archive, const std::string& prefix) const;
+  void restore_state(const StateArchive& archive, const std::string& prefix);
 
   // CSR by i: pairs of particle i (as the smaller index) are start[i]..start[i+1].
   std::vector<Index> start;

@@ -17,6 +17,7 @@
 #include "agglo/neighbours.hpp"
 #include "agglo/particles.hpp"
 #include "agglo/rolling_resistance.hpp"
+#include "agglo/state_archive.hpp"
 #include "agglo/timers.hpp"
 #include "agglo/wall.hpp"
 
@@ -137,6 +138,15 @@ class Simulation {
   // the specimen pulls or pushes the grip with.
   [[nodiscard]] Vec3 driven_force(std::size_t g) const;
 
+  // Restart: every array and number of the state (particles, bonds with their loads, strengths
+  // and flat-joint elements, the neighbour pairs with their contact histories, the wall contacts,
+  // the energy accumulators, loads, grips, the step and the time step) under "simulation/", and
+  // back. A Simulation built on the archived particles, bonds and walls and then restored
+  // (restore_simulation) steps on bit for bit as the saved one would have; the phase timers are
+  // not state (they restart at zero).
+  void save_state(StateArchive& archive) const;
+  void restore_state(const StateArchive& archive);
+
   [[nodiscard]] const PhaseTimers& timers() const { return timers_; }
   void reset_timers() { timers_.reset(); }
 
@@ -213,6 +223,12 @@ class Simulation {
   Vec3 gravity_origin_ = Vec3::Zero();                   // sum m x when gravity was last set
   double external_banked_ = 0.0;                         // work of earlier gravity settings
 };
+
+// The Simulation of a checkpoint's archive (Simulation::save_state), ready to step on. `material`
+// must be the one it ran with (the caller checks the config); the options' time step is the
+// archive's, whatever `options` says.
+std::unique_ptr<Simulation> restore_simulation(const StateArchive& archive, const Material& material,
+                                               const SimulationOptions& options);
 
 // Resolved step: validates a user step against the critical one. Returns the step and, via
 // `warning`, a message when it exceeds safety * critical; throws InputError above 2 * critical
