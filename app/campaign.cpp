@@ -16,6 +16,8 @@
 
 #include "agglo/csv_units.hpp"
 #include "agglo/case_config.hpp"
+#include "agglo/checkpoint_h5.hpp"
+#include "agglo/impact_case.hpp"
 #include "agglo/json.hpp"
 #include "agglo/provenance.hpp"
 #include "process.hpp"
@@ -111,6 +113,22 @@ bool completed_as(const fs::path& case_dir, const std::string& hash, const std::
   std::fprintf(stderr, "campaign: %s was completed with another config (hash %s, now %s): run again\n", name.c_str(),
                was.empty() ? "none" : was.c_str(), hash.c_str());
   return false;
+}
+
+// The newest checkpoint of a killed case when it continues the config the case runs now (its
+// config hash) on this build; "" otherwise (the case then runs again from the start).
+std::string resumable_checkpoint(const fs::path& case_dir, const std::string& hash) {
+  const std::string path = latest_checkpoint(case_dir.string());
+  if (path.empty()) return path;
+  try {
+    auto a = read_checkpoint_attributes(path);
+    const Provenance& here = provenance();
+    if (a["config_hash"] == hash && a["agglo_version"] == here.version && a["agglo_commit"] == here.commit &&
+        a["build_type"] == here.build_type && fs::is_regular_file(case_dir / "case.resolved.toml"))
+      return path;
+  } catch (const std::exception&) {
+  }
+  return "";
 }
 
 }  // namespace
@@ -233,8 +251,15 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
       ++skipped;
       continue;
     }
+    const std::string log = (out / "logs" / (k.name + ".log")).string();
+    // a killed case goes on from its checkpoint (bit-identical to an uninterrupted run)
+    if (!resumable_checkpoint(dir, config_hash(read_case_config(c.base, run_sets(k)))).empty()) {
+      std::fprintf(stderr, "campaign: %s was stopped: resumed from its checkpoint\n", k.name.c_str());
+      runs.push_back(Job{k.name, {"resume", dir.string()}, log});
+      continue;
+    }
     // the campaign owns its case folders: what a killed or stale run left is cleared first
-    Job j{k.name, {"run", c.base, "--out", dir.string(), "--overwrite"}, (out / "logs" / (k.name + ".log")).string()};
+    Job j{k.name, {"run", c.base, "--out", dir.string(), "--overwrite"}, log};
     const auto extra = as_args(run_sets(k));
     j.args.insert(j.args.end(), extra.begin(), extra.end());
     runs.push_back(j);

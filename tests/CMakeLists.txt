@@ -60,6 +60,11 @@ set_tests_properties(cli_readers PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agg
 add_test(NAME cli_robustness COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_robustness.py -v)
 set_tests_properties(cli_robustness PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 600)
 
+# Checkpoints and restarts: a run stopped by SIGTERM, continued in place and into a new folder, is
+# bit-identical to the uninterrupted run; a killed campaign case resumes from its checkpoint
+add_test(NAME cli_restart COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_restart.py -v)
+set_tests_properties(cli_restart PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 600)
+
 # The Python package (python/agglo) on a real case folder, and its example figure
 add_test(NAME python_package COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_python.py -v)
 set_tests_properties(python_package PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 300)

@@ -125,8 +125,13 @@ struct RenderSink::Worker {
     if (thread.joinable()) thread.join();
   }
 
+  // created on the worker thread (an OSMesa context belongs to its thread); read by the simulation
+  // thread only while the worker is idle
+  std::unique_ptr<FrameRenderer> renderer;
+  // a restart's fragment colours, given to the renderer when it is made
+  std::vector<std::pair<std::int64_t, std::size_t>> restored_colours;
+
   void loop() {
-    std::unique_ptr<FrameRenderer> renderer;  // created here: an OSMesa context belongs to its thread
     Job current;
     for (;;) {
       {
@@ -138,7 +143,10 @@ struct RenderSink::Worker {
       const auto t0 = std::chrono::steady_clock::now();
       try {
         const FrameData& f = current.frame;
-        if (!renderer) renderer = std::make_unique<FrameRenderer>(options, current.scene);
+        if (!renderer) {
+          renderer = std::make_unique<FrameRenderer>(options, current.scene);
+          renderer->set_fragment_colours(restored_colours);
+        }
         renderer->render_png(view_of(f), current.path);
       } catch (...) {
         std::lock_guard<std::mutex> lock(mutex);
@@ -228,6 +236,15 @@ void RenderSink::save_state(StateArchive& archive) {
   archive.put_scalar("render/scene_size", scene_.size);
   archive.put_scalar("render/scene_speed_scale", scene_.speed_scale);
   archive.put_scalar("render/images", static_cast<std::uint64_t>(worker_->images));
+  const auto colours = worker_->renderer ? worker_->renderer->fragment_colours() : worker_->restored_colours;
+  std::vector<std::int64_t> id;
+  std::vector<std::uint64_t> entry;
+  for (const auto& [i, e] : colours) {
+    id.push_back(i);
+    entry.push_back(e);
+  }
+  archive.put("render/fragment_colour_id", id);
+  archive.put("render/fragment_colour_entry", entry);
 }
 
 void RenderSink::restore_state(const StateArchive& archive, const std::string& from_dir, std::size_t frames) {
@@ -243,6 +260,14 @@ void RenderSink::restore_state(const StateArchive& archive, const std::string& f
   {
     const auto lock = worker_->idle();
     worker_->images = static_cast<std::size_t>(archive.scalar<std::uint64_t>("render/images"));
+    std::vector<std::int64_t> id;
+    std::vector<std::uint64_t> entry;
+    archive.get("render/fragment_colour_id", id);
+    archive.get("render/fragment_colour_entry", entry);
+    if (id.size() != entry.size()) throw InputError("checkpoint: the fragment colours disagree in length");
+    worker_->restored_colours.clear();
+    for (std::size_t k = 0; k < id.size(); ++k) worker_->restored_colours.emplace_back(id[k], static_cast<std::size_t>(entry[k]));
+    if (worker_->renderer) worker_->renderer->set_fragment_colours(worker_->restored_colours);
   }
   adopt_frame_files((fs::path(from_dir) / "images").string(), dir_, ".", "frame_", ".png", frames);
 }

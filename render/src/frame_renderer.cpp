@@ -353,6 +353,17 @@ struct FrameRenderer::Impl {
 
 FrameRenderer::FrameRenderer(const ImageOptions& options, const SceneFrame& scene)
     : impl_(std::make_unique<Impl>(options, scene)) {}
+std::vector<std::pair<std::int64_t, std::size_t>> FrameRenderer::fragment_colours() const {
+  std::vector<std::pair<std::int64_t, std::size_t>> out(impl_->fragment_colour.begin(), impl_->fragment_colour.end());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+void FrameRenderer::set_fragment_colours(const std::vector<std::pair<std::int64_t, std::size_t>>& colours) {
+  impl_->fragment_colour.clear();
+  for (const auto& [id, entry] : colours) impl_->fragment_colour[id] = entry % fragment_palette.size();
+}
+
 FrameRenderer::~FrameRenderer() = default;
 
 Image FrameRenderer::render(const FrameView& frame) { return impl_->render(frame); }

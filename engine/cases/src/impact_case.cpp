@@ -490,6 +490,13 @@ void check_checkpoint(const Checkpoint& checkpoint, const std::string& path, con
   if (c.test.kind != TestKind::impact || c.impact.impacts != 1)
     throw InputError("checkpoint " + path + ": restarts cover single impacts (a laboratory test, or impact.impacts > 1, "
                      "runs from the start)");
+  const double dt = checkpoint.archive.scalar<double>("simulation/time_step");
+  const std::uint64_t step = checkpoint.archive.scalar<std::uint64_t>("simulation/step");
+  const std::uint64_t steps = checked_step_count(c.impact.duration, dt, "impact.duration", c.limits);
+  if (step > steps)
+    throw InputError("checkpoint " + path + " is at step " + std::to_string(step) + ", beyond the " +
+                     std::to_string(steps) + " steps of impact.duration = " + format_double(c.impact.duration) +
+                     " s: continue to a longer duration, not a shorter one");
 }
 
 RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std::string& out_dir, std::ostream& log,
@@ -590,9 +597,6 @@ RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std
       v.resize(rows);
       initial_rows.push_back(std::move(v));
     }
-    if (sim.step_count() > steps)
-      throw InputError("the checkpoint is at step " + std::to_string(sim.step_count()) + ", beyond the " +
-                       std::to_string(steps) + " steps of impact.duration = " + format_double(c.impact.duration) + " s");
     log << "agglo: continuing from " << control.restart_dir << " at step " << sim.step_count() << " (t = " << sim.time()
         << " s, " << rows << " series rows, " << frame << " frames)\n";
   }

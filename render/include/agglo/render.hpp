@@ -77,6 +77,11 @@ class FrameRenderer {
 
   static constexpr std::uint8_t debris_grey = 150;
 
+  // The palette entry of every fragment seen so far (fragment id, entry), by id: what a restart
+  // carries so that a continued sequence keeps its colours.
+  [[nodiscard]] std::vector<std::pair<std::int64_t, std::size_t>> fragment_colours() const;
+  void set_fragment_colours(const std::vector<std::pair<std::int64_t, std::size_t>>& colours);
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -23,5 +23,7 @@ void write_checkpoint(const std::string& path, const StateArchive& archive,
 
 // Throws InputError naming the file when it is not a readable checkpoint.
 Checkpoint read_checkpoint(const std::string& path);
+// Its root attributes alone (what made it), without reading the arrays.
+std::map<std::string, std::string> read_checkpoint_attributes(const std::string& path);
 
 }  // namespace agglo
