@@ -8,6 +8,7 @@ add_executable(agglo_tests
   test_energy_budget.cpp
   test_bond_laws.cpp
   test_contact_law_conformance.cpp
+  test_restart.cpp
 )
 target_link_libraries(agglo_tests PRIVATE agglo_engine agglo_fragments GTest::gtest GTest::gtest_main)
 include(GoogleTest)
