@@ -260,8 +260,9 @@ TEST(LabTest, CurvedJawsTouchTheDiscWithoutOverlapAndLoadItLikePlatens) {
 TEST(LabTest, ElasticSpecimenModulusAndPoissonRatioIndependentOfRateAndSeed) {
   // Unbreakable bonds: E and nu are properties of the packing alone. Halving the strain rate
   // must not change them by more than 1 % and 0.005 (quasi-static; measured 0.1 % and 0.0002),
-  // another packing (seed) E by more than 5 % (measured 3 %) and nu by more than 0.025: nu is
-  // set by each packing's fabric (measured 0.172 vs 0.157 here; the 1,800-particle reference
+  // another packing (seed) E by more than 5 % (measured 3 %) and nu by more than 0.04: nu is
+  // set by each packing's fabric (measured 0.199 vs 0.173 here on P&C's genesis, 0.172 vs 0.157
+  // on the relaxed one, which packed more alike; about 2 sigma of this small specimen; the 1,800-particle reference
   // cylinder over five seeds: E std 2.1 %, nu std 4.9 %, rate effect 0.01 % and 0.03 %, by
   // scripts/elastic-check, see README).
   CaseConfig c = small_uniaxial(true);
@@ -277,7 +278,7 @@ TEST(LabTest, ElasticSpecimenModulusAndPoissonRatioIndependentOfRateAndSeed) {
   EXPECT_NEAR(slow.youngs_modulus / fast.youngs_modulus, 1.0, 0.01);
   EXPECT_NEAR(slow.poisson_ratio, fast.poisson_ratio, 0.005);
   EXPECT_NEAR(other.youngs_modulus / fast.youngs_modulus, 1.0, 0.05);
-  EXPECT_NEAR(other.poisson_ratio, fast.poisson_ratio, 0.025);
+  EXPECT_NEAR(other.poisson_ratio, fast.poisson_ratio, 0.04);
   // a bonded packing of coordination ~7 with E-bar = E_c = 2.3 GPa, kappa 2.17: E near 2 GPa
   EXPECT_GT(fast.youngs_modulus, 1.0e9);
   EXPECT_LT(fast.youngs_modulus, 3.0e9);
@@ -325,7 +326,12 @@ TEST(Calibration, RecoversAHiddenBondFrictionAngleFromTheDirectTensileStrength) 
   const LabSpecimens s = small_specimens();
   LabSpecimens t = s;
   t.config.test.kind = TestKind::tension;
-  const Material base = s.config.material;
+  Material base = s.config.material;
+  // without the tension cut-off: with it a bond at 55 degrees fails in tension at c-bar / tan
+  // phi-bar (7 MPa, below sigma-bar_c = 20 MPa), and the direct tensile strength then sees c-bar /
+  // tan phi-bar only, which a lower strength at a lower angle gives too (fitted: 0.87 x the
+  // strength at 50 degrees): the two are not separable from these four targets
+  base.bond.tension_cutoff = false;
   const MicroParameters hidden{1.6e9, 3.0, 20e6, 55.0};
   const std::vector<LabResult> truth = run_on_specimens(s, with_micro(base, hidden), 0);
   const std::vector<LabResult> pulled = run_on_specimens(t, with_micro(base, hidden), 0);

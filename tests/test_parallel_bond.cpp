@@ -110,8 +110,13 @@ TEST(ParallelBond, CompressionStrengthensTheShearResistance) {
   auto sq = [](double x) { return x * x; };
   EXPECT_EQ(law.failure(s, fn, sq(0.999 * tau_c * s.area), 0, 0, 1e12, c), BondStatus::intact);
   EXPECT_EQ(law.failure(s, fn, sq(1.001 * tau_c * s.area), 0, 0, 1e12, c), BondStatus::broken_shear);
-  // in tension of c / tan(phi) or more, no shear strength is left
-  EXPECT_EQ(law.failure(s, 1.001 * c / std::tan(M_PI / 6.0) * s.area, 1e-18, 0, 0, 1e12, c), BondStatus::broken_shear);
+  // in tension of c / tan(phi) or more, no shear strength is left: with the tension cut-off (the
+  // default) the bond fails there in tension, without it in shear
+  EXPECT_EQ(law.failure(s, 1.001 * c / std::tan(M_PI / 6.0) * s.area, 1e-18, 0, 0, 1e12, c), BondStatus::broken_tensile);
+  BondParameters no_cutoff = bp;
+  no_cutoff.tension_cutoff = false;
+  EXPECT_EQ(ParallelBondLaw(no_cutoff).failure(s, 1.001 * c / std::tan(M_PI / 6.0) * s.area, 1e-18, 0, 0, 1e12, c),
+            BondStatus::broken_shear);
   // twist adds beta-bar |M_t| R / J to the shear stress: 0.4 MPa of twist leaves 0.6 MPa for shear
   const double m_t = 0.4e6 * s.polar / s.radius;
   EXPECT_EQ(law.failure(s, 0, sq(0.599e6 * s.area), -m_t, 0, 1e12, 1e6), BondStatus::intact);

@@ -24,6 +24,10 @@ AGGLO = os.environ.get("AGGLO", str(ROOT / "build" / "app" / "agglo"))
 MAKE_LATTICE = ROOT / "scripts" / "make-lattice"
 COAL = ROOT / "configs" / "materials" / "coal_published.toml"  # fixed: not moved by calibration
 COAL_TENSILE = tomllib.loads(COAL.read_text())["material"]["bond"]["tensile_strength"]
+# the tension cut-off (on by default): tensile failure at min(sigma-bar_c, c-bar / tan phi-bar)
+_BOND = tomllib.loads(COAL.read_text())["material"]["bond"]
+COAL_EFFECTIVE_TENSILE = min(_BOND["tensile_strength"],
+                             _BOND["cohesion"] / math.tan(math.radians(_BOND.get("friction_angle", 28.0))))
 
 
 # Rendering is off screen: no test may need a display.
@@ -249,9 +253,10 @@ class OutputContract(unittest.TestCase):
         self.assertEqual(int((mode == 1).sum()), self.summary["bonds_broken_tensile"])
         self.assertEqual(int((mode == 2).sum()), self.summary["bonds_broken_shear"])
         self.assertTrue(((break_time < 0) == (intact == 1)).all())
-        # a bond broken in tension failed with its tensile stress at the strength (coal.toml's)
+        # a bond broken in tension failed with its tensile stress at the effective strength, the
+        # tension cut-off min(sigma-bar_c, c-bar / tan phi-bar) of the material
         tensile = vtk_to_numpy(cd.GetArray("tensile_stress"))
-        self.assertTrue((tensile[mode == 1] >= COAL_TENSILE * (1 - 1e-9)).all())
+        self.assertTrue((tensile[mode == 1] >= COAL_EFFECTIVE_TENSILE * (1 - 1e-9)).all())
         for name in ["normal_force", "shear_force", "shear_stress"]:
             self.assertIsNotNone(cd.GetArray(name), name)
 
@@ -472,9 +477,18 @@ class RepeatedImpacts(unittest.TestCase):
                             seen[j] = True
                             queue.append(j)
                 components.append(sorted(members))
-            largest = max(components, key=lambda c: sum(mass[i] for i in c))
-            inside = set(largest)
-            kept = [(a, b, intact) for a, b, intact in bonds if a in inside and b in inside]
+            # the heaviest component; a monodisperse ball may split into pieces of equal mass, of
+            # which the engine launches the one of lowest fragment id (the labeller's, not known
+            # here): among tied ones, the one whose bonds the next impact starts with
+            heaviest = max(sum(mass[i] for i in c) for c in components)
+            tied = [c for c in components if abs(sum(mass[i] for i in c) - heaviest) <= 1e-12 * heaviest]
+            launched = len(self.bonds_of(self.final_frames(folders[k])["bonds"][0]))
+
+            def kept_of(c):
+                inside = set(c)
+                return [(a, b, intact) for a, b, intact in bonds if a in inside and b in inside]
+            largest = next((c for c in tied if len(kept_of(c)) == launched), tied[0])
+            kept = kept_of(largest)
             row = rows[k]
             self.assertEqual(row["particles"], len(largest))
             self.assertAlmostEqual(row["launched_mass_fraction"], sum(mass[i] for i in largest) / total_mass,
@@ -618,7 +632,7 @@ class PackedSpecimen(unittest.TestCase):
             self.assertAlmostEqual(s["mean_coordination"], 2 * s["bonds_initial"] / s["particles"], places=12)
             # how dense it is (issue 17): the bonded coordination is the bonds' own count, the
             # solid fraction the complement of the porosity, the losses the carved less the kept
-            self.assertEqual(sp["genesis"], "relaxed")
+            self.assertEqual(sp["genesis"], "isotropic_stress")  # the default since 2026-12-19
             self.assertAlmostEqual(sp["bonded_coordination"], s["mean_coordination"], places=12)
             self.assertAlmostEqual(sp["solid_fraction"], 1.0 - sp["porosity"], places=12)
             self.assertEqual(sp["particles_lost"], sp["carved_particles"] - s["particles"])
@@ -644,14 +658,23 @@ class PackedSpecimen(unittest.TestCase):
             case.close()
 
     def test_a_hollow_specimen_is_refused_with_its_cause(self):
-        # issue 17: a 6 mm sphere with a 3 um installation gap kept 9 of 132 particles and ran
+        # issue 17: a 6 mm sphere with a 3 um installation gap kept 9 of 132 particles and ran;
+        # the relaxed genesis refuses it, naming the genesis that makes it dense (the default now)
         case = self.case("sphere", "face")
         try:
-            r = run(["run", str(case.case), "--out", str(case.out), "--set", "specimen.equivalent_diameter=6e-3",
-                     "--set", "material.bond.installation_gap=3e-6", "--set", "specimen.cache=''"])
+            sets = ["--set", "specimen.equivalent_diameter=6e-3", "--set", "material.bond.installation_gap=3e-6",
+                    "--set", "specimen.cache=''", "--set", "impact.duration=2e-5"]
+            r = run(["run", str(case.case), "--out", str(case.out), *sets, "--set", "specimen.genesis=relaxed"])
             self.assertEqual(r.returncode, 2, r.stderr)
             self.assertIn("is not dense", r.stderr)
             self.assertIn('specimen.genesis = "isotropic_stress"', r.stderr)
+            # on P&C's genesis (the default) this small sphere keeps 105 of 133 particles (solid
+            # fraction 0.49, coordination 4.7): refused too, with the cause that remains
+            r = run(["run", str(case.case), "--out", str(case.dir / "dense"), *sets])
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("is not dense", r.stderr)
+            self.assertIn('genesis "isotropic_stress"', r.stderr)
+            self.assertIn("raise specimen.equivalent_diameter or the installation gap", r.stderr)
         finally:
             case.close()
 
@@ -1208,13 +1231,10 @@ class LabTests(unittest.TestCase):
     def test_brazilian_reports_two_f_over_pi_d_t(self):
         case = self.case("disc", "brazilian")
         try:
-            # the 5 x 2.5 mm disc of ~46 spheres checks the formulas, not the material: it is not
-            # dense (solid fraction 0.49, bonded coordination 4.8) and is refused unless told
-            r = case.run()
-            self.assertEqual(r.returncode, 2, r.stderr)
-            self.assertIn("the disc is not dense", r.stderr)
-            r = case.run("--set", "specimen.min_solid_fraction=0.45", "--set", "specimen.min_coordination=4.5",
-                         "--overwrite")
+            # the 5 x 2.5 mm disc of ~48 spheres checks the formulas, not the material: at the edge
+            # of dense (bonded coordination 5.0 on P&C's genesis, 4.8 on the relaxed one), so the
+            # density check is loosened for it
+            r = case.run("--set", "specimen.min_solid_fraction=0.45", "--set", "specimen.min_coordination=4.5")
             self.assertEqual(r.returncode, 0, r.stderr)
             s = json.loads((case.out / "summary.json").read_text())
             self.assertEqual(s["thickness"], 0.0025)  # default diameter / 2

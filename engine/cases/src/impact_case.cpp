@@ -168,14 +168,21 @@ CostEstimate check_run_cost(const CaseConfig& c) {
   return e;
 }
 
-std::uint64_t checked_step_count(double duration, double dt, const std::string& duration_key,
-                                 const LimitsConfig& limits) {
+namespace {
+void require_finite_step(double dt) {
+  if (std::isfinite(dt) && dt > 0.0) return;
   std::ostringstream s;
   s.precision(6);
-  if (!(std::isfinite(dt) && dt > 0.0)) {
-    s << "time step " << dt << " s is not a positive finite step (a stiffness or density parameter out of scale?)";
-    throw InputError(s.str());
-  }
+  s << "time step " << dt << " s is not a positive finite step (a stiffness or density parameter out of scale?)";
+  throw InputError(s.str());
+}
+}  // namespace
+
+std::uint64_t checked_step_count(double duration, double dt, const std::string& duration_key,
+                                 const LimitsConfig& limits) {
+  require_finite_step(dt);
+  std::ostringstream s;
+  s.precision(6);
   const double steps = std::ceil(duration / dt - 1e-9);
   if (!(steps >= 1.0)) {
     s << duration_key << " = " << duration << " s is shorter than one time step (" << dt << " s)";
@@ -213,6 +220,9 @@ SettleReport settle_agglomerate(Particles& particles, Bonds& bonds, const Materi
   so.track_energy = false;
   const std::size_t broken_before = bonds.broken_count();
   Simulation sim(std::move(particles), std::move(bonds), {}, m, so);
+  // the impact's own check of its step, before the step is used here (a step that underflowed
+  // is an input error, not a settling that blows up)
+  require_finite_step(sim.time_step());
   auto force_ratio = [&] {
     const Particles& p = sim.particles();
     const Bonds& b = sim.bonds();
@@ -709,7 +719,10 @@ RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std
     fs::create_directories(folder);
     last_checkpoint = (folder / checkpoint_name(sim.step_count())).string();
     write_checkpoint(last_checkpoint, a, attributes);
-    // the newest output.checkpoint_keep stay
+    // the newest output.checkpoint_keep stay; a temporary a killed run left is removed
+    std::error_code tmp_ec;
+    for (const auto& e : fs::directory_iterator(folder, tmp_ec))
+      if (e.path().extension() == ".tmp") fs::remove(e.path(), tmp_ec);
     auto all = checkpoints_in(out_dir);
     const auto keep = static_cast<std::size_t>(c.output.checkpoint_keep);
     for (std::size_t k = 0; k + keep < all.size(); ++k) {

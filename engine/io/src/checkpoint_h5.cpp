@@ -18,6 +18,7 @@ hid_t native_type(StateArray::Type t) {
     case StateArray::Type::i64: return H5T_NATIVE_INT64;
     case StateArray::Type::u64: return H5T_NATIVE_UINT64;
     case StateArray::Type::u32: return H5T_NATIVE_UINT32;
+    case StateArray::Type::i32: return H5T_NATIVE_INT32;
     case StateArray::Type::u8: return H5T_NATIVE_UINT8;
   }
   return H5T_NATIVE_UINT8;
@@ -83,7 +84,7 @@ bool type_of(hid_t type, StateArray::Type* t) {
   if (cls != H5T_INTEGER) return false;
   const bool is_signed = H5Tget_sign(type) == H5T_SGN_2;
   if (size == 8) *t = is_signed ? StateArray::Type::i64 : StateArray::Type::u64;
-  else if (size == 4 && !is_signed) *t = StateArray::Type::u32;
+  else if (size == 4) *t = is_signed ? StateArray::Type::i32 : StateArray::Type::u32;
   else if (size == 1 && !is_signed) *t = StateArray::Type::u8;
   else return false;
   return true;

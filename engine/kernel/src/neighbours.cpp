@@ -90,33 +90,11 @@ bool NeighbourList::needs_rebuild(const Particles& p) const {
 }
 
 void NeighbourList::save_state(StateArchive& archive, const std::string& prefix) const {
-  archive.put(prefix + "start", start);
-  archive.put(prefix + "partner", partner);
-  archive.put(prefix + "shear", shear);
-  archive.put(prefix + "rolling", rolling);
-  archive.put(prefix + "state", state);
-  archive.put(prefix + "slot_force_j", slot_force_j);
-  archive.put(prefix + "slot_torque_j", slot_torque_j);
-  archive.put(prefix + "j_start", j_start);
-  archive.put(prefix + "j_list", j_list);
-  archive.put(prefix + "position_at_build", position_at_build_);
-  archive.put_scalar(prefix + "skin", skin_);
-  archive.put_scalar(prefix + "builds", static_cast<std::uint64_t>(builds_));
+  state_fields(StateWriter{archive}, *this, prefix);
 }
 
 void NeighbourList::restore_state(const StateArchive& archive, const std::string& prefix) {
-  archive.get(prefix + "start", start);
-  archive.get(prefix + "partner", partner);
-  archive.get(prefix + "shear", shear);
-  archive.get(prefix + "rolling", rolling);
-  archive.get(prefix + "state", state);
-  archive.get(prefix + "slot_force_j", slot_force_j);
-  archive.get(prefix + "slot_torque_j", slot_torque_j);
-  archive.get(prefix + "j_start", j_start);
-  archive.get(prefix + "j_list", j_list);
-  archive.get(prefix + "position_at_build", position_at_build_);
-  skin_ = archive.scalar<double>(prefix + "skin");
-  builds_ = static_cast<std::size_t>(archive.scalar<std::uint64_t>(prefix + "builds"));
+  state_fields(StateReader{archive}, *this, prefix);
   const std::size_t pairs = partner.size();
   if (start.empty() || start.back() != pairs || shear.size() != pairs || rolling.size() != pairs ||
       state.size() != pairs || j_list.size() != pairs || slot_force_j.size() != pairs || slot_torque_j.size() != pairs)

@@ -1171,27 +1171,68 @@ Vec3 Simulation::angular_momentum() const {
 
 namespace {
 
-void save_particles(StateArchive& a, const Particles& p) {
-  a.put("simulation/particles/position", p.position);
-  a.put("simulation/particles/velocity", p.velocity);
-  a.put("simulation/particles/angular_velocity", p.angular_velocity);
-  a.put("simulation/particles/force", p.force);
-  a.put("simulation/particles/torque", p.torque);
-  a.put("simulation/particles/radius", p.radius);
-  a.put("simulation/particles/mass", p.mass);
-  a.put("simulation/particles/inertia", p.inertia);
+// The fields of each part of the state, one list for saving and restoring (state_archive.hpp).
+template <class Io, class P> void particle_fields(const Io& io, P& p) {
+  const std::string k = "simulation/particles/";
+  io(k + "position", p.position);
+  io(k + "velocity", p.velocity);
+  io(k + "angular_velocity", p.angular_velocity);
+  io(k + "force", p.force);
+  io(k + "torque", p.torque);
+  io(k + "radius", p.radius);
+  io(k + "mass", p.mass);
+  io(k + "inertia", p.inertia);
 }
+
+template <class Io, class B> void bond_fields(const Io& io, B& b) {
+  const std::string k = "simulation/bonds/";
+  io(k + "a", b.a);
+  io(k + "b", b.b);
+  io(k + "rest_length", b.rest_length);
+  io(k + "normal_force", b.normal_force);
+  io(k + "shear_force", b.shear_force);
+  io(k + "twist_moment", b.twist_moment);
+  io(k + "bending_moment", b.bending_moment);
+  io(k + "tensile_strength", b.tensile_strength);
+  io(k + "cohesion", b.cohesion);
+  io(k + "status", b.status);
+  io(k + "break_time", b.break_time);
+  io(k + "strain_rate", b.strain_rate);
+  io(k + "pair", b.pair);
+  io(k + "acting", b.acting);
+  io(k + "flat_joint/axis", b.flat_joint.axis);
+  io(k + "flat_joint/bonded", b.flat_joint.bonded);
+  io(k + "flat_joint/shear", b.flat_joint.shear);
+  io(k + "flat_joint/initial", b.flat_joint.initial);
+  io(k + "flat_joint/broken_tensile", b.flat_joint.broken_tensile);
+  io(k + "flat_joint/broken_shear", b.flat_joint.broken_shear);
+  io(k + "start", b.start);
+  io(k + "b_start", b.b_start);
+  io(k + "b_list", b.b_list);
+  io(k + "slot_force_b", b.slot_force_b);
+  io(k + "slot_torque_b", b.slot_torque_b);
+  io(k + "initial_count", b.initial_count);
+}
+
+template <class Io, class W> void wall_fields(const Io& io, W& w) {
+  const std::string k = "simulation/walls/";
+  io(k + "point", w.point);
+  io(k + "normal", w.normal);
+  io(k + "velocity", w.velocity);
+  io(k + "jaw_axis", w.jaw_axis);
+  io(k + "jaw_radius", w.jaw_radius);
+  io(k + "jaw_half_angle", w.jaw_half_angle);
+}
+
+// the walls as arrays of their fields (a wall is a few numbers; a run has one or two)
+struct WallArrays {
+  std::vector<Vec3> point, normal, velocity, jaw_axis;
+  std::vector<double> jaw_radius, jaw_half_angle;
+};
 
 Particles particles_of(const StateArchive& a) {
   Particles p;
-  a.get("simulation/particles/position", p.position);
-  a.get("simulation/particles/velocity", p.velocity);
-  a.get("simulation/particles/angular_velocity", p.angular_velocity);
-  a.get("simulation/particles/force", p.force);
-  a.get("simulation/particles/torque", p.torque);
-  a.get("simulation/particles/radius", p.radius);
-  a.get("simulation/particles/mass", p.mass);
-  a.get("simulation/particles/inertia", p.inertia);
+  particle_fields(StateReader{a}, p);
   const std::size_t n = p.radius.size();
   if (p.position.size() != n || p.velocity.size() != n || p.angular_velocity.size() != n || p.force.size() != n ||
       p.torque.size() != n || p.mass.size() != n || p.inertia.size() != n)
@@ -1199,123 +1240,51 @@ Particles particles_of(const StateArchive& a) {
   return p;
 }
 
-void save_bonds(StateArchive& a, const Bonds& b) {
-  const std::string k = "simulation/bonds/";
-  a.put(k + "a", b.a);
-  a.put(k + "b", b.b);
-  a.put(k + "rest_length", b.rest_length);
-  a.put(k + "normal_force", b.normal_force);
-  a.put(k + "shear_force", b.shear_force);
-  a.put(k + "twist_moment", b.twist_moment);
-  a.put(k + "bending_moment", b.bending_moment);
-  a.put(k + "tensile_strength", b.tensile_strength);
-  a.put(k + "cohesion", b.cohesion);
-  std::vector<std::uint8_t> status(b.status.size());
-  for (std::size_t i = 0; i < status.size(); ++i) status[i] = static_cast<std::uint8_t>(b.status[i]);
-  a.put(k + "status", status);
-  a.put(k + "break_time", b.break_time);
-  a.put(k + "strain_rate", b.strain_rate);
-  a.put(k + "pair", b.pair);
-  a.put(k + "acting", b.acting);
-  a.put(k + "flat_joint/axis", b.flat_joint.axis);
-  a.put(k + "flat_joint/bonded", b.flat_joint.bonded);
-  a.put(k + "flat_joint/shear", b.flat_joint.shear);
-  a.put(k + "flat_joint/initial", b.flat_joint.initial);
-  a.put(k + "flat_joint/broken_tensile", b.flat_joint.broken_tensile);
-  a.put(k + "flat_joint/broken_shear", b.flat_joint.broken_shear);
-  a.put(k + "start", b.start);
-  a.put(k + "b_start", b.b_start);
-  a.put(k + "b_list", b.b_list);
-  a.put(k + "slot_force_b", b.slot_force_b);
-  a.put(k + "slot_torque_b", b.slot_torque_b);
-  a.put_scalar(k + "initial_count", static_cast<std::uint64_t>(b.initial_count));
-}
-
 Bonds bonds_of(const StateArchive& a, std::size_t particles) {
-  const std::string k = "simulation/bonds/";
   Bonds b;
-  a.get(k + "a", b.a);
-  a.get(k + "b", b.b);
-  a.get(k + "rest_length", b.rest_length);
-  a.get(k + "normal_force", b.normal_force);
-  a.get(k + "shear_force", b.shear_force);
-  a.get(k + "twist_moment", b.twist_moment);
-  a.get(k + "bending_moment", b.bending_moment);
-  a.get(k + "tensile_strength", b.tensile_strength);
-  a.get(k + "cohesion", b.cohesion);
-  std::vector<std::uint8_t> status;
-  a.get(k + "status", status);
-  b.status.resize(status.size());
-  for (std::size_t i = 0; i < status.size(); ++i) {
-    if (status[i] > 2) throw InputError("checkpoint: bond " + std::to_string(i) + " has an unknown status");
-    b.status[i] = static_cast<BondStatus>(status[i]);
-  }
-  a.get(k + "break_time", b.break_time);
-  a.get(k + "strain_rate", b.strain_rate);
-  a.get(k + "pair", b.pair);
-  a.get(k + "acting", b.acting);
-  a.get(k + "flat_joint/axis", b.flat_joint.axis);
-  a.get(k + "flat_joint/bonded", b.flat_joint.bonded);
-  a.get(k + "flat_joint/shear", b.flat_joint.shear);
-  a.get(k + "flat_joint/initial", b.flat_joint.initial);
-  a.get(k + "flat_joint/broken_tensile", b.flat_joint.broken_tensile);
-  a.get(k + "flat_joint/broken_shear", b.flat_joint.broken_shear);
-  a.get(k + "start", b.start);
-  a.get(k + "b_start", b.b_start);
-  a.get(k + "b_list", b.b_list);
-  a.get(k + "slot_force_b", b.slot_force_b);
-  a.get(k + "slot_torque_b", b.slot_torque_b);
-  b.initial_count = static_cast<std::size_t>(a.scalar<std::uint64_t>(k + "initial_count"));
+  bond_fields(StateReader{a}, b);
   const std::size_t m = b.a.size();
   bool ok = b.b.size() == m && b.rest_length.size() == m && b.normal_force.size() == m && b.shear_force.size() == m &&
             b.twist_moment.size() == m && b.bending_moment.size() == m && b.tensile_strength.size() == m &&
             b.cohesion.size() == m && b.status.size() == m && b.break_time.size() == m && b.strain_rate.size() == m &&
             b.pair.size() == m && b.start.size() == particles + 1 && b.b_start.size() == particles + 1 &&
             b.b_list.size() == m && b.slot_force_b.size() == m && b.slot_torque_b.size() == m;
-  for (std::size_t i = 0; ok && i < m; ++i) ok = b.a[i] < b.b[i] && b.b[i] < particles;
-  if (!ok) throw InputError("checkpoint: the bond arrays disagree in length or name particles that do not exist");
+  for (std::size_t i = 0; ok && i < m; ++i)
+    ok = b.a[i] < b.b[i] && b.b[i] < particles && static_cast<std::uint8_t>(b.status[i]) <= 2;
+  if (!ok)
+    throw InputError("checkpoint: the bond arrays disagree in length, name particles that do not exist or hold an "
+                     "unknown status");
   return b;
 }
 
 void save_walls(StateArchive& a, const std::vector<Wall>& walls) {
-  std::vector<Vec3> point, normal, velocity, axis;
-  std::vector<double> radius, half_angle;
-  for (const auto& w : walls) {
-    point.push_back(w.point);
-    normal.push_back(w.normal);
-    velocity.push_back(w.velocity);
-    axis.push_back(w.jaw_axis);
-    radius.push_back(w.jaw_radius);
-    half_angle.push_back(w.jaw_half_angle);
+  WallArrays w;
+  for (const auto& x : walls) {
+    w.point.push_back(x.point);
+    w.normal.push_back(x.normal);
+    w.velocity.push_back(x.velocity);
+    w.jaw_axis.push_back(x.jaw_axis);
+    w.jaw_radius.push_back(x.jaw_radius);
+    w.jaw_half_angle.push_back(x.jaw_half_angle);
   }
-  a.put("simulation/walls/point", point);
-  a.put("simulation/walls/normal", normal);
-  a.put("simulation/walls/velocity", velocity);
-  a.put("simulation/walls/jaw_axis", axis);
-  a.put("simulation/walls/jaw_radius", radius);
-  a.put("simulation/walls/jaw_half_angle", half_angle);
+  wall_fields(StateWriter{a}, w);
 }
 
 std::vector<Wall> walls_of(const StateArchive& a) {
-  std::vector<Vec3> point, normal, velocity, axis;
-  std::vector<double> radius, half_angle;
-  a.get("simulation/walls/point", point);
-  a.get("simulation/walls/normal", normal);
-  a.get("simulation/walls/velocity", velocity);
-  a.get("simulation/walls/jaw_axis", axis);
-  a.get("simulation/walls/jaw_radius", radius);
-  a.get("simulation/walls/jaw_half_angle", half_angle);
-  const std::size_t n = point.size();
-  if (normal.size() != n || velocity.size() != n || axis.size() != n || radius.size() != n || half_angle.size() != n)
+  WallArrays w;
+  wall_fields(StateReader{a}, w);
+  const std::size_t n = w.point.size();
+  if (w.normal.size() != n || w.velocity.size() != n || w.jaw_axis.size() != n || w.jaw_radius.size() != n ||
+      w.jaw_half_angle.size() != n)
     throw InputError("checkpoint: the wall arrays disagree in length");
   std::vector<Wall> walls(n);
-  for (std::size_t w = 0; w < n; ++w) {
-    walls[w].point = point[w];
-    walls[w].normal = normal[w];
-    walls[w].velocity = velocity[w];
-    walls[w].jaw_axis = axis[w];
-    walls[w].jaw_radius = radius[w];
-    walls[w].jaw_half_angle = half_angle[w];
+  for (std::size_t i = 0; i < n; ++i) {
+    walls[i].point = w.point[i];
+    walls[i].normal = w.normal[i];
+    walls[i].velocity = w.velocity[i];
+    walls[i].jaw_axis = w.jaw_axis[i];
+    walls[i].jaw_radius = w.jaw_radius[i];
+    walls[i].jaw_half_angle = w.jaw_half_angle[i];
   }
   return walls;
 }
@@ -1326,65 +1295,69 @@ template <class T> void require_size(const std::vector<T>& v, std::size_t n, con
 
 }  // namespace
 
+template <class Io, class Self> void Simulation::state_fields(const Io& io, Self& s) {
+  const std::string k = "simulation/";
+  io(k + "step", s.step_);
+  io(k + "time_step", s.dt_);
+  io(k + "critical_time_step", s.critical_.critical);
+  io(k + "critical_particle", s.critical_.particle);
+  io(k + "critical_rotational", s.critical_.rotational);
+  io(k + "bonds_broken", s.broken_);
+  io(k + "runaway_speed", s.runaway_speed_);
+  io(k + "wall_shear", s.wall_shear_);
+  io(k + "wall_rolling", s.wall_rolling_);
+  io(k + "wall_force", s.wall_force_);
+  io(k + "wall_block_force", s.wall_block_force_);
+  io(k + "loads/origin", s.load_origin_);
+  io(k + "gravity", s.gravity_);
+  io(k + "gravity_origin", s.gravity_origin_);
+  io(k + "external_banked", s.external_banked_);
+  const std::string e = "simulation/energy/";
+  io(e + "tracked", s.track_energy_);
+  io(e + "damp_force", s.damp_force_);
+  io(e + "damp_torque", s.damp_torque_);
+  io(e + "pair_damp_force_j", s.pair_damp_force_j_);
+  io(e + "pair_damp_torque_j", s.pair_damp_torque_j_);
+  io(e + "bond_damp_force", s.bond_damp_force_);
+  io(e + "bond_damp_moment", s.bond_damp_moment_);
+  io(e + "damp_power", s.damp_power_);
+  io(e + "damped", s.damped_);
+  io(e + "friction", s.friction_);
+  io(e + "bond_broken", s.bond_broken_energy_);
+  io(e + "bond_strain", s.bond_strain_);
+  io(e + "contact_strain", s.contact_strain_);
+  io(e + "wall_power", s.wall_power_);
+  io(e + "wall_work", s.wall_work_);
+  io(e + "initial", s.initial_energy_);
+  const std::string d = "simulation/driven/";
+  io(d + "group", s.driven_group_);
+  io(d + "velocity", s.driven_velocity_);
+  io(d + "particle_force", s.driven_particle_force_);
+  io(d + "power", s.driven_power_);
+}
+
 void Simulation::save_state(StateArchive& a) const {
-  save_particles(a, p_);
-  save_bonds(a, bonds_);
+  particle_fields(StateWriter{a}, p_);
+  bond_fields(StateWriter{a}, bonds_);
   save_walls(a, walls_);
   neighbours_.save_state(a, "simulation/neighbours/");
-  const std::string k = "simulation/";
-  a.put_scalar(k + "step", static_cast<std::uint64_t>(step_));
-  a.put_scalar(k + "time_step", dt_);
-  a.put_scalar(k + "critical_time_step", critical_.critical);
-  a.put_scalar(k + "critical_particle", static_cast<std::uint64_t>(critical_.particle));
-  a.put_scalar(k + "critical_rotational", static_cast<std::uint8_t>(critical_.rotational ? 1 : 0));
-  a.put_scalar(k + "bonds_broken", static_cast<std::uint64_t>(broken_));
-  a.put_scalar(k + "runaway_speed", runaway_speed_);
-  a.put(k + "wall_shear", wall_shear_);
-  a.put(k + "wall_rolling", wall_rolling_);
-  a.put(k + "wall_force", wall_force_);
-  a.put(k + "wall_block_force", wall_block_force_);
+  state_fields(StateWriter{a}, *this);
+  // the two fields that are not arrays of numbers: loads (particle, force) and the grips' members
   std::vector<Index> load_particle;
   std::vector<Vec3> load_force;
   for (const auto& [i, f] : loads_) {
     load_particle.push_back(i);
     load_force.push_back(f);
   }
-  a.put(k + "loads/particle", load_particle);
-  a.put(k + "loads/force", load_force);
-  a.put(k + "loads/origin", load_origin_);
-  a.put_scalar(k + "gravity", gravity_);
-  a.put_scalar(k + "gravity_origin", gravity_origin_);
-  a.put_scalar(k + "external_banked", external_banked_);
-  const std::string e = "simulation/energy/";
-  a.put_scalar(e + "tracked", static_cast<std::uint8_t>(track_energy_ ? 1 : 0));
-  a.put(e + "damp_force", damp_force_);
-  a.put(e + "damp_torque", damp_torque_);
-  a.put(e + "pair_damp_force_j", pair_damp_force_j_);
-  a.put(e + "pair_damp_torque_j", pair_damp_torque_j_);
-  a.put(e + "bond_damp_force", bond_damp_force_);
-  a.put(e + "bond_damp_moment", bond_damp_moment_);
-  a.put(e + "damp_power", damp_power_);
-  a.put(e + "damped", damped_);
-  a.put(e + "friction", friction_);
-  a.put(e + "bond_broken", bond_broken_energy_);
-  a.put(e + "bond_strain", bond_strain_);
-  a.put(e + "contact_strain", contact_strain_);
-  a.put_scalar(e + "wall_power", wall_power_);
-  a.put_scalar(e + "wall_work", wall_work_);
-  a.put_scalar(e + "initial", initial_energy_);
-  const std::string d = "simulation/driven/";
-  std::vector<std::int64_t> group(driven_group_.begin(), driven_group_.end());
-  a.put(d + "group", group);
-  a.put(d + "velocity", driven_velocity_);
+  a.put("simulation/loads/particle", load_particle);
+  a.put("simulation/loads/force", load_force);
   std::vector<Index> member_start{0}, members;
   for (const auto& g : driven_members_) {
     members.insert(members.end(), g.begin(), g.end());
     member_start.push_back(static_cast<Index>(members.size()));
   }
-  a.put(d + "member_start", member_start);
-  a.put(d + "members", members);
-  a.put(d + "particle_force", driven_particle_force_);
-  a.put_scalar(d + "power", driven_power_);
+  a.put("simulation/driven/member_start", member_start);
+  a.put("simulation/driven/members", members);
 }
 
 void Simulation::restore_state(const StateArchive& a) {
@@ -1394,26 +1367,14 @@ void Simulation::restore_state(const StateArchive& a) {
   walls_ = walls_of(a);
   neighbours_.restore_state(a, "simulation/neighbours/");
   require_size(neighbours_.start, n + 1, "the neighbour list");
-  const std::string k = "simulation/";
-  step_ = a.scalar<std::uint64_t>(k + "step");
-  dt_ = a.scalar<double>(k + "time_step");
-  critical_.critical = a.scalar<double>(k + "critical_time_step");
-  critical_.particle = static_cast<Index>(a.scalar<std::uint64_t>(k + "critical_particle"));
-  critical_.rotational = a.scalar<std::uint8_t>(k + "critical_rotational") != 0;
-  broken_ = static_cast<std::size_t>(a.scalar<std::uint64_t>(k + "bonds_broken"));
-  runaway_speed_ = a.scalar<double>(k + "runaway_speed");
-  a.get(k + "wall_shear", wall_shear_);
-  a.get(k + "wall_rolling", wall_rolling_);
-  a.get(k + "wall_force", wall_force_);
-  a.get(k + "wall_block_force", wall_block_force_);
+  state_fields(StateReader{a}, *this);
   require_size(wall_shear_, n * walls_.size(), "simulation/wall_shear");
   require_size(wall_rolling_, n * walls_.size(), "simulation/wall_rolling");
   require_size(wall_force_, walls_.size(), "simulation/wall_force");
   std::vector<Index> load_particle;
   std::vector<Vec3> load_force;
-  a.get(k + "loads/particle", load_particle);
-  a.get(k + "loads/force", load_force);
-  a.get(k + "loads/origin", load_origin_);
+  a.get("simulation/loads/particle", load_particle);
+  a.get("simulation/loads/force", load_force);
   require_size(load_force, load_particle.size(), "simulation/loads/force");
   require_size(load_origin_, load_particle.size(), "simulation/loads/origin");
   loads_.clear();
@@ -1421,23 +1382,6 @@ void Simulation::restore_state(const StateArchive& a) {
     if (load_particle[l] >= n) throw InputError("checkpoint: a load acts on a particle that does not exist");
     loads_.emplace_back(load_particle[l], load_force[l]);
   }
-  gravity_ = a.vec3(k + "gravity");
-  gravity_origin_ = a.vec3(k + "gravity_origin");
-  external_banked_ = a.scalar<double>(k + "external_banked");
-  const std::string e = "simulation/energy/";
-  track_energy_ = a.scalar<std::uint8_t>(e + "tracked") != 0;
-  a.get(e + "damp_force", damp_force_);
-  a.get(e + "damp_torque", damp_torque_);
-  a.get(e + "pair_damp_force_j", pair_damp_force_j_);
-  a.get(e + "pair_damp_torque_j", pair_damp_torque_j_);
-  a.get(e + "bond_damp_force", bond_damp_force_);
-  a.get(e + "bond_damp_moment", bond_damp_moment_);
-  a.get(e + "damp_power", damp_power_);
-  a.get(e + "damped", damped_);
-  a.get(e + "friction", friction_);
-  a.get(e + "bond_broken", bond_broken_energy_);
-  a.get(e + "bond_strain", bond_strain_);
-  a.get(e + "contact_strain", contact_strain_);
   if (track_energy_) {
     for (const auto* v : {&damp_power_, &damped_, &friction_, &bond_broken_energy_, &bond_strain_, &contact_strain_})
       require_size(*v, n, "simulation/energy");
@@ -1448,24 +1392,14 @@ void Simulation::restore_state(const StateArchive& a) {
     require_size(bond_damp_force_, bonds_.size(), "simulation/energy/bond_damp_force");
     require_size(bond_damp_moment_, bonds_.size(), "simulation/energy/bond_damp_moment");
   }
-  wall_power_ = a.scalar<double>(e + "wall_power");
-  wall_work_ = a.scalar<double>(e + "wall_work");
-  initial_energy_ = a.scalar<double>(e + "initial");
-  const std::string d = "simulation/driven/";
-  std::vector<std::int64_t> group;
-  a.get(d + "group", group);
-  driven_group_.assign(group.begin(), group.end());
-  a.get(d + "velocity", driven_velocity_);
   std::vector<Index> member_start, members;
-  a.get(d + "member_start", member_start);
-  a.get(d + "members", members);
-  if (member_start.size() != driven_velocity_.size() + 1 || member_start.back() != members.size())
+  a.get("simulation/driven/member_start", member_start);
+  a.get("simulation/driven/members", members);
+  if (member_start.empty() || member_start.size() != driven_velocity_.size() + 1 || member_start.back() != members.size())
     throw InputError("checkpoint: the driven groups disagree in length");
   driven_members_.clear();
   for (std::size_t g = 0; g + 1 < member_start.size(); ++g)
     driven_members_.emplace_back(members.begin() + member_start[g], members.begin() + member_start[g + 1]);
-  a.get(d + "particle_force", driven_particle_force_);
-  driven_power_ = a.scalar<double>(d + "power");
 }
 
 std::unique_ptr<Simulation> restore_simulation(const StateArchive& archive, const Material& material,

@@ -121,6 +121,15 @@ bool inside(const PackingContainer& c, const Vec3& x, double depth) {
     if ((x - w.point).dot(w.normal) < depth) return false;
   return true;
 }
+
+// How deep below the walls the stress and the porosity are measured: 4 R_max, past the walls'
+// ordered layers, where that leaves an interior at least 6 R_max across; less in a smaller
+// container (a Brazilian disc's, a few particles thick), down to the whole container. Without it
+// a small container measured nothing (stress 0 however far its radii grew).
+double measure_depth(const PackingContainer& c, double radius_max) {
+  const double smallest = (c.hi - c.lo).minCoeff();
+  return std::clamp(0.5 * (smallest - 6.0 * radius_max), 0.0, 4.0 * radius_max);
+}
 }  // namespace
 
 PackingResult pack_container(const PackingContainer& c, const PackingOptions& o) {
@@ -200,7 +209,7 @@ PackingResult pack_container(const PackingContainer& c, const PackingOptions& o)
   }
   // Relaxes at radii `factor` x radii for `steps` and returns the mean stress away from the
   // walls (their ordered layers), 4 R_max deep.
-  const double stress_depth = 4.0 * o.radius_max;
+  const double stress_depth = measure_depth(c, o.radius_max);
   const auto interior = [&](const Vec3& x) { return inside(c, x, stress_depth); };
   const double interior_volume = c.interior_volume(stress_depth);
   // With `settle`, goes on in chunks of `steps` (at most 10) until the stress changes by less
@@ -344,7 +353,7 @@ PackingResult pack_container(const PackingContainer& c, const PackingOptions& o)
   for (double r : p.radius) volume += 4.0 / 3.0 * pi * r * r * r;
   result.porosity = 1.0 - volume / c.volume;
   result.radius_factor = factor;
-  const double depth = 4.0 * o.radius_max;
+  const double depth = measure_depth(c, o.radius_max);
   double inner_solid = 0.0;
   for (std::size_t i = 0; i < p.size(); ++i)
     if (inside(c, p.position[i], depth)) inner_solid += 4.0 / 3.0 * pi * p.radius[i] * p.radius[i] * p.radius[i];

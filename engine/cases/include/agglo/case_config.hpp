@@ -22,7 +22,7 @@ struct SpecimenConfig {
   double porosity = 0.38;          // packing target before carving
   std::int64_t min_neighbours = 3; // fewer neighbours within the installation gap: a floater
   double locked_in_overlap = 0.0;  // mean overlap / smaller radius left before bonding; 0 = as packed
-  std::string genesis = "relaxed";  // "relaxed" or "isotropic_stress" (Potyondy & Cundall 2004)
+  std::string genesis = "isotropic_stress";  // or "relaxed" (before 2026-12-19); Potyondy & Cundall 2004
   double isotropic_stress = 1e5;   // Pa, installed by the isotropic_stress genesis
   double min_solid_fraction = 0.5; // a packed specimen below is refused (not dense)
   double min_coordination = 5.0;   // mean bonded coordination below: refused
@@ -65,7 +65,7 @@ struct ImpactConfig {
   bool random_orientation = false;  // a uniform random rotation from the seed instead of the mode
   // Settle the bonded agglomerate before the launch: cycled with local damping 0.7 (no wall)
   // until the mean unbalanced force is below settle_ratio x the mean bond load.
-  bool settle = false;
+  bool settle = true;
   double settle_ratio = 1e-4;
   std::int64_t settle_steps = 50000;  // at most; a specimen not settled by then is a warning
   // Repeated impacts: the largest fragment of each impact, settled and re-oriented, strikes the

@@ -57,8 +57,9 @@ struct BondParameters {
   double moment_factor = 1.0;        // beta-bar, weight of the moment terms in the stresses
   // The tension cut-off: the tensile limit is min(sigma-bar_c, c-bar / tan phi-bar), where the
   // Mohr-Coulomb line reaches zero shear strength, and a failure there is tensile. Off: the
-  // limit is sigma-bar_c and a bond beyond c-bar / tan phi-bar fails in shear at any shear.
-  bool tension_cutoff = false;
+  // limit is sigma-bar_c and a bond beyond c-bar / tan phi-bar fails in shear at any shear (the
+  // behaviour before the cut-off existed; the shipped materials are calibrated with it on).
+  bool tension_cutoff = true;
   // Dashpots across an intact bond, beside its springs (LAMMPS bond_style bpm/rotational's
   // damping, MUSEN's Kelvin bond), as fractions of the critical damping of the pair on each
   // spring: c-bar_n = 2 zeta_n sqrt(m* k-bar_n A), c-bar_s likewise with k-bar_s A, and the

@@ -47,6 +47,21 @@ class NeighbourList {
   std::vector<Index> j_start, j_list;
 
  private:
+  // the fields a checkpoint holds (save_state, restore_state)
+  template <class Io, class Self> static void state_fields(const Io& io, Self& self, const std::string& prefix) {
+    io(prefix + "start", self.start);
+    io(prefix + "partner", self.partner);
+    io(prefix + "shear", self.shear);
+    io(prefix + "rolling", self.rolling);
+    io(prefix + "state", self.state);
+    io(prefix + "slot_force_j", self.slot_force_j);
+    io(prefix + "slot_torque_j", self.slot_torque_j);
+    io(prefix + "j_start", self.j_start);
+    io(prefix + "j_list", self.j_list);
+    io(prefix + "position_at_build", self.position_at_build_);
+    io(prefix + "skin", self.skin_);
+    io(prefix + "builds", self.builds_);
+  }
   double skin_;
   std::size_t builds_ = 0;
   std::vector<Vec3> position_at_build_;

@@ -169,6 +169,8 @@ class Simulation {
   void apply_loads();
   void check_runaway();
   void resize_energy_slots();
+  // the fields of the state a checkpoint holds beside the particles, bonds, walls and neighbours
+  template <class Io, class Self> static void state_fields(const Io& io, Self& self);
 
   Particles p_;
   Bonds bonds_;

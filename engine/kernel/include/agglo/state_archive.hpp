@@ -9,6 +9,7 @@
 #include <cstring>
 #include <map>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "agglo/types.hpp"
@@ -16,7 +17,7 @@
 namespace agglo {
 
 struct StateArray {
-  enum class Type : std::uint8_t { f64, i64, u64, u32, u8 };
+  enum class Type : std::uint8_t { f64, i64, u64, u32, i32, u8 };
   Type type = Type::f64;
   std::size_t rows = 0, cols = 1;  // a Vec3 array is rows x 3
   std::vector<unsigned char> bytes;
@@ -27,18 +28,24 @@ struct StateArray {
     case StateArray::Type::f64:
     case StateArray::Type::i64:
     case StateArray::Type::u64: return 8;
-    case StateArray::Type::u32: return 4;
+    case StateArray::Type::u32:
+    case StateArray::Type::i32: return 4;
     case StateArray::Type::u8: return 1;
   }
   return 1;
 }
 
 namespace detail {
-template <class T> struct StateType;
+// the array type of T; an enum is stored as its underlying integer
+template <class T> struct StateType {
+  static_assert(std::is_enum_v<T>, "a state array holds numbers or enums");
+  static constexpr StateArray::Type type = StateType<std::underlying_type_t<T>>::type;
+};
 template <> struct StateType<double> { static constexpr StateArray::Type type = StateArray::Type::f64; };
 template <> struct StateType<std::int64_t> { static constexpr StateArray::Type type = StateArray::Type::i64; };
 template <> struct StateType<std::uint64_t> { static constexpr StateArray::Type type = StateArray::Type::u64; };
 template <> struct StateType<std::uint32_t> { static constexpr StateArray::Type type = StateArray::Type::u32; };
+template <> struct StateType<std::int32_t> { static constexpr StateArray::Type type = StateArray::Type::i32; };
 template <> struct StateType<std::uint8_t> { static constexpr StateArray::Type type = StateArray::Type::u8; };
 }  // namespace detail
 
@@ -110,6 +117,33 @@ class StateArchive {
     return it->second;
   }
   std::map<std::string, StateArray> arrays_;
+};
+
+// One list of fields serves saving and restoring: a function fields(io, object) calls io(name,
+// member) for each member, and StateWriter puts them while StateReader gets them back (scalars
+// as one-element arrays, bools as bytes).
+struct StateWriter {
+  StateArchive& archive;
+  template <class T> void operator()(const std::string& name, const std::vector<T>& v) const { archive.put(name, v); }
+  void operator()(const std::string& name, const std::vector<Vec3>& v) const { archive.put(name, v); }
+  void operator()(const std::string& name, const Vec3& v) const { archive.put_scalar(name, v); }
+  void operator()(const std::string& name, bool v) const { archive.put_scalar(name, static_cast<std::uint8_t>(v)); }
+  template <class T, class = std::enable_if_t<std::is_arithmetic_v<T>>>
+  void operator()(const std::string& name, const T& v) const {
+    archive.put_scalar(name, v);
+  }
+};
+
+struct StateReader {
+  const StateArchive& archive;
+  template <class T> void operator()(const std::string& name, std::vector<T>& v) const { archive.get(name, v); }
+  void operator()(const std::string& name, std::vector<Vec3>& v) const { archive.get(name, v); }
+  void operator()(const std::string& name, Vec3& v) const { v = archive.vec3(name); }
+  void operator()(const std::string& name, bool& v) const { v = archive.scalar<std::uint8_t>(name) != 0; }
+  template <class T, class = std::enable_if_t<std::is_arithmetic_v<T>>>
+  void operator()(const std::string& name, T& v) const {
+    v = archive.scalar<T>(name);
+  }
 };
 
 }  // namespace agglo
