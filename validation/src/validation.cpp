@@ -372,6 +372,16 @@ double bootstrap_gain_std(const std::vector<double>& a, const std::vector<double
   return stats(g).std;
 }
 
+// z with P(Z > z) = p for a standard normal Z (bisection on erfc; |error| < 1e-12).
+double normal_quantile_upper(double p) {
+  double lo = -40.0, hi = 40.0;
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(mid / std::sqrt(2.0)) > p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 // Weighted least-squares slope of r on x, with its standard error inflated by the reduced chi2
 // when the points scatter more than their uncertainties say.
 struct Slope {
@@ -679,6 +689,29 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
     return a.p_value < b.p_value;
   });
 
+  // The base recalibrated, condition by condition: each held-out point's residual less the level
+  // of its group (the inverse-variance weighted mean residual) over the other conditions. The
+  // strengths form one group (agglo calibrate scales the bond strengths together, which moves
+  // every strength alike); every other quantity is a group of its own. A pure level offset is
+  // then no gain for any extension: the level test points at recalibration.
+  auto level_group = [](const std::string& q) {
+    return q == "ucs" || q == "tensile_strength" ? std::string("strength") : q;
+  };
+  std::vector<double> base_recalibrated(R.points.size(), std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t i = 0; i < R.points.size(); ++i) {
+    if (!std::isfinite(R.points[i].residual)) continue;
+    double sw = 0.0, swr = 0.0;
+    for (std::size_t j = 0; j < R.points.size(); ++j) {
+      if (mp[j].condition == mp[i].condition || level_group(mp[j].quantity) != level_group(mp[i].quantity) ||
+          !std::isfinite(R.points[j].residual))
+        continue;
+      const double w = 1.0 / (R.points[j].uncertainty * R.points[j].uncertainty);
+      sw += w;
+      swr += w * R.points[j].residual;
+    }
+    base_recalibrated[i] = sw > 0.0 ? R.points[i].residual - swr / sw : R.points[i].residual;
+  }
+
   // 3. fit the extensions: scan every node at every condition and seed
   auto model_rel_var = [&](const std::vector<double>& nodes, const std::vector<NodePrediction>& preds, const MeasuredPoint& m,
                            double x) {
@@ -763,34 +796,46 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
     }
     F.points = points_at(nodes, preds, F.scan_estimate);
     // 4. held-out error: leave one condition out, fit on the others, predict it
-    std::vector<double> rb, re;
+    std::vector<double> rb, re, raw;
     if (groups.size() >= 2) {
       for (std::size_t c = 0; c < groups.size(); ++c) {
         const double xc = argmin([&](std::size_t k) { return k != c; }, nullptr);
         const auto pts = points_at(nodes, preds, xc);
         for (std::size_t i = 0; i < pts.size(); ++i)
           if (mp[i].condition == c) {
-            rb.push_back(R.points[i].residual);
+            rb.push_back(base_recalibrated[i]);
+            raw.push_back(R.points[i].residual);
             re.push_back(pts[i].residual);
           }
       }
       F.heldout_residuals = re;
       F.heldout_error_base = rms(rb);
+      F.heldout_error_base_as_is = rms(raw);
       F.heldout_error = rms(re);
       F.gain = F.heldout_error_base - F.heldout_error;
       F.gain_std = bootstrap_gain_std(rb, re, o.bootstrap, &F.heldout_error_base_std, &F.heldout_error_std);
-      // accepted: a held-out gain of at least two bootstrap standard deviations and a fitted
-      // parameter away from the base model
-      F.accepted = F.gain > 0 && F.gain > 2.0 * F.gain_std && F.scan_estimate > 0 && groups.size() >= 3;
+      // accepted after all the fits (the threshold depends on how many were fitted), see below
       if (groups.size() < 3)
         F.skipped = "two conditions only: too few held-out conditions to judge a gain (reported, not accepted)";
     } else {
       F.skipped = "one condition only: no held-out condition; fitted on all the data (training objective only)";
-      F.heldout_error_base = F.heldout_error = R.error;
-      F.accepted = false;
+      F.heldout_error_base = F.heldout_error = F.heldout_error_base_as_is = R.error;
     }
     F.fitted = true;
     R.fits.push_back(F);
+  }
+
+  // 4b. accepted: a held-out gain over the recalibrated base of `threshold` bootstrap standard
+  // deviations and a fitted parameter away from the base model; the threshold corrects for
+  // trying several extensions (Bonferroni: the one-sided normal quantile of alpha / m, at least 2)
+  {
+    int fitted = 0;
+    for (const auto& f : R.fits) fitted += f.fitted;
+    const double threshold = std::max(2.0, normal_quantile_upper(o.alpha / std::max(1, fitted)));
+    for (auto& f : R.fits) {
+      f.threshold = threshold;
+      f.accepted = f.fitted && f.gain > 0 && f.gain > threshold * f.gain_std && f.scan_estimate > 0 && groups.size() >= 3;
+    }
   }
 
   // 5. the named cause: the accepted extension with the lowest held-out error
@@ -822,8 +867,9 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
     c << ".";
   } else {
     c << "Nothing significant: no cause test passes its threshold (p < " << fmt(threshold)
-      << ") and no extension reduces the held-out error by two standard deviations. The model agrees with these data "
-         "within their uncertainty.";
+      << ") and no extension reduces the held-out error of the recalibrated base by "
+      << fmt(R.fits.empty() ? 2.0 : R.fits.front().threshold)
+      << " standard deviations. The model agrees with these data within their uncertainty.";
   }
   R.conclusion = c.str();
   return R;
@@ -886,11 +932,13 @@ JsonObject validation_json(const ValidationResult& r, const ValidationOptions& o
           .set("train_objective_base", f.train_objective_base)
           .set("train_objective", f.train_objective)
           .set("heldout_error_base", f.heldout_error_base)
+          .set("heldout_error_base_as_is", f.heldout_error_base_as_is)
           .set("heldout_error_base_std", f.heldout_error_base_std)
           .set("heldout_error", f.heldout_error)
           .set("heldout_error_std", f.heldout_error_std)
           .set("gain", f.gain)
           .set("gain_std", f.gain_std)
+          .set("acceptance_threshold", f.threshold)
           .set("accepted", f.accepted)
           .set("scan", f.scan)
           .set("scan_objective", f.scan_objective);
@@ -947,10 +995,16 @@ std::string validation_markdown(const ValidationResult& r, const ValidationOptio
   s << "\n## The extensions fitted, and the gain on held-out conditions\n\n";
   s << "Each extension has one parameter, scanned over a grid (simulated at every condition and seed) and "
        "interpolated between the nodes; it is fitted by the likelihood of the means and the scatter. The held-out "
-       "error leaves one condition out at a time, fits on the others and predicts it; the extension is accepted when "
-       "it lowers the held-out RMS error by more than two bootstrap standard deviations, and the extensions are "
-       "ranked by held-out error, not by training error.\n\n";
-  s << "| extension | fitted parameter | range (≈1σ) | training objective base → fitted | held-out error base → "
+       "error leaves one condition out at a time, fits on the others and predicts it. The base it is compared with is "
+       "the base model recalibrated: its levels fitted on the other conditions, the strengths' together and each "
+       "other quantity's own (a level offset, such as the packing scatter between measured and simulated specimens, "
+       "is what recalibration removes, not a cause). "
+       "An extension is accepted when it lowers that held-out RMS error by more than "
+       << fmt(r.fits.empty() ? 2.0 : r.fits.front().threshold)
+       << " bootstrap standard deviations (two, or the one-sided normal quantile of alpha over the number of "
+          "extensions fitted when larger: Bonferroni), and the extensions are ranked by held-out error, not by "
+          "training error.\n\n";
+  s << "| extension | fitted parameter | range (≈1σ) | training objective base → fitted | held-out error recalibrated base → "
        "fitted | gain | accepted |\n|---|---|---|---|---|---|---|\n";
   for (const auto& f : r.fits) {
     if (!f.fitted) {

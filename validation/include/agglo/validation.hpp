@@ -94,9 +94,17 @@ struct ExtensionFit {
   double estimate = 0.0, estimate_low = 0.0, estimate_high = 0.0;  // physical parameter and its ~1-sigma range
   double scan_estimate = 0.0;
   double train_objective_base = 0.0, train_objective = 0.0;
-  double heldout_error_base = 0.0, heldout_error = 0.0;  // RMS relative, leave one condition out
+  // RMS relative, leave one condition out. The base it is judged against is the base model
+  // recalibrated: its levels (the strengths' together, each other quantity's own: the mean
+  // residual over the training conditions) taken out, so that an extension is not credited with a level shift recalibration would give
+  // (packing scatter between the measured and the simulated specimens is one).
+  double heldout_error_base = 0.0, heldout_error = 0.0;
+  double heldout_error_base_as_is = 0.0;  // the base model without its level fitted
   double heldout_error_base_std = 0.0, heldout_error_std = 0.0;
   double gain = 0.0, gain_std = 0.0;  // heldout_error_base - heldout_error, bootstrap std
+  // accepted: gain > threshold x gain_std (threshold: two, or the one-sided normal quantile of
+  // alpha / the number of extensions fitted when that is larger: Bonferroni over them)
+  double threshold = 2.0;
   bool accepted = false;
   std::vector<double> scan;                 // grid values (0 first)
   std::vector<double> scan_objective;       // whole-data objective on the grid
