@@ -54,52 +54,52 @@ void write_fragment_history_csv(const std::string& path, const std::vector<Fragm
   write_csv_with_units(path, s.str());
 }
 
-void FragmentHistory::save_state(StateArchive& archive, const std::string& prefix) const {
-  const std::size_t n = rows_.size();
-  std::vector<double> time(n), mass(n), diameter(n);
-  std::vector<std::int64_t> id(n), parent(n);
-  std::vector<std::uint64_t> particles(n);
-  std::vector<Vec3> velocity(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const FragmentHistoryRow& r = rows_[k];
-    time[k] = r.time;
-    id[k] = r.id;
-    particles[k] = r.particles;
-    mass[k] = r.mass;
-    diameter[k] = r.equivalent_diameter;
-    velocity[k] = r.velocity;
-    parent[k] = r.parent;
-  }
-  archive.put(prefix + "time", time);
-  archive.put(prefix + "id", id);
-  archive.put(prefix + "particles", particles);
-  archive.put(prefix + "mass", mass);
-  archive.put(prefix + "equivalent_diameter", diameter);
-  archive.put(prefix + "velocity", velocity);
-  archive.put(prefix + "parent", parent);
-  archive.put(prefix + "previous_labels", previous_);
-}
-
-void FragmentHistory::restore_state(const StateArchive& archive, const std::string& prefix) {
+namespace {
+// The rows as a column per field, for the checkpoint; one field list saves and restores them.
+struct HistoryColumns {
   std::vector<double> time, mass, diameter;
   std::vector<std::int64_t> id, parent;
   std::vector<std::uint64_t> particles;
   std::vector<Vec3> velocity;
-  archive.get(prefix + "time", time);
-  archive.get(prefix + "id", id);
-  archive.get(prefix + "particles", particles);
-  archive.get(prefix + "mass", mass);
-  archive.get(prefix + "equivalent_diameter", diameter);
-  archive.get(prefix + "velocity", velocity);
-  archive.get(prefix + "parent", parent);
+};
+template <class Io, class C> void history_fields(const Io& io, C& c, const std::string& prefix) {
+  io(prefix + "time", c.time);
+  io(prefix + "id", c.id);
+  io(prefix + "particles", c.particles);
+  io(prefix + "mass", c.mass);
+  io(prefix + "equivalent_diameter", c.diameter);
+  io(prefix + "velocity", c.velocity);
+  io(prefix + "parent", c.parent);
+}
+}  // namespace
+
+void FragmentHistory::save_state(StateArchive& archive, const std::string& prefix) const {
+  HistoryColumns c;
+  for (const FragmentHistoryRow& r : rows_) {
+    c.time.push_back(r.time);
+    c.id.push_back(r.id);
+    c.particles.push_back(r.particles);
+    c.mass.push_back(r.mass);
+    c.diameter.push_back(r.equivalent_diameter);
+    c.velocity.push_back(r.velocity);
+    c.parent.push_back(r.parent);
+  }
+  history_fields(StateWriter{archive}, c, prefix);
+  archive.put(prefix + "previous_labels", previous_);
+}
+
+void FragmentHistory::restore_state(const StateArchive& archive, const std::string& prefix) {
+  HistoryColumns c;
+  history_fields(StateReader{archive}, c, prefix);
   archive.get(prefix + "previous_labels", previous_);
-  const std::size_t n = time.size();
-  if (id.size() != n || particles.size() != n || mass.size() != n || diameter.size() != n || velocity.size() != n ||
-      parent.size() != n)
+  const std::size_t n = c.time.size();
+  if (c.id.size() != n || c.particles.size() != n || c.mass.size() != n || c.diameter.size() != n ||
+      c.velocity.size() != n || c.parent.size() != n)
     throw InputError("checkpoint: the fragment history's arrays disagree in length");
   rows_.resize(n);
   for (std::size_t k = 0; k < n; ++k)
-    rows_[k] = {time[k], id[k], static_cast<std::size_t>(particles[k]), mass[k], diameter[k], velocity[k], parent[k]};
+    rows_[k] = {c.time[k], c.id[k], static_cast<std::size_t>(c.particles[k]), c.mass[k], c.diameter[k], c.velocity[k],
+                c.parent[k]};
 }
 
 }  // namespace agglo

@@ -171,9 +171,10 @@ void write_checkpoint(const std::string& path, const StateArchive& archive,
   if (std::rename(tmp.c_str(), path.c_str()) != 0) fail("cannot rename to " + path + " the file");
 }
 
-std::map<std::string, std::string> read_checkpoint_attributes(const std::string& path) {
+namespace {
+// The checkpoint's root attributes into `c`, and with `arrays` every dataset too.
+void read_into(const std::string& path, Checkpoint& c, bool arrays) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  Checkpoint c;
   ReadContext ctx{&c, {}};
   if (!std::filesystem::is_regular_file(path)) throw InputError("checkpoint " + path + ": no such file");
   File f;
@@ -181,21 +182,20 @@ std::map<std::string, std::string> read_checkpoint_attributes(const std::string&
   if (f.id < 0) throw InputError("checkpoint " + path + ": not an HDF5 file");
   hsize_t index = 0;
   H5Aiterate2(f.id, H5_INDEX_NAME, H5_ITER_INC, &index, read_attribute, &ctx);
+  if (arrays && H5Ovisit2(f.id, H5_INDEX_NAME, H5_ITER_INC, read_object, &ctx, H5O_INFO_BASIC) < 0)
+    throw InputError("checkpoint " + path + ": " + (ctx.error.empty() ? "cannot read its arrays" : ctx.error));
+}
+}  // namespace
+
+std::map<std::string, std::string> read_checkpoint_attributes(const std::string& path) {
+  Checkpoint c;
+  read_into(path, c, false);
   return c.attributes;
 }
 
 Checkpoint read_checkpoint(const std::string& path) {
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   Checkpoint c;
-  ReadContext ctx{&c, {}};
-  if (!std::filesystem::is_regular_file(path)) throw InputError("checkpoint " + path + ": no such file");
-  File f;
-  f.id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  if (f.id < 0) throw InputError("checkpoint " + path + ": not an HDF5 file");
-  hsize_t index = 0;
-  H5Aiterate2(f.id, H5_INDEX_NAME, H5_ITER_INC, &index, read_attribute, &ctx);
-  if (H5Ovisit2(f.id, H5_INDEX_NAME, H5_ITER_INC, read_object, &ctx, H5O_INFO_BASIC) < 0)
-    throw InputError("checkpoint " + path + ": " + (ctx.error.empty() ? "cannot read its arrays" : ctx.error));
+  read_into(path, c, true);
   return c;
 }
 
