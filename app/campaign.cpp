@@ -122,9 +122,7 @@ std::string resumable_checkpoint(const fs::path& case_dir, const std::string& ha
   if (path.empty()) return path;
   try {
     auto a = read_checkpoint_attributes(path);
-    const Provenance& here = provenance();
-    if (a["config_hash"] == hash && a["agglo_version"] == here.version && a["agglo_commit"] == here.commit &&
-        a["build_type"] == here.build_type && fs::is_regular_file(case_dir / "case.resolved.toml"))
+    if (a["config_hash"] == hash && written_by_this_build(a) && fs::is_regular_file(case_dir / "case.resolved.toml"))
       return path;
   } catch (const std::exception&) {
   }

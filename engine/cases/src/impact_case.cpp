@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <ostream>
 #include <sstream>
 #include <utility>
@@ -403,54 +404,49 @@ RunSummary run_impact_case(const CaseConfig& c, const std::string& out_dir, std:
 
 namespace {
 
-// How the specimen was made and settled, for the summary of a continued run.
+// How the specimen was made and settled, for the summary of a continued run: one field list
+// saves and restores them (state_archive.hpp).
+template <class Io, class S> void setup_fields(const Io& io, S& s) {
+  io("setup/packed", s.packed);
+  io("setup/from_cache", s.from_cache);
+  io("setup/relaunch", s.relaunch);
+  io("setup/sphericity", s.sphericity);
+  auto& r = s.specimen;
+  io("setup/specimen/packed", r.packed);
+  io("setup/specimen/carved", r.carved);
+  io("setup/specimen/floaters_removed", r.floaters_removed);
+  io("setup/specimen/particles", r.particles);
+  io("setup/specimen/floaters_grown", r.floaters_grown);
+  io("setup/specimen/particles_lost", r.particles_lost);
+  io("setup/specimen/packing_porosity", r.packing_porosity);
+  io("setup/specimen/packing_mean_overlap", r.packing_mean_overlap);
+  io("setup/specimen/porosity", r.porosity);
+  io("setup/specimen/locked_in_radius_factor", r.locked_in_radius_factor);
+  io("setup/specimen/mean_overlap", r.mean_overlap);
+  io("setup/specimen/isotropic_stress", r.isotropic_stress);
+  io("setup/specimen/solid_fraction", r.solid_fraction);
+  io("setup/specimen/contact_coordination", r.contact_coordination);
+  io("setup/specimen/bonded_coordination", r.bonded_coordination);
+  auto& st = s.settle;
+  io("setup/settle/requested", st.requested);
+  io("setup/settle/settled", st.settled);
+  io("setup/settle/steps", st.steps);
+  io("setup/settle/bonds_broken", st.bonds_broken);
+  io("setup/settle/force_ratio", st.force_ratio);
+  io("setup/settle/kinetic_energy", st.kinetic_energy);
+}
+
 void save_setup(StateArchive& a, const ImpactSetup& s) {
-  a.put_scalar("setup/packed", static_cast<std::uint8_t>(s.packed));
-  a.put_scalar("setup/from_cache", static_cast<std::uint8_t>(s.from_cache));
-  a.put_scalar("setup/relaunch", static_cast<std::uint8_t>(s.relaunch));
-  a.put_scalar("setup/sphericity", s.sphericity);
-  const SpecimenReport& r = s.specimen;
-  a.put_string("setup/specimen/shape", r.shape);
-  a.put_string("setup/specimen/genesis", r.genesis);
-  a.put("setup/specimen/counts", std::vector<std::uint64_t>{r.packed, r.carved, r.floaters_removed, r.particles,
-                                                             r.floaters_grown, r.particles_lost});
-  a.put("setup/specimen/values",
-        std::vector<double>{r.packing_porosity, r.packing_mean_overlap, r.porosity, r.locked_in_radius_factor,
-                            r.mean_overlap, r.isotropic_stress, r.solid_fraction, r.contact_coordination,
-                            r.bonded_coordination});
-  const SettleReport& st = s.settle;
-  a.put("setup/settle/flags", std::vector<std::uint8_t>{st.requested, st.settled});
-  a.put("setup/settle/counts", std::vector<std::uint64_t>{st.steps, st.bonds_broken});
-  a.put("setup/settle/values", std::vector<double>{st.force_ratio, st.kinetic_energy});
+  setup_fields(StateWriter{a}, s);
+  a.put_string("setup/specimen/shape", s.specimen.shape);
+  a.put_string("setup/specimen/genesis", s.specimen.genesis);
 }
 
 ImpactSetup setup_of(const StateArchive& a) {
   ImpactSetup s;
-  s.packed = a.scalar<std::uint8_t>("setup/packed") != 0;
-  s.from_cache = a.scalar<std::uint8_t>("setup/from_cache") != 0;
-  s.relaunch = a.scalar<std::uint8_t>("setup/relaunch") != 0;
-  s.sphericity = a.scalar<double>("setup/sphericity");
-  SpecimenReport& r = s.specimen;
-  r.shape = a.string("setup/specimen/shape");
-  r.genesis = a.string("setup/specimen/genesis");
-  std::vector<std::uint64_t> n;
-  std::vector<double> v;
-  std::vector<std::uint8_t> f;
-  a.get("setup/specimen/counts", n);
-  a.get("setup/specimen/values", v);
-  if (n.size() != 6 || v.size() != 9) throw InputError("checkpoint: setup/specimen has the wrong length");
-  r.packed = n[0], r.carved = n[1], r.floaters_removed = n[2], r.particles = n[3], r.floaters_grown = n[4],
-  r.particles_lost = n[5];
-  r.packing_porosity = v[0], r.packing_mean_overlap = v[1], r.porosity = v[2], r.locked_in_radius_factor = v[3],
-  r.mean_overlap = v[4], r.isotropic_stress = v[5], r.solid_fraction = v[6], r.contact_coordination = v[7],
-  r.bonded_coordination = v[8];
-  a.get("setup/settle/flags", f);
-  a.get("setup/settle/counts", n);
-  a.get("setup/settle/values", v);
-  if (f.size() != 2 || n.size() != 2 || v.size() != 2) throw InputError("checkpoint: setup/settle has the wrong length");
-  s.settle.requested = f[0] != 0, s.settle.settled = f[1] != 0;
-  s.settle.steps = n[0], s.settle.bonds_broken = n[1];
-  s.settle.force_ratio = v[0], s.settle.kinetic_energy = v[1];
+  setup_fields(StateReader{a}, s);
+  s.specimen.shape = a.string("setup/specimen/shape");
+  s.specimen.genesis = a.string("setup/specimen/genesis");
   return s;
 }
 
@@ -482,13 +478,22 @@ std::string latest_checkpoint(const std::string& dir) {
   return all.empty() ? std::string() : all.back().string();
 }
 
+bool written_by_this_build(const std::map<std::string, std::string>& attributes) {
+  auto attribute = [&](const char* key) {
+    const auto it = attributes.find(key);
+    return it == attributes.end() ? std::string() : it->second;
+  };
+  const Provenance& here = provenance();
+  return attribute("agglo_version") == here.version && attribute("agglo_commit") == here.commit &&
+         attribute("build_type") == here.build_type;
+}
+
 void check_checkpoint(const Checkpoint& checkpoint, const std::string& path, const CaseConfig& c) {
   auto attribute = [&](const std::string& key) {
     const auto it = checkpoint.attributes.find(key);
     return it == checkpoint.attributes.end() ? std::string("(none)") : it->second;
   };
-  const Provenance& here = provenance();
-  if (attribute("agglo_version") != here.version || attribute("agglo_commit") != here.commit || attribute("build_type") != here.build_type)
+  if (!written_by_this_build(checkpoint.attributes))
     throw InputError("checkpoint " + path + " was written by agglo " + attribute("agglo_version") + " (commit " +
                      attribute("agglo_commit") + ", " + attribute("build_type") + "), not by this build (" + version_line() +
                      "): a continued run is bit-identical only on the build that started it; rerun the case from the "
@@ -731,6 +736,12 @@ RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std
     }
   };
 
+  // every sink's frame, numbered in order
+  auto save_frame = [&] {
+    for (auto* sink : sinks) sink->on_frame(sim, frame);
+    ++frame;
+  };
+
   std::uint64_t first_step = 1;
   if (restart) {
     std::vector<double> peaks;
@@ -743,8 +754,7 @@ RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std
   } else {
     interval_peak = has_wall ? sim.wall_force(0) : 0.0;
     sample();
-    for (auto* sink : sinks) sink->on_frame(sim, frame);
-    ++frame;
+    save_frame();
   }
   const auto loop_start = std::chrono::steady_clock::now();
   auto last_checkpoint_time = loop_start;
@@ -769,10 +779,7 @@ RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std
     const std::uint64_t at = sim.step_count();
     const bool regular_sample = at % series_every == 0, regular_frame = at % frame_every == 0;
     if (!stop_at_end && regular_sample) sample();
-    if (!stop_at_end && !sinks.empty() && regular_frame) {
-      for (auto* sink : sinks) sink->on_frame(sim, frame);
-      ++frame;
-    }
+    if (!stop_at_end && !sinks.empty() && regular_frame) save_frame();
     const bool last = at >= steps;
     if (checkpoints) {
       // the final state before the last step's extra sample and frame, so that a run continued to
@@ -793,10 +800,7 @@ RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std
     }
     if (last) {
       if (!regular_sample) sample();
-      if (!sinks.empty() && !regular_frame) {
-        for (auto* sink : sinks) sink->on_frame(sim, frame);
-        ++frame;
-      }
+      if (!sinks.empty() && !regular_frame) save_frame();
     }
     if (progress && (at % progress_every == 0 || last)) progress(static_cast<double>(at) / static_cast<double>(steps), sim);
   }

@@ -5,6 +5,7 @@
 #include <csignal>
 #include <functional>
 #include <iosfwd>
+#include <map>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -126,6 +127,10 @@ class RunInterrupted : public std::runtime_error {
 
 // The newest checkpoint in DIR/checkpoints ("" when there is none).
 std::string latest_checkpoint(const std::string& dir);
+
+// Whether a checkpoint's attributes name this build (version, commit, build type): a continued
+// run is bit-identical only on the build that began it.
+bool written_by_this_build(const std::map<std::string, std::string>& attributes);
 
 // Refuses (InputError naming the file and what differs) a checkpoint written by another build or
 // for a config that cannot continue it (restart_hash), or one beyond the config's duration.
