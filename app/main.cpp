@@ -175,12 +175,11 @@ ImpactRun run_one_impact(const agglo::CaseConfig& c, agglo::ImpactSetup* prepare
         [&]() -> const std::vector<std::int64_t>& { return fragments.labels(); });
     sinks.push_back(images.get());
   }
-  if (prepared) {
-    run.settle = prepared->settle;
-    run.summary = agglo::run_prepared_impact(c, std::move(*prepared), dir, log, sinks, progress, {fragment_column});
-  } else {
-    run.summary = agglo::run_impact_case(c, dir, log, sinks, progress, {fragment_column}, control);
-  }
+  // a relaunch (prepared) runs on the fragment it was given, or continues its checkpoint
+  run.summary = prepared ? agglo::run_prepared_impact(c, std::move(*prepared), dir, log, sinks, progress,
+                                                      {fragment_column}, control)
+                         : agglo::run_impact_case(c, dir, log, sinks, progress, {fragment_column}, control);
+  run.settle = run.summary.settle;
   run.fragments = fragments.report();
   run.final_labels = fragments.labels();
   run.original_diameter = fragments.original_diameter();
@@ -204,14 +203,22 @@ ImpactRun run_one_impact(const agglo::CaseConfig& c, agglo::ImpactSetup* prepare
 // rows (summary.json's `impacts`) say after each impact what broke. The damage accumulates: the
 // bonds broken in one impact stay broken in the fragment that strikes next. A sequence ends early
 // when no fragment of two or more particles is left to relaunch.
+//
+// Continued (agglo resume, --restart): each impact's folder has its own checkpoints. An impact whose
+// folder in `restart_root` has one continues from it (a finished impact's final checkpoint replays
+// its end at no cost and gives back its final state); the first impact without one is run from the
+// relaunch, as are all after an impact that ran on to a longer duration (their start has changed).
 struct ImpactTotals {
   double cumulative_damage_ratio = 0.0, largest_fragment_of_original = 0.0;
 };
 
 template <class Progress>
 std::vector<agglo::JsonObject> repeat_impacts(const agglo::CaseConfig& c, ImpactRun& first, const std::string& out,
-                                              std::ostream& log, Progress& progress, ImpactTotals& totals) {
+                                              std::ostream& log, Progress& progress, ImpactTotals& totals,
+                                              const agglo::RunControl& control, bool first_replayed) {
   namespace fs = std::filesystem;
+  // the later impacts' checkpoints hold while every impact before them ends where it ended before
+  bool continue_chain = control.restart != nullptr && first_replayed;
   const double original_mass = first.fragments.total_mass;
   const double original_bonds = static_cast<double>(first.summary.bonds_initial);
   std::vector<agglo::JsonObject> rows;
@@ -276,22 +283,57 @@ std::vector<agglo::JsonObject> repeat_impacts(const agglo::CaseConfig& c, Impact
     std::vector<agglo::Index> members;
     for (std::size_t i = 0; i < run->final_labels.size(); ++i)
       if (run->final_labels[i] == id) members.push_back(static_cast<agglo::Index>(i));
-    // a different orientation per impact and per replicate
-    const std::uint64_t orientation_seed =
-        static_cast<std::uint64_t>(c.specimen.seed) * 1000003ULL + static_cast<std::uint64_t>(impact);
-    agglo::ImpactSetup next = agglo::prepare_relaunch(c, run->final_particles, run->final_bonds, members, orientation_seed);
-    launched_particles = next.particles.size();
-    launched_mass = 0.0;
-    for (double m : next.particles.mass) launched_mass += m;
-    intact_at_launch = 0;
-    for (auto st : next.bonds.status) intact_at_launch += st == agglo::BondStatus::intact;
-    log << "agglo: impact " << impact + 1 << " of " << c.impact.impacts << ": the largest fragment, " << launched_particles
-        << " particles (" << launched_mass / original_mass << " of the mass), " << intact_at_launch
-        << " intact bonds, settled in " << next.settle.steps << " steps\n";
-    const fs::path dir = fs::path(out) / "impacts" / ("impact_" + std::to_string(impact + 1));
+    const std::string name = "impact_" + std::to_string(impact + 1);
+    const fs::path dir = fs::path(out) / "impacts" / name;
+    agglo::RunControl next_control = control;
+    next_control.restart = nullptr;
+    agglo::Checkpoint checkpoint;
+    if (continue_chain) {
+      const fs::path from = fs::path(control.restart_dir) / "impacts" / name;
+      const std::string path = agglo::latest_checkpoint(from.string());
+      if (!path.empty()) {
+        checkpoint = agglo::read_checkpoint(path);
+        agglo::check_checkpoint(checkpoint, path, c);
+        next_control.restart = &checkpoint;
+        next_control.restart_dir = from.string();
+      }
+    }
+    agglo::ImpactSetup next;
+    if (next_control.restart) {
+      // the launched body as its checkpoint holds it
+      const agglo::StateArchive& a = checkpoint.archive;
+      std::vector<double> mass;
+      a.get("simulation/particles/mass", mass);
+      launched_particles = mass.size();
+      launched_mass = 0.0;
+      for (double m : mass) launched_mass += m;
+      intact_at_launch = static_cast<std::size_t>(a.scalar<std::uint64_t>("setup/bonds_intact_at_launch"));
+      log << "agglo: impact " << impact + 1 << " of " << c.impact.impacts << ": continued from "
+          << next_control.restart_dir << " (" << launched_particles << " particles)\n";
+    } else {
+      // a different orientation per impact and per replicate
+      const std::uint64_t orientation_seed =
+          static_cast<std::uint64_t>(c.specimen.seed) * 1000003ULL + static_cast<std::uint64_t>(impact);
+      next = agglo::prepare_relaunch(c, run->final_particles, run->final_bonds, members, orientation_seed);
+      launched_particles = next.particles.size();
+      launched_mass = 0.0;
+      for (double m : next.particles.mass) launched_mass += m;
+      intact_at_launch = static_cast<std::size_t>(next.bonds_intact_at_launch);
+      log << "agglo: impact " << impact + 1 << " of " << c.impact.impacts << ": the largest fragment, "
+          << launched_particles << " particles (" << launched_mass / original_mass << " of the mass), "
+          << intact_at_launch << " intact bonds, settled in " << next.settle.steps << " steps\n";
+      // what an earlier run left in the folder belongs to another start
+      std::error_code ec;
+      fs::remove_all(dir, ec);
+      continue_chain = false;
+    }
     fs::create_directories(dir);
     // t10 of each impact against the size of the fragment launched (the JK drop-weight convention)
-    previous_storage = run_one_impact(c, &next, dir.string(), 0.0, log, progress);
+    previous_storage = run_one_impact(c, &next, dir.string(), 0.0, log, progress, next_control);
+    // a checkpoint continued beyond its own step (a longer duration) changes where the next starts
+    if (next_control.restart &&
+        previous_storage.summary.steps != checkpoint.archive.scalar<std::uint64_t>("simulation/step"))
+      continue_chain = false;
     // the storage of the run before is no longer read: keep only the newest final state
     run = &previous_storage;
   }
@@ -307,9 +349,9 @@ int execute_run(const agglo::CaseConfig& c, const std::string& case_path, std::c
   agglo::RunControl control;
   control.restart = restart;
   control.restart_dir = restart_dir;
-  // checkpoints cover single impacts; a signal then stops the run at a checkpoint
-  const bool checkpointed = c.test.kind == agglo::TestKind::impact && c.impact.impacts == 1;
-  if (checkpointed) {
+  control.resume_dir = out;
+  // a signal stops the run (an impact, each of repeated impacts, a laboratory test) at a checkpoint
+  {
     control.stop = &stop_signal;
     std::signal(SIGTERM, on_stop_signal);
     std::signal(SIGINT, on_stop_signal);
@@ -349,7 +391,7 @@ int execute_run(const agglo::CaseConfig& c, const std::string& case_path, std::c
   try {
     if (c.test.kind != agglo::TestKind::impact) {  // a laboratory test (uniaxial, Brazilian): lab_test.cpp
       agglo::VtkFrameWriter frames(out);
-      const agglo::LabResult lab = agglo::run_lab_case(c, out, log, {&frames}, progress);
+      const agglo::LabResult lab = agglo::run_lab_case(c, out, log, {&frames}, progress, control);
       agglo::write_lab_figures(out, lab);
       if (tty) std::fputs("\n", stderr);
       return 0;
@@ -362,8 +404,12 @@ int execute_run(const agglo::CaseConfig& c, const std::string& case_path, std::c
     const agglo::SizeDistribution& sizes = first.sizes;
     // [impact] impacts: the largest fragment strikes again (damage accumulation, Tavares 2009)
     ImpactTotals last_impact;
+    // the first impact ended where its checkpoint ended: the later impacts' checkpoints still hold
+    const bool first_replayed =
+        restart != nullptr && r.steps == restart->archive.scalar<std::uint64_t>("simulation/step");
     const std::vector<agglo::JsonObject> impacts =
-        c.impact.impacts > 1 ? repeat_impacts(c, first, out, log, progress, last_impact) : std::vector<agglo::JsonObject>{};
+        c.impact.impacts > 1 ? repeat_impacts(c, first, out, log, progress, last_impact, control, first_replayed)
+                             : std::vector<agglo::JsonObject>{};
     if (tty) std::fputs("\n", stderr);
     const double wall_clock = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     agglo::JsonObject timers;

@@ -2,12 +2,12 @@
 #include "agglo/fragments.hpp"
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-#include <CGAL/Polygon_mesh_processing/measure.h>
 #include <CGAL/Surface_mesh.h>
 #include <CGAL/convex_hull_3.h>
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -47,8 +47,37 @@ void hull_measures(const std::vector<Vec3>& points, double& volume, double& area
   CGAL::Surface_mesh<Point> hull;
   CGAL::convex_hull_3(pts.begin(), pts.end(), hull);
   if (CGAL::num_faces(hull) == 0) return;
-  volume = CGAL::to_double(CGAL::Polygon_mesh_processing::volume(hull));
-  area = CGAL::to_double(CGAL::Polygon_mesh_processing::area(hull));
+  // The hull's face order follows heap addresses (one process differs from another), and a sum in
+  // another order differs in its last bits: each face's share is computed from its vertices in a
+  // canonical rotation, and the shares are summed in sorted order, so that a restarted run's
+  // fragment table is the uninterrupted run's, bit for bit. Volume: the tetrahedra from the first
+  // input point to each face (divergence theorem); area: the triangles' own.
+  const Vec3 origin = points.front();
+  std::vector<double> volumes, areas;
+  volumes.reserve(hull.number_of_faces());
+  areas.reserve(hull.number_of_faces());
+  for (const auto f : hull.faces()) {
+    std::array<Vec3, 3> v;
+    std::size_t k = 0;
+    for (const auto h : CGAL::halfedges_around_face(hull.halfedge(f), hull)) {
+      if (k == 3) break;
+      const Point& q = hull.point(hull.target(h));
+      v[k++] = Vec3(q.x(), q.y(), q.z());
+    }
+    if (k != 3) continue;
+    auto less = [](const Vec3& a, const Vec3& b) {
+      return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
+    };
+    const std::size_t first = less(v[1], v[0]) ? (less(v[2], v[1]) ? 2 : 1) : (less(v[2], v[0]) ? 2 : 0);
+    std::rotate(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(first), v.end());
+    volumes.push_back((v[0] - origin).dot((v[1] - origin).cross(v[2] - origin)) / 6.0);
+    areas.push_back(0.5 * (v[1] - v[0]).cross(v[2] - v[0]).norm());
+  }
+  std::sort(volumes.begin(), volumes.end());
+  std::sort(areas.begin(), areas.end());
+  for (double x : volumes) volume += x;
+  for (double x : areas) area += x;
+  volume = std::abs(volume);
 }
 
 }  // namespace

@@ -21,7 +21,7 @@ import h5py
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_cli import AGGLO, COAL, ENV  # noqa: E402
+from test_cli import AGGLO, COAL, ENV, LAB_CASE  # noqa: E402
 
 TIMEOUT = 300
 
@@ -57,12 +57,26 @@ def agglo(args, timeout=TIMEOUT, threads=1):
                           timeout=timeout)
 
 
+# three impacts: the largest fragment of each strikes again, each impact in its own folder
+# (at 8 m/s the published coal's 6 mm sphere loses 58 % of its mass in the first impact, and a
+# fragment of 32 spheres is left for the third)
+SEQUENCE = (CASE.replace("duration = 1.5e-3", "duration = 1.0e-3\nimpacts = 3")
+            .replace("velocity = 20.0", "velocity = 8.0").replace("frame_interval = 2e-5", "frame_interval = 5e-5"))
+
+
+# a uniaxial test of a 5 mm cylinder (~220 spheres, the CLI tests' laboratory case): two seconds
+# on one thread, its bonds strong enough that the peak comes after the first progress line (10 %
+# of max_strain); a frame every 1e-4 s
+LAB = (LAB_CASE.replace("@SHAPE@", "cylinder").replace("@KIND@", "uniaxial").replace('"lab.h5"', '"packed.h5"')
+       .replace("frame_interval = 1.0", "frame_interval = 1e-4"))
+
+
 class Folder:
-    def __init__(self):
+    def __init__(self, case=CASE):
         self.tmp = tempfile.TemporaryDirectory()
         self.dir = Path(self.tmp.name)
         self.case = self.dir / "case.toml"
-        self.case.write_text(CASE.replace("@COAL@", str(COAL)))
+        self.case.write_text(case.replace("@COAL@", str(COAL)))
 
     def __enter__(self):
         return self
@@ -71,14 +85,18 @@ class Folder:
         self.tmp.cleanup()
 
 
-def stop_half_way(folder, out, sig=signal.SIGTERM, extra=()):
-    """Starts a run and sends `sig` once it is stepping: at its first progress line (10 %)."""
+def stop_half_way(folder, out, sig=signal.SIGTERM, extra=(), after=None):
+    """Starts a run and sends `sig` once it is stepping: at its first progress line (10 %), or the first
+    after a line holding `after`."""
     p = subprocess.Popen([AGGLO, "run", str(folder.case), "--out", str(out), *extra], stdout=subprocess.DEVNULL,
                          stderr=subprocess.PIPE, text=True, env={**ENV, "OMP_NUM_THREADS": "1"})
     lines = []
+    waiting = after is not None
     for line in p.stderr:
         lines.append(line)
-        if " %  t = " in line:
+        if waiting and after in line:
+            waiting = False
+        if not waiting and " %  t = " in line:
             break
     p.send_signal(sig)
     _, rest = p.communicate(timeout=TIMEOUT)
@@ -88,26 +106,58 @@ def stop_half_way(folder, out, sig=signal.SIGTERM, extra=()):
 class Restart(unittest.TestCase):
     maxDiff = None
 
-    def assert_same_run(self, a, b):
-        sa = json.loads((a / "summary.json").read_text())
-        sb = json.loads((b / "summary.json").read_text())
-        self.assertEqual(sa["status"], "completed")
-        self.assertEqual({k: v for k, v in sa.items() if k not in VOLATILE},
-                         {k: v for k, v in sb.items() if k not in VOLATILE})
-        with h5py.File(a / "series.h5", "r") as fa, h5py.File(b / "series.h5", "r") as fb:
-            self.assertEqual(sorted(fa["/series"]), sorted(fb["/series"]))
-            for k in fa["/series"]:
-                x, y = fa["/series"][k][:], fb["/series"][k][:]
-                self.assertEqual(x.shape, y.shape, k)
-                self.assertTrue(np.array_equal(x, y, equal_nan=True), k)
-        for sub in ("frames", "images"):
-            names = sorted(p.name for p in (a / sub).iterdir())
-            self.assertEqual(names, sorted(p.name for p in (b / sub).iterdir()), sub)
-            self.assertGreater(len(names), 10)
-            differ = [n for n in names if not filecmp.cmp(a / sub / n, b / sub / n, shallow=False)]
-            self.assertEqual(differ, [], sub)
-        for name in ("particles.pvd", "bonds.pvd", "fragments.csv", "fragments_history.csv", "size_distribution.csv"):
-            self.assertTrue(filecmp.cmp(a / name, b / name, shallow=False), name)
+    def assert_same_run(self, a, b, summary=True):
+        if summary:
+            sa = json.loads((a / "summary.json").read_text())
+            sb = json.loads((b / "summary.json").read_text())
+            self.assertEqual(sa["status"], "completed")
+            self.assertEqual({k: v for k, v in sa.items() if k not in VOLATILE},
+                             {k: v for k, v in sb.items() if k not in VOLATILE})
+        self.assert_same_files(a, b, ("series.h5", "frames", "images", "particles.pvd", "bonds.pvd", "fragments.csv",
+                                      "fragments_history.csv", "size_distribution.csv"))
+
+    def stop_and_continue(self, f, whole, assert_same, after=None):
+        """Stops a run with SIGTERM (at its first progress line, after a line holding `after`), checks
+        the interrupted folder, continues it in place on two threads and, from a copy, into a new
+        folder of another name (nothing may depend on the paths); each must be `whole`."""
+        stopped = f.dir / "stopped"
+        code, err = stop_half_way(f, stopped, after=after)
+        self.assertEqual(code, 128 + signal.SIGTERM, err)
+        self.assertIn("agglo resume " + str(stopped), err)
+        s = json.loads((stopped / "summary.json").read_text())
+        self.assertEqual(s["status"], "interrupted")
+        self.assertTrue(Path(s["checkpoint"]).is_file())
+        copy = f.dir / "copy"
+        shutil.copytree(stopped, copy)
+        r = agglo(["resume", str(stopped), "-q"], threads=2)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        assert_same(whole, stopped)
+        new = f.dir / "another_folder_name"
+        r = agglo(["run", str(f.case), "--out", str(new), "--restart", str(copy), "-q"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        assert_same(whole, new)
+        for d in (stopped, copy, new):
+            shutil.rmtree(d)
+
+    def assert_same_files(self, a, b, names):
+        """series.h5 array by array, a folder (frames, images: more than ten) file by file, any
+        other file byte for byte."""
+        for name in names:
+            if name == "series.h5":
+                with h5py.File(a / name, "r") as fa, h5py.File(b / name, "r") as fb:
+                    self.assertEqual(sorted(fa["/series"]), sorted(fb["/series"]))
+                    for k in fa["/series"]:
+                        x, y = fa["/series"][k][:], fb["/series"][k][:]
+                        self.assertEqual(x.shape, y.shape, k)
+                        self.assertTrue(np.array_equal(x, y, equal_nan=True), k)
+            elif (a / name).is_dir():
+                files = sorted(p.name for p in (a / name).iterdir())
+                self.assertEqual(files, sorted(p.name for p in (b / name).iterdir()), name)
+                self.assertGreater(len(files), 10)
+                differ = [n for n in files if not filecmp.cmp(a / name / n, b / name / n, shallow=False)]
+                self.assertEqual(differ, [], name)
+            else:
+                self.assertTrue(filecmp.cmp(a / name, b / name, shallow=False), name)
 
     def test_stopped_runs_continue_bit_identical(self):
         with Folder() as f:
@@ -126,27 +176,9 @@ class Restart(unittest.TestCase):
                 self.assertEqual(h["/simulation/particles/position"].shape, (n, 3))
                 self.assertEqual(int(h.attrs["step"]), json.loads((whole / "summary.json").read_text())["steps"])
 
-            # SIGTERM: a checkpoint, an "interrupted" summary naming it, exit 128 + 15
-            stopped = f.dir / "stopped"
-            code, err = stop_half_way(f, stopped)
-            self.assertEqual(code, 128 + signal.SIGTERM, err)
-            self.assertIn("agglo resume", err)
-            s = json.loads((stopped / "summary.json").read_text())
-            self.assertEqual(s["status"], "interrupted")
-            self.assertTrue(Path(s["checkpoint"]).is_file())
-            copy = f.dir / "copy"
-            shutil.copytree(stopped, copy)
-
-            # continued in place, on two threads: the whole run, bit for bit
-            r = agglo(["resume", str(stopped), "-q"], threads=2)
-            self.assertEqual(r.returncode, 0, r.stderr)
-            self.assert_same_run(whole, stopped)
-
-            # continued into a new folder, which then holds the whole run from t = 0
-            new = f.dir / "new"
-            r = agglo(["run", str(f.case), "--out", str(new), "--restart", str(copy), "-q"])
-            self.assertEqual(r.returncode, 0, r.stderr)
-            self.assert_same_run(whole, new)
+            # SIGTERM: a checkpoint, an "interrupted" summary naming it, exit 128 + 15; continued in
+            # place on two threads, and into a new folder, which then holds the whole run from t = 0
+            self.stop_and_continue(f, whole, self.assert_same_run)
 
             # a finished run continued to a longer duration is the longer run
             longer = f.dir / "longer"
@@ -155,6 +187,77 @@ class Restart(unittest.TestCase):
             r = agglo(["resume", str(whole), "-q", "--set", "impact.duration=1.8e-3"])
             self.assertEqual(r.returncode, 0, r.stderr)
             self.assert_same_run(longer, whole)
+
+    def assert_same_sequence(self, a, b):
+        """Every impact of two repeated-impact runs the same: the case folder (impact 1 and the
+        sequence's summary and impacts.csv) and each impacts/impact_N folder."""
+        self.assert_same_run(a, b)
+        self.assertTrue(filecmp.cmp(a / "impacts.csv", b / "impacts.csv", shallow=False))
+        later = sorted(p.name for p in (a / "impacts").iterdir())
+        self.assertEqual(later, sorted(p.name for p in (b / "impacts").iterdir()))
+        self.assertEqual(later, ["impact_2", "impact_3"])
+        for name in later:
+            self.assert_same_run(a / "impacts" / name, b / "impacts" / name, summary=False)
+
+    def test_a_stopped_sequence_of_impacts_continues_bit_identical(self):
+        with Folder(SEQUENCE) as f:
+            r = agglo(["pack", str(f.case)])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            whole = f.dir / "whole"
+            r = agglo(["run", str(f.case), "--out", str(whole), "-q"])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertEqual(json.loads((whole / "summary.json").read_text())["impacts_done"], 3)
+            # each impact leaves its final state as a checkpoint in its own folder
+            for d in (whole, whole / "impacts" / "impact_2", whole / "impacts" / "impact_3"):
+                self.assertEqual(len(list((d / "checkpoints").glob("checkpoint_*.h5"))), 1, d)
+
+            # stopped in the second impact: impact 1 is replayed from its final checkpoint, impact 2
+            # continues from the signal's, impact 3 runs from its relaunch; then stopped in the first
+            self.stop_and_continue(f, whole, self.assert_same_sequence, after="impact 2 of 3")
+            self.stop_and_continue(f, whole, self.assert_same_sequence)
+
+            # a longer duration: impact 1 runs on, and the impacts after it start from its new end
+            longer = f.dir / "longer"
+            r = agglo(["run", str(f.case), "--out", str(longer), "-q", "--set", "impact.duration=1.2e-3"])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            r = agglo(["resume", str(whole), "-q", "--set", "impact.duration=1.2e-3"])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assert_same_sequence(longer, whole)
+
+    def assert_same_lab_test(self, a, b):
+        sa = json.loads((a / "summary.json").read_text())
+        sb = json.loads((b / "summary.json").read_text())
+        self.assertEqual(sa["status"], "completed")
+        self.assertEqual({k: v for k, v in sa.items() if k not in VOLATILE},
+                         {k: v for k, v in sb.items() if k not in VOLATILE})
+        self.assert_same_files(a, b, ("stress_strain.csv", "series.h5", "frames", "particles.pvd", "bonds.pvd"))
+
+    def test_a_stopped_laboratory_test_continues_bit_identical(self):
+        with Folder(LAB) as f:
+            r = agglo(["pack", str(f.case)])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            whole = f.dir / "whole"
+            r = agglo(["run", str(f.case), "--out", str(whole), "-q"])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            s = json.loads((whole / "summary.json").read_text())
+            self.assertEqual(s["stop_reason"], "post_peak")
+            self.assertEqual(len(list((whole / "checkpoints").glob("checkpoint_*.h5"))), 1)
+            # stopped before the peak (at the first progress line): the record so far, the loop's
+            # counters and how the specimen was made come back from the checkpoint
+            self.stop_and_continue(f, whole, self.assert_same_lab_test)
+            # a finished test continued: its outputs again, the same
+            again = f.dir / "again"
+            shutil.copytree(whole, again)
+            r = agglo(["resume", str(again), "-q"])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assert_same_lab_test(whole, again)
+            # another test (or an impact) from this checkpoint: another config, refused
+            for kind in ("tension", "impact"):
+                r = agglo(["run", str(f.case), "--out", str(f.dir / kind), "--restart", str(whole), "--set",
+                           f'test.kind="{kind}"'])
+                self.assertEqual(r.returncode, 2, r.stderr)
+                self.assertIn("another config", r.stderr)
+                self.assertFalse((f.dir / kind).exists())
 
     def test_checkpoints_that_cannot_continue_a_run_are_refused(self):
         with Folder() as f:
@@ -186,7 +289,7 @@ class Restart(unittest.TestCase):
             with h5py.File(ck, "r+") as h:
                 h.attrs["agglo_commit"] = np.bytes_("0123456789ab")
             refused(["resume", str(other)], "not by this build", "0123456789ab")
-            # no checkpoint: a folder without one, a laboratory test (which writes none)
+            # no checkpoint: a folder without one
             (other / "checkpoints" / ck.name).unlink()
             refused(["resume", str(other)], "no checkpoint")
             refused(["resume", str(f.dir)], "no case.resolved.toml")

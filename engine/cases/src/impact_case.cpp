@@ -385,6 +385,7 @@ ImpactSetup prepare_relaunch(const CaseConfig& c, const Particles& particles, co
   }
   s.settle = settle_agglomerate(p, s.bonds, c.material, s.options, c.impact.settle_ratio,
                                 static_cast<std::uint64_t>(c.impact.settle_steps));
+  for (auto st : s.bonds.status) s.bonds_intact_at_launch += st == BondStatus::intact;
   launch(s, c);
   return s;
 }
@@ -406,12 +407,7 @@ namespace {
 
 // How the specimen was made and settled, for the summary of a continued run: one field list
 // saves and restores them (state_archive.hpp).
-template <class Io, class S> void setup_fields(const Io& io, S& s) {
-  io("setup/packed", s.packed);
-  io("setup/from_cache", s.from_cache);
-  io("setup/relaunch", s.relaunch);
-  io("setup/sphericity", s.sphericity);
-  auto& r = s.specimen;
+template <class Io, class R> void specimen_fields(const Io& io, R& r) {
   io("setup/specimen/packed", r.packed);
   io("setup/specimen/carved", r.carved);
   io("setup/specimen/floaters_removed", r.floaters_removed);
@@ -427,6 +423,15 @@ template <class Io, class S> void setup_fields(const Io& io, S& s) {
   io("setup/specimen/solid_fraction", r.solid_fraction);
   io("setup/specimen/contact_coordination", r.contact_coordination);
   io("setup/specimen/bonded_coordination", r.bonded_coordination);
+}
+
+template <class Io, class S> void setup_fields(const Io& io, S& s) {
+  io("setup/packed", s.packed);
+  io("setup/from_cache", s.from_cache);
+  io("setup/relaunch", s.relaunch);
+  io("setup/bonds_intact_at_launch", s.bonds_intact_at_launch);
+  io("setup/sphericity", s.sphericity);
+  specimen_fields(io, s.specimen);
   auto& st = s.settle;
   io("setup/settle/requested", st.requested);
   io("setup/settle/settled", st.settled);
@@ -449,6 +454,26 @@ ImpactSetup setup_of(const StateArchive& a) {
   s.specimen.genesis = a.string("setup/specimen/genesis");
   return s;
 }
+
+}  // namespace
+
+void save_specimen_report(StateArchive& a, const SpecimenReport& report, bool from_cache) {
+  specimen_fields(StateWriter{a}, report);
+  a.put_scalar("setup/from_cache", static_cast<std::uint8_t>(from_cache));
+  a.put_string("setup/specimen/shape", report.shape);
+  a.put_string("setup/specimen/genesis", report.genesis);
+}
+
+SpecimenReport specimen_report_of(const StateArchive& a, bool* from_cache) {
+  SpecimenReport r;
+  specimen_fields(StateReader{a}, r);
+  if (from_cache) *from_cache = a.scalar<std::uint8_t>("setup/from_cache") != 0;
+  r.shape = a.string("setup/specimen/shape");
+  r.genesis = a.string("setup/specimen/genesis");
+  return r;
+}
+
+namespace {
 
 std::string checkpoint_name(std::uint64_t step) {
   char buf[48];
@@ -478,6 +503,32 @@ std::string latest_checkpoint(const std::string& dir) {
   return all.empty() ? std::string() : all.back().string();
 }
 
+std::string write_run_checkpoint(const std::string& dir, const StateArchive& archive, const CaseConfig& c,
+                                 std::uint64_t step, double time, bool final_state) {
+  namespace fs = std::filesystem;
+  std::vector<std::pair<std::string, std::string>> attributes = provenance_attributes();
+  attributes.emplace_back("config_hash", config_hash(c));
+  attributes.emplace_back("restart_hash", restart_hash(c));
+  attributes.emplace_back("step", std::to_string(step));
+  attributes.emplace_back("time", format_double(time));
+  attributes.emplace_back("final", final_state ? "true" : "false");
+  const fs::path folder = fs::path(dir) / "checkpoints";
+  fs::create_directories(folder);
+  const std::string path = (folder / checkpoint_name(step)).string();
+  write_checkpoint(path, archive, attributes);
+  // the newest output.checkpoint_keep stay; a temporary a killed run left is removed
+  std::error_code tmp_ec;
+  for (const auto& e : fs::directory_iterator(folder, tmp_ec))
+    if (e.path().extension() == ".tmp") fs::remove(e.path(), tmp_ec);
+  auto all = checkpoints_in(dir);
+  const auto keep = static_cast<std::size_t>(c.output.checkpoint_keep);
+  for (std::size_t k = 0; k + keep < all.size(); ++k) {
+    std::error_code ec;
+    fs::remove(all[k], ec);
+  }
+  return path;
+}
+
 bool written_by_this_build(const std::map<std::string, std::string>& attributes) {
   auto attribute = [&](const char* key) {
     const auto it = attributes.find(key);
@@ -502,16 +553,21 @@ void check_checkpoint(const Checkpoint& checkpoint, const std::string& path, con
     throw InputError("checkpoint " + path + " belongs to another config (restart hash " + attribute("restart_hash") +
                      ", this config's " + restart_hash(c) + "): only impact.duration and [limits] may change when a "
                      "run is continued");
-  if (c.test.kind != TestKind::impact || c.impact.impacts != 1)
-    throw InputError("checkpoint " + path + ": restarts cover single impacts (a laboratory test, or impact.impacts > 1, "
-                     "runs from the start)");
+  const bool impact = c.test.kind == TestKind::impact;
+  if (checkpoint.archive.has("lab/curve/time") == impact)
+    throw InputError("checkpoint " + path + " is of " + (impact ? "a laboratory test" : "an impact run") +
+                     ", this config's [test] kind is " + to_string(c.test.kind));
   const double dt = checkpoint.archive.scalar<double>("simulation/time_step");
   const std::uint64_t step = checkpoint.archive.scalar<std::uint64_t>("simulation/step");
-  const std::uint64_t steps = checked_step_count(c.impact.duration, dt, "impact.duration", c.limits);
+  const std::uint64_t steps =
+      impact ? checked_step_count(c.impact.duration, dt, "impact.duration", c.limits)
+             : checked_step_count(c.test.max_strain / c.test.strain_rate, dt, "test.max_strain / test.strain_rate", c.limits);
   if (step > steps)
     throw InputError("checkpoint " + path + " is at step " + std::to_string(step) + ", beyond the " +
-                     std::to_string(steps) + " steps of impact.duration = " + format_double(c.impact.duration) +
-                     " s: continue to a longer duration, not a shorter one");
+                     std::to_string(steps) + " steps of " +
+                     (impact ? "impact.duration = " + format_double(c.impact.duration) + " s"
+                             : "test.max_strain = " + format_double(c.test.max_strain)) +
+                     ": continue to a longer duration, not a shorter one");
 }
 
 RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std::string& out_dir, std::ostream& log,
@@ -702,7 +758,7 @@ RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std
 
   // Checkpoints: the simulation, the sinks, this loop's peaks and counters and the setup, after the
   // regular outputs of a step (series flushed first, so the rows it counts are on disk).
-  const bool checkpoints = control.checkpoints && c.impact.impacts == 1;
+  const bool checkpoints = control.checkpoints;
   std::string last_checkpoint;
   auto write_checkpoint_now = [&](bool final_state) {
     series.flush();
@@ -714,26 +770,7 @@ RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std
     a.put_scalar("run/frames", static_cast<std::uint64_t>(frame));
     a.put("run/peaks", std::vector<double>{interval_peak, r.max_wall_force, r.time_of_max_wall_force,
                                            r.max_wall_force_tangential, max_energy_error, max_input_energy});
-    std::vector<std::pair<std::string, std::string>> attributes = provenance_attributes();
-    attributes.emplace_back("config_hash", config_hash(c));
-    attributes.emplace_back("restart_hash", restart_hash(c));
-    attributes.emplace_back("step", std::to_string(sim.step_count()));
-    attributes.emplace_back("time", format_double(sim.time()));
-    attributes.emplace_back("final", final_state ? "true" : "false");
-    const fs::path folder = fs::path(out_dir) / "checkpoints";
-    fs::create_directories(folder);
-    last_checkpoint = (folder / checkpoint_name(sim.step_count())).string();
-    write_checkpoint(last_checkpoint, a, attributes);
-    // the newest output.checkpoint_keep stay; a temporary a killed run left is removed
-    std::error_code tmp_ec;
-    for (const auto& e : fs::directory_iterator(folder, tmp_ec))
-      if (e.path().extension() == ".tmp") fs::remove(e.path(), tmp_ec);
-    auto all = checkpoints_in(out_dir);
-    const auto keep = static_cast<std::size_t>(c.output.checkpoint_keep);
-    for (std::size_t k = 0; k + keep < all.size(); ++k) {
-      std::error_code ec;
-      fs::remove(all[k], ec);
-    }
+    last_checkpoint = write_run_checkpoint(out_dir, a, c, sim.step_count(), sim.time(), final_state);
   };
 
   // every sink's frame, numbered in order
@@ -789,7 +826,8 @@ RunSummary run_prepared_impact(const CaseConfig& c, ImpactSetup setup, const std
       } else if (!last && control.stop && *control.stop) {
         write_checkpoint_now(false);
         throw RunInterrupted("stopped by a signal at step " + std::to_string(at) + " (t = " + format_double(sim.time()) +
-                                 " s); continue with: agglo resume " + out_dir,
+                                 " s); continue with: agglo resume " +
+                                 (control.resume_dir.empty() ? out_dir : control.resume_dir),
                              last_checkpoint);
       } else if (!last && c.output.checkpoint_interval > 0.0 && at % 16 == 0 &&
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint_time).count() >=

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <ostream>
 #include <sstream>
 
@@ -66,95 +67,109 @@ ElasticFit fit_elastic(const std::vector<LabSample>& curve, std::size_t peak_ind
   return fit;
 }
 
+namespace {
+
+// A laboratory test's checkpoint beside the simulation's state: the test's geometry, the
+// record so far and the loop's counters, one field list for saving and restoring each
+// (state_archive.hpp).
+template <class Io, class R> void lab_result_fields(const Io& io, R& r) {
+  io("lab/local_damping", r.local_damping);
+  io("lab/bonds_initial", r.bonds_initial);
+  io("lab/particles", r.particles);
+  io("lab/coordination", r.coordination);
+  io("lab/diameter", r.diameter);
+  io("lab/thickness", r.thickness);
+  io("lab/area", r.area);
+  io("lab/initial_length", r.initial_length);
+  io("lab/platen_speed", r.platen_speed);
+  io("lab/grip_particles", r.grip_particles);
+  io("lab/peak_index", r.peak_index);
+}
+
+constexpr std::pair<const char*, double LabSample::*> curve_values[] = {
+    {"lab/curve/time", &LabSample::time},
+    {"lab/curve/strain", &LabSample::strain},
+    {"lab/curve/stress", &LabSample::stress},
+    {"lab/curve/lateral_strain", &LabSample::lateral_strain},
+    {"lab/curve/force_bottom", &LabSample::force_bottom},
+    {"lab/curve/force_top", &LabSample::force_top}};
+constexpr std::pair<const char*, std::size_t LabSample::*> curve_counts[] = {
+    {"lab/curve/cracks_tensile", &LabSample::cracks_tensile}, {"lab/curve/cracks_shear", &LabSample::cracks_shear}};
+
+void save_curve(StateArchive& a, const std::vector<LabSample>& curve) {
+  for (const auto& [name, member] : curve_values) {
+    std::vector<double> v;
+    for (const auto& x : curve) v.push_back(x.*member);
+    a.put(name, v);
+  }
+  for (const auto& [name, member] : curve_counts) {
+    std::vector<std::uint64_t> v;
+    for (const auto& x : curve) v.push_back(x.*member);
+    a.put(name, v);
+  }
+}
+
+std::vector<LabSample> curve_of(const StateArchive& a) {
+  std::vector<LabSample> curve;
+  for (const auto& [name, member] : curve_values) {
+    std::vector<double> v;
+    a.get(name, v);
+    curve.resize(v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) curve[i].*member = v[i];
+  }
+  for (const auto& [name, member] : curve_counts) {
+    std::vector<std::uint64_t> v;
+    a.get(name, v);
+    if (v.size() != curve.size()) throw InputError("checkpoint: " + std::string(name) + " has the wrong length");
+    for (std::size_t i = 0; i < v.size(); ++i) curve[i].*member = static_cast<std::size_t>(v[i]);
+  }
+  return curve;
+}
+
+// The loop's own state: the platen loads summed since the last sample, the crack counts seen,
+// where the post-peak drop began, the frames written, and whether the test has ended.
+struct LabLoop {
+  double sum_bottom = 0.0, sum_top = 0.0;
+  std::uint64_t summed = 0;
+  std::size_t broken_seen = 0, tensile = 0, shear = 0;
+  double below_since = -1.0;  // strain at which the stress fell below the fraction of the peak
+  std::uint64_t frame = 0;
+  bool finished = false;
+};
+
+template <class Io, class L> void loop_fields(const Io& io, L& l) {
+  io("lab/loop/sum_bottom", l.sum_bottom);
+  io("lab/loop/sum_top", l.sum_top);
+  io("lab/loop/summed", l.summed);
+  io("lab/loop/broken_seen", l.broken_seen);
+  io("lab/loop/tensile", l.tensile);
+  io("lab/loop/shear", l.shear);
+  io("lab/loop/below_since", l.below_since);
+  io("lab/loop/frame", l.frame);
+  io("lab/loop/finished", l.finished);
+}
+
+}  // namespace
+
 LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hooks) {
   const TestConfig& t = c.test;
   if (t.kind == TestKind::impact)
     throw InputError(c.source + ": run_lab_test needs [test] kind = uniaxial, brazilian or tension");
   const bool tension = t.kind == TestKind::tension;
+  const StateArchive* restart = hooks.control.restart ? &hooks.control.restart->archive : nullptr;
   LabResult r;
   r.kind = t.kind;
   Material material = c.material;
   if (t.local_damping >= 0.0) material.damping.local = t.local_damping;
-  r.local_damping = material.damping.local;
-  Bonds bonds = install_bonds(p, material.bond, static_cast<std::uint64_t>(c.specimen.seed));
-  r.bonds_initial = bonds.size();
-  r.particles = p.size();
-  r.coordination = mean_coordination(bonds, p.size());
-  if (p.size() == 0) throw InputError(c.source + ": the specimen has no particles");
-
-  // platens touching the extreme particles along z
-  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    lo = std::min(lo, p.position[i].z() - p.radius[i]);
-    hi = std::max(hi, p.position[i].z() + p.radius[i]);
-  }
-  r.diameter = c.specimen.diameter;
-  if (t.kind != TestKind::brazilian) {
-    r.area = 0.25 * pi * r.diameter * r.diameter;
-  } else {
-    r.thickness = c.specimen.thickness;
-    r.area = r.diameter * r.thickness;  // the loaded diametral plane
-  }
-  std::vector<Wall> walls = {Wall{Vec3(0, 0, lo), Vec3::UnitZ(), Vec3::Zero()},
-                             Wall{Vec3(0, 0, hi), -Vec3::UnitZ(), Vec3::Zero()}};
-  if (t.platen == "curved") {
-    // ISRM jaws centred on the disc; an arc of +-30 degrees about the loading axis is wider
-    // than the ~10 degrees a disc touches at failure (ISRM 1978). A jaw curves away from the
-    // disc more slowly than the disc's own surface, so a grain beside the lowest one may stand
-    // in it: each jaw backs off until the nearest grain just touches it.
-    double cx = 0.0;
-    for (std::size_t i = 0; i < p.size(); ++i) cx += p.position[i].x();
-    cx /= static_cast<double>(p.size());
-    for (Wall& w : walls) {
-      w.point.x() = cx;
-      w.jaw_radius = t.jaw_radius_ratio * 0.5 * r.diameter;
-      w.jaw_axis = Vec3::UnitY();
-      w.jaw_half_angle = pi / 6.0;
-      // backing off by the largest overlap frees an off-centre grain only by overlap x cos(its
-      // angle): repeat until none is left (each pass leaves (1 - cos) of it, ~0.1 at 25 degrees)
-      for (int pass = 0; pass < 1000; ++pass) {
-        double overlap = 0.0;
-        for (std::size_t i = 0; i < p.size(); ++i)
-          overlap = std::max(overlap, p.radius[i] - w.gap(p.position[i], 0.0).distance);
-        if (overlap <= 1e-12 * w.jaw_radius) break;
-        w.point -= overlap * w.normal;
-      }
-    }
-  }
-  r.initial_length = (walls[1].point - walls[0].point).dot(walls[0].normal);
-  const double closing = t.strain_rate * r.initial_length;  // m/s, both platens together
-  r.platen_speed = 0.5 * closing;
-  walls[0].velocity = r.platen_speed * walls[0].normal;
-  walls[1].velocity = r.platen_speed * walls[1].normal;
-  // Direct tension: no platens, two grips (the particles whose centres lie within grip_fraction
-  // of the height from either end) pulled apart at the same speeds, as PFC's fixed-velocity
-  // balls of a direct tension test; the specimen's ends are held as if glued to end caps.
-  std::vector<Index> grip_bottom, grip_top;
-  if (tension) {
-    const double grip = t.grip_fraction * r.initial_length;
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      if (p.position[i].z() < lo + grip) grip_bottom.push_back(static_cast<Index>(i));
-      else if (p.position[i].z() > hi - grip) grip_top.push_back(static_cast<Index>(i));
-    }
-    if (grip_bottom.empty() || grip_top.empty())
-      throw InputError(c.source + ": [test] grip_fraction = " + format_double(t.grip_fraction) +
-                       " leaves a grip without particles");
-    r.grip_particles = grip_bottom.size() + grip_top.size();
-  }
-  if (tension) walls.clear();
-
   SimulationOptions so;
   so.safety = c.time.safety;
-  so.impact_speed = r.platen_speed;
   so.runaway_speed = c.time.runaway_speed;
   so.time_step = c.time.step;  // the Simulation estimates the critical step and resolves it
-
-  // the particles of the middle third of the height carry the lateral strain
+  // the particles of the middle third of the height carry the lateral strain; each bond's
+  // midpoint height at the start, against the middle of the platen gap
   std::vector<Index> middle;
-  const double mid = 0.5 * (lo + hi);
-  if (t.kind == TestKind::uniaxial)
-    for (std::size_t i = 0; i < p.size(); ++i)
-      if (std::abs(p.position[i].z() - mid) <= r.initial_length / 6.0) middle.push_back(static_cast<Index>(i));
+  double radial0 = 0.0;
+  std::vector<double> bond_height;
   auto mean_radial = [&](const Particles& q) {
     if (middle.empty()) return 0.0;
     double cx = 0, cy = 0;
@@ -168,34 +183,126 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
     for (Index i : middle) sum += std::hypot(q.position[i].x() - cx, q.position[i].y() - cy);
     return sum / static_cast<double>(middle.size());
   };
-  const double radial0 = mean_radial(p);
+  LabLoop loop;
+  std::unique_ptr<Simulation> simulation;
+  if (restart) {
+    // the test continued: its geometry, record and counters from the checkpoint
+    lab_result_fields(StateReader{*restart}, r);
+    r.curve = curve_of(*restart);
+    r.stop_reason = restart->string("lab/stop_reason");
+    loop_fields(StateReader{*restart}, loop);
+    restart->get("lab/middle", middle);
+    restart->get("lab/bond_height", bond_height);
+    radial0 = restart->scalar<double>("lab/radial0");
+    so.impact_speed = r.platen_speed;
+    simulation = restore_simulation(*restart, material, so);
+    if (hooks.log)
+      *hooks.log << "agglo: " << to_string(t.kind) << " test continued from " << hooks.control.restart_dir
+                 << " at step " << simulation->step_count() << " (strain " << t.strain_rate * simulation->time()
+                 << ", " << r.curve.size() << " samples, " << loop.frame << " frames)\n";
+  } else {
+    r.local_damping = material.damping.local;
+    Bonds bonds = install_bonds(p, material.bond, static_cast<std::uint64_t>(c.specimen.seed));
+    r.bonds_initial = bonds.size();
+    r.particles = p.size();
+    r.coordination = mean_coordination(bonds, p.size());
+    if (p.size() == 0) throw InputError(c.source + ": the specimen has no particles");
 
-  if (hooks.log) {
-    std::ostream& log = *hooks.log;
-    log.precision(4);
-    log << "agglo: " << to_string(t.kind) << " test: " << r.particles << " particles, " << r.bonds_initial
-        << " bonds (coordination " << r.coordination << "), platen separation " << r.initial_length
-        << " m, strain rate " << t.strain_rate << " /s (platens at " << r.platen_speed << " m/s each), local damping "
-        << r.local_damping;
-    if (t.platen == "curved") log << ", ISRM curved jaws of radius " << t.jaw_radius_ratio * 0.5 * r.diameter << " m";
-    if (tension) log << "; grips of " << grip_bottom.size() << " and " << grip_top.size() << " particles pulled apart";
-    log << "\n";
+    // platens touching the extreme particles along z
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      lo = std::min(lo, p.position[i].z() - p.radius[i]);
+      hi = std::max(hi, p.position[i].z() + p.radius[i]);
+    }
+    r.diameter = c.specimen.diameter;
+    if (t.kind != TestKind::brazilian) {
+      r.area = 0.25 * pi * r.diameter * r.diameter;
+    } else {
+      r.thickness = c.specimen.thickness;
+      r.area = r.diameter * r.thickness;  // the loaded diametral plane
+    }
+    std::vector<Wall> walls = {Wall{Vec3(0, 0, lo), Vec3::UnitZ(), Vec3::Zero()},
+                               Wall{Vec3(0, 0, hi), -Vec3::UnitZ(), Vec3::Zero()}};
+    if (t.platen == "curved") {
+      // ISRM jaws centred on the disc; an arc of +-30 degrees about the loading axis is wider
+      // than the ~10 degrees a disc touches at failure (ISRM 1978). A jaw curves away from the
+      // disc more slowly than the disc's own surface, so a grain beside the lowest one may stand
+      // in it: each jaw backs off until the nearest grain just touches it.
+      double cx = 0.0;
+      for (std::size_t i = 0; i < p.size(); ++i) cx += p.position[i].x();
+      cx /= static_cast<double>(p.size());
+      for (Wall& w : walls) {
+        w.point.x() = cx;
+        w.jaw_radius = t.jaw_radius_ratio * 0.5 * r.diameter;
+        w.jaw_axis = Vec3::UnitY();
+        w.jaw_half_angle = pi / 6.0;
+        // backing off by the largest overlap frees an off-centre grain only by overlap x cos(its
+        // angle): repeat until none is left (each pass leaves (1 - cos) of it, ~0.1 at 25 degrees)
+        for (int pass = 0; pass < 1000; ++pass) {
+          double overlap = 0.0;
+          for (std::size_t i = 0; i < p.size(); ++i)
+            overlap = std::max(overlap, p.radius[i] - w.gap(p.position[i], 0.0).distance);
+          if (overlap <= 1e-12 * w.jaw_radius) break;
+          w.point -= overlap * w.normal;
+        }
+      }
+    }
+    r.initial_length = (walls[1].point - walls[0].point).dot(walls[0].normal);
+    const double closing = t.strain_rate * r.initial_length;  // m/s, both platens together
+    r.platen_speed = 0.5 * closing;
+    walls[0].velocity = r.platen_speed * walls[0].normal;
+    walls[1].velocity = r.platen_speed * walls[1].normal;
+    // Direct tension: no platens, two grips (the particles whose centres lie within grip_fraction
+    // of the height from either end) pulled apart at the same speeds, as PFC's fixed-velocity
+    // balls of a direct tension test; the specimen's ends are held as if glued to end caps.
+    std::vector<Index> grip_bottom, grip_top;
+    if (tension) {
+      const double grip = t.grip_fraction * r.initial_length;
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        if (p.position[i].z() < lo + grip) grip_bottom.push_back(static_cast<Index>(i));
+        else if (p.position[i].z() > hi - grip) grip_top.push_back(static_cast<Index>(i));
+      }
+      if (grip_bottom.empty() || grip_top.empty())
+        throw InputError(c.source + ": [test] grip_fraction = " + format_double(t.grip_fraction) +
+                         " leaves a grip without particles");
+      r.grip_particles = grip_bottom.size() + grip_top.size();
+    }
+    if (tension) walls.clear();
+    so.impact_speed = r.platen_speed;
+
+    const double mid = 0.5 * (lo + hi);
+    if (t.kind == TestKind::uniaxial)
+      for (std::size_t i = 0; i < p.size(); ++i)
+        if (std::abs(p.position[i].z() - mid) <= r.initial_length / 6.0) middle.push_back(static_cast<Index>(i));
+    radial0 = mean_radial(p);
+
+    if (hooks.log) {
+      std::ostream& log = *hooks.log;
+      log.precision(4);
+      log << "agglo: " << to_string(t.kind) << " test: " << r.particles << " particles, " << r.bonds_initial
+          << " bonds (coordination " << r.coordination << "), platen separation " << r.initial_length
+          << " m, strain rate " << t.strain_rate << " /s (platens at " << r.platen_speed
+          << " m/s each), local damping " << r.local_damping;
+      if (t.platen == "curved") log << ", ISRM curved jaws of radius " << t.jaw_radius_ratio * 0.5 * r.diameter << " m";
+      if (tension) log << "; grips of " << grip_bottom.size() << " and " << grip_top.size() << " particles pulled apart";
+      log << "\n";
+    }
+
+    bond_height.resize(bonds.size());
+    const double gap_middle = walls.empty() ? 0.5 * (lo + hi) : 0.5 * (walls[0].point.z() + walls[1].point.z());
+    for (std::size_t k = 0; k < bonds.size(); ++k)
+      bond_height[k] = std::abs(0.5 * (p.position[bonds.a[k]].z() + p.position[bonds.b[k]].z()) - gap_middle);
+
+    simulation = std::make_unique<Simulation>(std::move(p), std::move(bonds), std::move(walls), material, so);
+    if (tension) {
+      simulation->drive(grip_bottom, -r.platen_speed * Vec3::UnitZ());
+      simulation->drive(grip_top, r.platen_speed * Vec3::UnitZ());
+    }
   }
-
-  // each bond's midpoint height at the start, against the middle of the platen gap
-  std::vector<double> bond_height(bonds.size());
-  const double gap_middle = walls.empty() ? 0.5 * (lo + hi) : 0.5 * (walls[0].point.z() + walls[1].point.z());
-  for (std::size_t k = 0; k < bonds.size(); ++k)
-    bond_height[k] = std::abs(0.5 * (p.position[bonds.a[k]].z() + p.position[bonds.b[k]].z()) - gap_middle);
-
-  Simulation sim(std::move(p), std::move(bonds), std::move(walls), material, so);
+  Simulation& sim = *simulation;
   if (hooks.log) {
     *hooks.log << "agglo: critical time step " << sim.critical_step().critical << " s; time step " << sim.time_step() << " s\n";
     if (!sim.time_step_warning().empty()) *hooks.log << "agglo: warning: " << sim.time_step_warning() << "\n";
-  }
-  if (tension) {
-    sim.drive(grip_bottom, -r.platen_speed * Vec3::UnitZ());
-    sim.drive(grip_top, r.platen_speed * Vec3::UnitZ());
   }
   // the load each end carries, compressive (platens) or tensile (grips) positive
   auto end_load = [&](std::size_t end) {
@@ -223,47 +330,68 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
                                : max_steps + 1;
   const std::uint64_t progress_every = std::max<std::uint64_t>(1, max_steps / 200);
 
-  double sum_bottom = 0.0, sum_top = 0.0;
-  std::uint64_t summed = 0;
-  std::size_t broken_seen = 0, tensile = 0, shear = 0;
   auto sample = [&] {
     LabSample s;
     s.time = sim.time();
     s.strain = t.strain_rate * s.time;
-    s.force_bottom = summed ? sum_bottom / static_cast<double>(summed) : end_load(0);
-    s.force_top = summed ? sum_top / static_cast<double>(summed) : end_load(1);
+    s.force_bottom = loop.summed ? loop.sum_bottom / static_cast<double>(loop.summed) : end_load(0);
+    s.force_top = loop.summed ? loop.sum_top / static_cast<double>(loop.summed) : end_load(1);
     if (t.kind != TestKind::brazilian) {  // uniaxial: platens; tension: grips
       s.stress = platen_stress(s.force_bottom, s.force_top, r.area);
       if (!tension) s.lateral_strain = radial0 > 0.0 ? mean_radial(sim.particles()) / radial0 - 1.0 : 0.0;
     } else {
       s.stress = brazilian_tensile_strength(0.5 * (s.force_bottom + s.force_top), r.diameter, r.thickness);
     }
-    if (sim.bonds_broken() != broken_seen) {
-      broken_seen = sim.bonds_broken();
-      tensile = sim.bonds().broken_count(BondStatus::broken_tensile);
-      shear = sim.bonds().broken_count(BondStatus::broken_shear);
+    if (sim.bonds_broken() != loop.broken_seen) {
+      loop.broken_seen = sim.bonds_broken();
+      loop.tensile = sim.bonds().broken_count(BondStatus::broken_tensile);
+      loop.shear = sim.bonds().broken_count(BondStatus::broken_shear);
     }
-    s.cracks_tensile = tensile;
-    s.cracks_shear = shear;
-    sum_bottom = sum_top = 0.0;
-    summed = 0;
+    s.cracks_tensile = loop.tensile;
+    s.cracks_shear = loop.shear;
+    loop.sum_bottom = loop.sum_top = 0.0;
+    loop.summed = 0;
     if (r.curve.empty() || s.stress > r.curve[r.peak_index].stress) r.peak_index = r.curve.size();
     r.curve.push_back(s);
   };
 
+  // Checkpoints: the simulation, the sinks, the record and the loop's counters after a step's
+  // outputs; the final one once the test has ended (continuing it only finishes the outputs).
+  const bool checkpoints = !hooks.checkpoint_dir.empty() && hooks.control.checkpoints;
+  std::string last_checkpoint;
+  auto write_checkpoint_now = [&](bool final_state) {
+    StateArchive a;
+    sim.save_state(a);
+    for (auto* sink : hooks.sinks) sink->save_state(a);
+    lab_result_fields(StateWriter{a}, r);
+    save_curve(a, r.curve);
+    a.put_string("lab/stop_reason", r.stop_reason);
+    loop_fields(StateWriter{a}, loop);
+    a.put("lab/middle", middle);
+    a.put("lab/bond_height", bond_height);
+    a.put_scalar("lab/radial0", radial0);
+    if (hooks.save_setup) hooks.save_setup(a);
+    last_checkpoint = write_run_checkpoint(hooks.checkpoint_dir, a, c, sim.step_count(), sim.time(), final_state);
+  };
+
   const double window = t.stop_window >= 0.0 ? t.stop_window : (t.kind == TestKind::brazilian ? 0.5 : 0.0);
-  double below_since = -1.0;  // strain at which the stress fell below the fraction of the peak
-  sample();
-  std::size_t frame = 0;
-  for (auto* sink : hooks.sinks) sink->on_frame(sim, frame);
-  ++frame;
-  r.stop_reason = "max_strain";
+  std::uint64_t first_step = 1;
+  if (restart) {
+    for (auto* sink : hooks.sinks) sink->restore_state(*restart, hooks.control.restart_dir, loop.frame);
+    first_step = sim.step_count() + 1;
+  } else {
+    sample();
+    for (auto* sink : hooks.sinks) sink->on_frame(sim, loop.frame);
+    ++loop.frame;
+    r.stop_reason = "max_strain";
+  }
   const auto loop_start = std::chrono::steady_clock::now();
-  for (std::uint64_t step = 1; step <= max_steps; ++step) {
+  auto last_checkpoint_time = loop_start;
+  for (std::uint64_t step = first_step; !loop.finished && step <= max_steps; ++step) {
     sim.step();
-    sum_bottom += end_load(0);
-    sum_top += end_load(1);
-    ++summed;
+    loop.sum_bottom += end_load(0);
+    loop.sum_top += end_load(1);
+    ++loop.summed;
     bool stop = false;
     if (step % every == 0 || step == max_steps) {
       sample();
@@ -274,22 +402,39 @@ LabResult run_lab_test(const CaseConfig& c, Particles p, const LabRunHooks& hook
       const LabSample& peak = r.curve[r.peak_index];
       if (sim.bonds_broken() > 0 && peak.stress > 0.0 && now.strain > peak.strain &&
           now.stress < t.stop_fraction * peak.stress) {
-        if (below_since < 0.0) below_since = now.strain;
-        if (now.strain - below_since >= window * peak.strain) {
+        if (loop.below_since < 0.0) loop.below_since = now.strain;
+        if (now.strain - loop.below_since >= window * peak.strain) {
           r.stop_reason = "post_peak";
           stop = true;
         }
       } else {
-        below_since = -1.0;
+        loop.below_since = -1.0;
       }
     }
     if (!hooks.sinks.empty() && (step % frame_every == 0 || stop || step == max_steps)) {
-      for (auto* sink : hooks.sinks) sink->on_frame(sim, frame);
-      ++frame;
+      for (auto* sink : hooks.sinks) sink->on_frame(sim, loop.frame);
+      ++loop.frame;
     }
     if (hooks.progress && (step % progress_every == 0 || step == max_steps))
       hooks.progress(static_cast<double>(step) / static_cast<double>(max_steps), sim);
-    if (stop) break;
+    const bool last = stop || step == max_steps;
+    if (last) loop.finished = true;
+    if (checkpoints) {
+      if (last) {
+        if (c.output.final_checkpoint) write_checkpoint_now(true);
+      } else if (hooks.control.stop && *hooks.control.stop) {
+        write_checkpoint_now(false);
+        throw RunInterrupted("stopped by a signal at step " + std::to_string(step) + " (strain " +
+                                 format_double(t.strain_rate * sim.time()) + "); continue with: agglo resume " +
+                                 (hooks.control.resume_dir.empty() ? hooks.checkpoint_dir : hooks.control.resume_dir),
+                             last_checkpoint);
+      } else if (c.output.checkpoint_interval > 0.0 && step % 16 == 0 &&
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint_time).count() >=
+                     c.output.checkpoint_interval) {
+        write_checkpoint_now(false);
+        last_checkpoint_time = std::chrono::steady_clock::now();
+      }
+    }
   }
   r.loop_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
   for (auto* sink : hooks.sinks) sink->finish(sim);
@@ -338,13 +483,16 @@ void write_stress_strain_csv(const std::string& path, const LabResult& r) {
 
 LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ostream& log,
                        const std::vector<FrameSink*>& sinks,
-                       const std::function<void(double, const Simulation&)>& progress) {
+                       const std::function<void(double, const Simulation&)>& progress, const RunControl& control) {
   const auto start = std::chrono::steady_clock::now();
   check_run_cost(c);
   fs::create_directories(out_dir);
   write_file_atomically((fs::path(out_dir) / "case.resolved.toml").string(), provenance_comment() + resolved_toml(c));
+  // a continued test does not pack: how its specimen was made is in the checkpoint
   bool from_cache = false;
-  Specimen sp = lab_specimen(c, &from_cache, &log);
+  Specimen sp;
+  if (control.restart) sp.report = specimen_report_of(control.restart->archive, &from_cache);
+  else sp = lab_specimen(c, &from_cache, &log);
   const SpecimenReport& sr = sp.report;
   log_specimen(log, sr, from_cache, c.specimen.cache);
   LabRunHooks hooks;
@@ -352,6 +500,9 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
   hooks.sinks = sinks;
   hooks.progress = progress;
   hooks.frame_interval = c.output.frame_interval;
+  hooks.checkpoint_dir = out_dir;
+  hooks.control = control;
+  hooks.save_setup = [&](StateArchive& a) { save_specimen_report(a, sr, from_cache); };
   const LabResult r = run_lab_test(c, std::move(sp.particles), hooks);
 
   write_stress_strain_csv((fs::path(out_dir) / "stress_strain.csv").string(), r);

@@ -52,6 +52,7 @@ struct ImpactSetup {
   double sphericity = 1.0;
   SettleReport settle;        // with [impact] settle
   bool relaunch = false;      // the largest fragment of an earlier impact (prepare_relaunch)
+  std::uint64_t bonds_intact_at_launch = 0;  // a relaunch's: its bonds that survived the impacts before
 };
 
 // The packed shape of a case: one of the six at its equivalent diameter, a cylinder (axis z) or
@@ -115,6 +116,9 @@ struct RunControl {
   // set by a signal handler: the run writes a checkpoint at the next step and throws RunInterrupted
   const volatile std::sig_atomic_t* stop = nullptr;
   bool checkpoints = true;              // write them (periodic and final, as [output] says)
+  // the folder `agglo resume` continues (a repeated impact's run lives in a subfolder of it);
+  // empty: the run's own folder
+  std::string resume_dir;
 };
 
 // A run stopped by a signal once its checkpoint was written.
@@ -127,6 +131,17 @@ class RunInterrupted : public std::runtime_error {
 
 // The newest checkpoint in DIR/checkpoints ("" when there is none).
 std::string latest_checkpoint(const std::string& dir);
+
+// Writes `archive` as DIR/checkpoints/checkpoint_<step>.h5 (atomically: a temporary, then a
+// rename) with the build's and the config's attributes (config_hash, restart_hash, step, time,
+// final), keeps the newest output.checkpoint_keep and removes a killed run's temporaries. Returns
+// the path written. Impact runs and laboratory tests write theirs through it.
+std::string write_run_checkpoint(const std::string& dir, const StateArchive& archive, const CaseConfig& c,
+                                 std::uint64_t step, double time, bool final_state);
+
+// How a packed specimen was made, into a checkpoint and back (the summary of a continued run).
+void save_specimen_report(StateArchive& archive, const SpecimenReport& report, bool from_cache);
+SpecimenReport specimen_report_of(const StateArchive& archive, bool* from_cache);
 
 // Whether a checkpoint's attributes name this build (version, commit, build type): a continued
 // run is bit-identical only on the build that began it.

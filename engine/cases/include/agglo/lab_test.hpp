@@ -81,6 +81,13 @@ struct LabRunHooks {
   std::vector<FrameSink*> sinks;
   std::function<void(double, const Simulation&)> progress;
   double frame_interval = 0.0;  // s between sink frames; 0: only the first and the last
+  // Checkpoints ([output] checkpoint_interval, final_checkpoint) into checkpoint_dir/checkpoints
+  // when it is set; control.restart continues one (the particles passed are then not used), and
+  // control.stop ends the test at a checkpoint (RunInterrupted). `save_setup` adds what the
+  // caller needs back from a continued test (how the specimen was made).
+  std::string checkpoint_dir;
+  RunControl control;
+  std::function<void(StateArchive&)> save_setup;
 };
 
 // The packed (or cached) specimen of a lab-test case, in its shape's frame.
@@ -111,10 +118,12 @@ struct ElasticFit {
 ElasticFit fit_elastic(const std::vector<LabSample>& curve, std::size_t peak_index, double low, double high);
 
 // The CLI's `agglo run` of a lab test: writes case.resolved.toml, stress_strain.csv, series.h5
-// and summary.json into `out_dir`.
+// and summary.json into `out_dir`, with checkpoints there as [output] says; `control` continues
+// one (agglo resume, --restart) or stops at one (a signal).
 LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ostream& log,
                        const std::vector<FrameSink*>& sinks = {},
-                       const std::function<void(double, const Simulation&)>& progress = {});
+                       const std::function<void(double, const Simulation&)>& progress = {},
+                       const RunControl& control = {});
 
 // The stress-strain record as CSV (header, one row per sample, round-trip precision).
 void write_stress_strain_csv(const std::string& path, const LabResult& r);
