@@ -1,4 +1,4 @@
-add_executable(agglo main.cpp calibrate.cpp campaign.cpp campaign_report.cpp figures.cpp keys.cpp movie.cpp output_folder.cpp process.cpp validate.cpp)
+add_executable(agglo main.cpp calibrate.cpp calibrate_impact.cpp campaign.cpp campaign_report.cpp figures.cpp keys.cpp movie.cpp output_folder.cpp process.cpp validate.cpp)
 target_link_libraries(agglo PRIVATE agglo_engine agglo_fragments agglo_render agglo_validation)
 if(TARGET CLI11::CLI11)
   target_link_libraries(agglo PRIVATE CLI11::CLI11)

@@ -4,9 +4,12 @@
 // exit code); the fit itself is in validation/src/calibration.cpp.
 #include "calibrate.hpp"
 
+#include "calibrate_impact.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <ostream>
 #include <sstream>
 
@@ -161,6 +164,14 @@ int run_calibration(const std::string& path, const std::string& out_override, st
         << " MPa), UCS / sigma_t = " << fin.mean.ucs / direct.mean << "\n";
   }
 
+  // the second step: impact targets fitted by the unknowns compression leaves free
+  std::optional<ImpactStepResult> impact;
+  if (!cfg.impact_targets.empty()) {
+    impact = run_impact_step(cfg, result, specimens, fit_tension ? &tension_specimens : nullptr, o, out, log);
+    write_csv_with_units((fs::path(out) / "impact_iterations.csv").string(), impact_iterations_csv(*impact));
+  }
+  const Material& calibrated = impact ? impact->material : result.material;
+
   const std::string status = !result.converged           ? "not_converged"
                              : !result.poisson_reachable ? "converged_without_poisson_ratio"
                              : !result.tension_reachable ? "converged_without_direct_tensile_strength"
@@ -181,8 +192,22 @@ int run_calibration(const std::string& path, const std::string& out_override, st
     if (fit_tension) m << " (target " << cfg.direct_tensile_strength / 1e6 << " MPa)";
     m << ".\n# Fitted: moduli (bond and contact scaled together), stiffness ratios, bond strengths (tensile and\n"
       << "# cohesion scaled together)" << (fit_tension ? ", the bond friction angle (to the direct tensile strength)" : "")
-      << "; everything else from the start material.\n\n"
-      << material_toml(result.material);
+      << "; everything else from the start material.\n";
+    if (impact) {
+      const MacroProperties& a = impact->compression.mean;
+      m << "# Impact step (" << impact->status << ", " << impact->fit.history.size() << " evaluations of "
+        << cfg.impact_seeds.size() << " packings on " << cfg.impact_case << "):";
+      for (std::size_t j = 0; j < impact->unknowns.size(); ++j)
+        m << " " << impact->unknowns[j].name << " " << impact->fit.final().unknowns[j] << " (95 % "
+          << impact->fit.low[j] << " to " << impact->fit.high[j] << ")";
+      m << " fitted to";
+      for (std::size_t k = 0; k < impact->targets.size(); ++k)
+        m << (k ? ", " : " ") << impact->targets[k].label << " " << impact->targets[k].value;
+      m << ";\n# the lab properties kept (one correction step of the lab fit): E " << a.youngs_modulus / 1e9 << " GPa, nu "
+        << a.poisson_ratio << ", UCS " << a.ucs / 1e6 << " MPa (" << (impact->compression_met ? "met" : "missed")
+        << ").\n";
+    }
+    m << "\n" << material_toml(calibrated);
     write_file_atomically((fs::path(out) / "material.toml").string(), m.str());
   }
   // iterations.csv
@@ -255,7 +280,7 @@ int run_calibration(const std::string& path, const std::string& out_override, st
         .set("best_evaluation", static_cast<std::uint64_t>(result.best))
         .set("seeds", seeds)
         .set("targets", targets)
-        .set("micro_parameters", micro_json(result.material))
+        .set("micro_parameters", micro_json(calibrated))
         .set("start_micro_parameters", micro_json(start))
         .set("tolerance", JsonObject()
                               .set("youngs_modulus_relative", cfg.tolerance_youngs_modulus)
@@ -271,6 +296,7 @@ int run_calibration(const std::string& path, const std::string& out_override, st
       }
       j.set("poisson_ceiling", JsonObject().set("stiffness_ratio", k).set("poisson_ratio", nu));
     }
+    if (impact) j.set("impact", impact_step_json(cfg, *impact));
     j.set("particles", static_cast<std::uint64_t>(specimens.particles.empty() ? 0 : specimens.particles[0].size()))
         .set("strain_rate", u.test.strain_rate)
         .set("wall_clock_seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count())

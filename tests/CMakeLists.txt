@@ -26,8 +26,8 @@ add_executable(agglo_genesis_tests test_genesis.cpp)
 target_link_libraries(agglo_genesis_tests PRIVATE agglo_engine GTest::gtest GTest::gtest_main)
 add_test(NAME genesis_tests COMMAND agglo_genesis_tests)
 set_tests_properties(genesis_tests PROPERTIES TIMEOUT 1500)
-# The replicate statistics (fast, no simulation).
-add_executable(agglo_ensemble_tests test_ensemble.cpp)
+# The replicate statistics and the impact calibration's fit (fast, no simulation).
+add_executable(agglo_ensemble_tests test_ensemble.cpp test_impact_calibration.cpp)
 target_link_libraries(agglo_ensemble_tests PRIVATE agglo_validation GTest::gtest GTest::gtest_main)
 gtest_discover_tests(agglo_ensemble_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 # The laboratory-test and calibration tests share their small packed cylinders: one process.
@@ -82,3 +82,8 @@ add_test(NAME engine_rooms COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/
 # docs/config.md: the generated [material] tables are current and every accepted key is documented
 add_test(NAME config_docs COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_config_docs.py
   $<TARGET_FILE:agglo> ${CMAKE_SOURCE_DIR}/docs/config.md)
+
+# The calibration's impact step: a hidden bond-dashpot ratio recovered from impact data made on
+# packings the calibration never sees, within the fit's stated uncertainty; its refusals
+add_test(NAME cli_impact_calibration COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_impact_calibration.py -v)
+set_tests_properties(cli_impact_calibration PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 1500)

@@ -335,6 +335,10 @@ CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start,
       result.best = k;
   result.converged = error(result.final().mean) <= 1.0;
   result.material = with_micro(start, result.final().micro);
+  result.fitted_tension = fit_tension;
+  result.jacobian.assign(static_cast<std::size_t>(n), std::vector<double>(static_cast<std::size_t>(n)));
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b) result.jacobian[static_cast<std::size_t>(a)][static_cast<std::size_t>(b)] = J(a, b);
   result.runs = std::move(evaluated[result.best].runs);
   result.tension_runs = std::move(evaluated[result.best].tension_runs);
 
@@ -348,6 +352,50 @@ CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start,
     }
   }
   return result;
+}
+
+void run_in_parallel(std::size_t count, int parallel, const std::function<void(std::size_t)>& job) {
+  for_each_parallel(count, parallel, job);
+}
+
+Evaluation evaluate_material(const LabSpecimens& uniaxial, const LabSpecimens* tension, const Material& m, int parallel) {
+  return evaluate(uniaxial, tension, m, micro_of(m), parallel).e;
+}
+
+LabCorrection correct_lab_fit(const LabSpecimens& uniaxial, const LabSpecimens* tension, const Material& m,
+                              const CalibrationResult& fit, const CalibrationOptions& o) {
+  const bool with_tension = fit.fitted_tension && tension;
+  const int n = with_tension ? 4 : 3;
+  if (fit.jacobian.size() < static_cast<std::size_t>(n)) throw std::logic_error("correct_lab_fit: the fit has no Jacobian");
+  LabCorrection c;
+  c.before = evaluate_material(uniaxial, with_tension ? tension : nullptr, m, o.parallel);
+  const MacroProperties& y = c.before.mean;
+  const MacroProperties& t = o.target;
+  Eigen::VectorXd r(n);
+  r[0] = std::log(t.youngs_modulus / y.youngs_modulus);
+  r[1] = t.poisson_ratio - y.poisson_ratio;
+  r[2] = std::log(t.ucs / y.ucs);
+  if (with_tension) r[3] = std::log(t.direct_tensile_strength / y.direct_tensile_strength);
+  Eigen::MatrixXd J(n, n);
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b) J(a, b) = fit.jacobian[static_cast<std::size_t>(a)][static_cast<std::size_t>(b)];
+  Eigen::VectorXd dx = J.fullPivLu().solve(r);
+  if (!dx.allFinite()) dx.setZero();
+  // the calibration's step limits; kappa and phi-bar within their bounds
+  dx[0] = std::clamp(dx[0], -std::log(3.0), std::log(3.0));
+  dx[1] = std::clamp(dx[1], -std::log(2.0), std::log(2.0));
+  dx[2] = std::clamp(dx[2], -std::log(3.0), std::log(3.0));
+  MicroParameters p = micro_of(m);
+  p.modulus *= std::exp(dx[0]);
+  p.stiffness_ratio = std::clamp(p.stiffness_ratio * std::exp(dx[1]), o.stiffness_ratio_min, o.stiffness_ratio_max);
+  p.strength *= std::exp(dx[2]);
+  if (with_tension) {
+    constexpr double deg = pi / 180.0;
+    const double tan_phi = std::tan(m.bond.friction_angle * deg) * std::exp(std::clamp(dx[3], -std::log(2.0), std::log(2.0)));
+    p.friction_angle = std::clamp(std::atan(tan_phi) / deg, o.friction_angle_min, o.friction_angle_max);
+  }
+  c.material = with_micro(m, p);
+  return c;
 }
 
 }  // namespace agglo

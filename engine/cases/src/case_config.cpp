@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <algorithm>
+#include <optional>
 #include <set>
 #include <fstream>
 #include <iterator>
@@ -637,6 +638,20 @@ std::vector<std::pair<std::string, std::string>> read_set_table(const toml::tabl
 
 }  // namespace
 
+// A non-empty array of integers at `key` (seeds), or nothing when the key is absent.
+std::optional<std::vector<std::int64_t>> integer_array(Reader& r, const std::string& key) {
+  r.mark_known(key);
+  const toml::node* n = r.node(key);
+  if (!n) return std::nullopt;
+  if (!n->as_array() || n->as_array()->empty()) throw InputError(r.location(*n, key) + " must be a non-empty array of integers");
+  std::vector<std::int64_t> out;
+  for (const auto& e : *n->as_array()) {
+    if (!e.is_integer()) throw InputError(r.location(*n, key) + " must hold integers");
+    out.push_back(*e.value<std::int64_t>());
+  }
+  return out;
+}
+
 CampaignConfig read_campaign_config(const std::string& path) {
   CampaignConfig c;
   c.source = path;
@@ -697,15 +712,7 @@ CampaignConfig read_campaign_config(const std::string& path) {
   // finer particles cost the factor^3 in spheres and about the factor again in steps
   numbers("campaign.resolutions", c.resolutions, 0.0, 4.0, true, false, "(0, 4]");
   r.boolean("campaign.spin", c.spin);
-  r.mark_known("campaign.seeds");
-  if (const toml::node* sn = r.node("campaign.seeds")) {
-    c.seeds.clear();
-    if (!sn->as_array() || sn->as_array()->empty()) throw InputError(r.location(*sn, "campaign.seeds") + " must be a non-empty array of integers");
-    for (const auto& e : *sn->as_array()) {
-      if (!e.is_integer()) throw InputError(r.location(*sn, "campaign.seeds") + " must hold integers");
-      c.seeds.push_back(*e.value<std::int64_t>());
-    }
-  }
+  if (auto seeds = integer_array(r, "campaign.seeds")) c.seeds = *seeds;
   // replicates = N: shorthand for seeds = [1, ..., N], the replicate set of every condition
   std::int64_t replicates = 0;
   r.integer("campaign.replicates", replicates, 1, 1000);
@@ -722,6 +729,46 @@ CampaignConfig read_campaign_config(const std::string& path) {
   c.set = read_set_table(root, path);
   r.reject_unknown();
   return c;
+}
+
+// [[calibration.targets.impact]]: each a table of its own keys, read (and its unknown keys
+// refused) by a reader of its own
+void read_impact_targets(Reader& r, CalibrationConfig& c, const std::string& path) {
+  const std::string key = "calibration.targets.impact";
+  r.mark_known(key);
+  const toml::node* n = r.node(key);
+  if (!n) return;
+  const toml::array* a = n->as_array();
+  if (!a || a->empty() || !a->is_array_of_tables())
+    throw InputError(r.location(*n, key) + " must be an array of tables ([[calibration.targets.impact]])");
+  static const std::vector<std::string> quantities = {"damage_ratio", "mass_fraction_broken", "breakage_probability",
+                                                      "t10", "restitution", "max_wall_force"};
+  for (const auto& e : *a) {
+    const toml::table& t = *e.as_table();
+    Reader tr(t, path);
+    ImpactTargetConfig target;
+    target.where = r.location(e, key);
+    if (!tr.string("quantity", target.quantity, quantities))
+      throw InputError(target.where + ": quantity is required (" + "damage_ratio|mass_fraction_broken|"
+                       "breakage_probability|t10|restitution|max_wall_force)");
+    tr.number("value", target.value, Range::non_negative);
+    if (!tr.node("value")) throw InputError(target.where + ": value (the measured " + target.quantity + ") is required");
+    tr.number("uncertainty", target.uncertainty, Range::non_negative);
+    tr.number("tolerance", target.tolerance, Range::non_negative);
+    tr.string("shape", target.shape, shape_names());
+    tr.string("mode", target.mode, {"face", "edge", "vertex"});
+    tr.number("velocity", target.velocity, Range::positive);
+    tr.number("equivalent_diameter", target.equivalent_diameter, Range::positive);
+    const bool fraction = target.quantity != "max_wall_force" && target.quantity != "restitution";
+    if (fraction && target.value > 1.0)
+      throw InputError(tr.location(*tr.node("value"), "value") + " = " + format_double(target.value) + ": a " +
+                       target.quantity + " lies in [0, 1]");
+    if (target.quantity == "restitution" && target.value >= 1.0)
+      throw InputError(tr.location(*tr.node("value"), "value") + " = " + format_double(target.value) +
+                       ": a coefficient of restitution lies in [0, 1)");
+    tr.reject_unknown();
+    c.impact_targets.push_back(target);
+  }
 }
 
 CalibrationConfig read_calibration_config(const std::string& path) {
@@ -747,16 +794,7 @@ CalibrationConfig read_calibration_config(const std::string& path) {
   c.out = "outputs/" + fs::path(path).stem().string();
   std::string out;
   if (r.string("calibration.out", out)) c.out = resolve(out);
-  r.mark_known("calibration.seeds");
-  if (const toml::node* sn = r.node("calibration.seeds")) {
-    c.seeds.clear();
-    if (!sn->as_array() || sn->as_array()->empty())
-      throw InputError(r.location(*sn, "calibration.seeds") + " must be a non-empty array of integers");
-    for (const auto& e : *sn->as_array()) {
-      if (!e.is_integer()) throw InputError(r.location(*sn, "calibration.seeds") + " must hold integers");
-      c.seeds.push_back(*e.value<std::int64_t>());
-    }
-  }
+  if (auto seeds = integer_array(r, "calibration.seeds")) c.seeds = *seeds;
   r.integer("calibration.iterations", c.iterations);
   if (c.iterations < 0) throw InputError(path + ": [calibration] iterations must be >= 0");
   r.integer("calibration.parallel", c.parallel);
@@ -781,6 +819,7 @@ CalibrationConfig read_calibration_config(const std::string& path) {
   r.number("calibration.tolerance.poisson_ratio", c.tolerance_poisson_ratio, Range::positive);
   r.number("calibration.tolerance.ucs", c.tolerance_ucs, Range::positive);
   r.number("calibration.tolerance.direct_tensile_strength", c.tolerance_direct_tensile_strength, Range::positive);
+  r.number("calibration.uncertainty.ucs", c.uncertainty_ucs, Range::non_negative);
   r.number("calibration.start.effective_modulus", c.start_modulus, Range::positive);
   r.number("calibration.start.stiffness_ratio", c.start_stiffness_ratio, Range::positive);
   r.number("calibration.start.tensile_strength", c.start_strength, Range::positive);
@@ -803,6 +842,34 @@ CalibrationConfig read_calibration_config(const std::string& path) {
       c.poisson_sweep.push_back(as_number(e));
     }
   }
+  // the second step: impact targets and the impact case they are measured on
+  read_impact_targets(r, c, path);
+  if (r.string("calibration.impact.case", file)) {
+    c.impact_case = resolve(file);
+    require_regular_file(c.impact_case, r.location(*r.node("calibration.impact.case"), "calibration.impact.case"));
+  }
+  if (auto seeds = integer_array(r, "calibration.impact.seeds")) c.impact_seeds = *seeds;
+  if (c.impact_seeds.size() < 2)
+    throw InputError(path + ": [calibration.impact] seeds must name two packings or more (an ensemble has a spread)");
+  r.integer("calibration.impact.iterations", c.impact_iterations, 0, 100);
+  r.mark_known("calibration.impact.unknowns");
+  if (const toml::node* n = r.node("calibration.impact.unknowns")) {
+    static const std::vector<std::string> names = {"strength_cv", "viscous_ratio", "bond_viscous_ratio"};
+    const toml::array* a = n->as_array();
+    if (!a || a->empty()) throw InputError(r.location(*n, "calibration.impact.unknowns") + " must be a non-empty array of names");
+    for (const auto& e : *a) {
+      const auto v = e.value<std::string>();
+      if (!v || std::find(names.begin(), names.end(), *v) == names.end())
+        throw InputError(r.location(e, "calibration.impact.unknowns") + " must hold strength_cv, viscous_ratio or bond_viscous_ratio");
+      if (std::find(c.impact_unknowns.begin(), c.impact_unknowns.end(), *v) != c.impact_unknowns.end())
+        throw InputError(r.location(e, "calibration.impact.unknowns") + ": " + *v + " is named twice");
+      c.impact_unknowns.push_back(*v);
+    }
+  }
+  if (!c.impact_targets.empty() && c.impact_case.empty())
+    throw InputError(c.impact_targets.front().where + ": impact targets need [calibration.impact] case = \"CASE.toml\" (an impact case)");
+  if (c.impact_targets.empty() && (!c.impact_case.empty() || r.node("calibration.impact.unknowns")))
+    throw InputError(path + ": [calibration.impact] without [[calibration.targets.impact]]: nothing to fit");
   r.mark_known("set");
   c.set = read_set_table(root, path);
   r.reject_unknown();

@@ -31,6 +31,7 @@
 // history but neither updates the Jacobian nor is returned, and the next step, from the last
 // point, is halved.
 #include <cstdint>
+#include <functional>
 #include <iosfwd>
 #include <optional>
 #include <string>
@@ -104,6 +105,10 @@ struct CalibrationResult {
   std::vector<std::pair<double, double>> poisson_ceiling;  // (kappa, mean nu) when out of reach
   std::vector<LabResult> runs;      // the tests of the returned evaluation, one per seed
   std::vector<LabResult> tension_runs;  // its direct tension tests (when fitted), one per seed
+  // the last quasi-Newton Jacobian d(ln E, nu, ln UCS[, ln sigma_t]) / d(ln E-bar, ln kappa,
+  // ln sigma-bar_c[, ln tan phi-bar]), row-major: what correct_lab_fit steps with
+  std::vector<std::vector<double>> jacobian;
+  bool fitted_tension = false;
   [[nodiscard]] const Evaluation& final() const { return history.at(best); }
 };
 
@@ -111,5 +116,22 @@ struct CalibrationResult {
 // direct tension specimens when o.target.direct_tensile_strength > 0 (`tension` then required).
 CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start, const CalibrationOptions& o,
                             const LabSpecimens* tension = nullptr);
+
+// A material that differs from a calibrated one in parameters the laboratory fit did not fit
+// (an impact step's strength scatter or damping) moves its E, nu, UCS (and direct sigma_t):
+// evaluated on the same specimens, its micro-parameters are stepped once by the calibration's
+// final Jacobian toward the targets (bounds as in calibrate). `before` is that evaluation.
+struct LabCorrection {
+  Material material;
+  Evaluation before;
+};
+LabCorrection correct_lab_fit(const LabSpecimens& uniaxial, const LabSpecimens* tension, const Material& m,
+                              const CalibrationResult& fit, const CalibrationOptions& o);
+
+// Runs job(i) for i < count on `parallel` threads (0 = one per core); rethrows the first failure.
+void run_in_parallel(std::size_t count, int parallel, const std::function<void(std::size_t)>& job);
+
+// The calibration's evaluation of one material: every seed's E, nu, UCS (and direct sigma_t).
+Evaluation evaluate_material(const LabSpecimens& uniaxial, const LabSpecimens* tension, const Material& m, int parallel);
 
 }  // namespace agglo

@@ -149,8 +149,23 @@ struct CampaignConfig {
 
 CampaignConfig read_campaign_config(const std::string& path);
 
+// The second calibration step's target: an impact quantity measured at a stated condition
+// ([[calibration.targets.impact]]; the quantities in impact_calibration.hpp).
+struct ImpactTargetConfig {
+  std::string quantity;             // damage_ratio, mass_fraction_broken, breakage_probability, t10,
+                                    // restitution or max_wall_force
+  double value = 0.0;               // measured, in the quantity's unit (N for the force, 1 otherwise)
+  double uncertainty = 0.0;         // the measurement's standard error, same unit (0: exact)
+  double tolerance = 0.0;           // good enough, same unit, besides the uncertainties (0: none)
+  std::string shape, mode;          // empty: the impact case's
+  double velocity = 0.0;            // m/s; 0: the impact case's
+  double equivalent_diameter = 0.0; // m; 0: the impact case's
+  std::string where;                // file:line:column of the target, for messages
+};
+
 // A calibration: fits the micro-parameters to measured macro-properties by repeated uniaxial
-// tests (format in docs/config.md, scheme in calibration.hpp).
+// tests (format in docs/config.md, scheme in calibration.hpp), then, with impact targets, the
+// ones impact sees and compression does not (impact_calibration.hpp).
 struct CalibrationConfig {
   std::string source;
   std::string uniaxial;              // resolved path of the uniaxial case (its material is the start)
@@ -165,11 +180,21 @@ struct CalibrationConfig {
   double direct_tensile_strength = 0.0;  // Pa, fitted by the bond friction angle (needs `tension`); 0 = none
   double tolerance_youngs_modulus = 0.02, tolerance_poisson_ratio = 0.01, tolerance_ucs = 0.02;
   double tolerance_direct_tensile_strength = 0.03;
+  // [calibration.uncertainty] ucs: the standard error of the measured UCS (Pa; 0 = exact). With the
+  // lab fit's own seed scatter it makes the strength level's uncertainty, which the impact step
+  // carries into its targets (a weaker lump breaks more).
+  double uncertainty_ucs = 0.0;
   double start_modulus = 0.0, start_stiffness_ratio = 0.0, start_strength = 0.0;  // 0 = the case's
   double stiffness_ratio_min = 1.0, stiffness_ratio_max = 10.0;
   double friction_angle_min = 5.0, friction_angle_max = 80.0;  // degrees
   std::vector<double> poisson_sweep = {1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0};  // ceiling table when nu is out of reach
-  std::vector<std::pair<std::string, std::string>> set;  // overrides for both cases
+  std::vector<std::pair<std::string, std::string>> set;  // overrides for every case
+  // [calibration.impact] and [[calibration.targets.impact]]: the second step
+  std::string impact_case;                            // resolved path of an impact case, or empty
+  std::vector<std::int64_t> impact_seeds = {1, 2, 3, 4};  // packings of each impact ensemble
+  std::vector<std::string> impact_unknowns;           // empty: chosen by the targets' quantities
+  std::int64_t impact_iterations = 6;                 // most impact evaluations after the first ones
+  std::vector<ImpactTargetConfig> impact_targets;
 };
 
 CalibrationConfig read_calibration_config(const std::string& path);
