@@ -490,6 +490,38 @@ TEST(EnergyBudget, BondDashpotsDampTheBondsOscillationsAtTheirRatio) {
   EXPECT_LT(max_error, 1e-2 * input);
 }
 
+TEST(EnergyBudget, HeavyBondDashpotsStayStableAtTheEstimatedStep) {
+  // The same pair with a bond dashpot of ratio 4 (overdamped) and the step at 0.8 of the
+  // estimate. The central difference is stable for a damped oscillator below
+  // (2 / omega)(sqrt(1 + zeta^2) - zeta): 0.25 / omega at zeta = 4, where an estimate of the
+  // springs alone gives 1.1 / omega at this safety, and the pair's stretch grows each step. With
+  // the dashpots in the estimate the stretch creeps back (overdamped) and nothing runs away.
+  Material m = elastic_linear(1e9, 1000.0);
+  m.bond.installation_gap = 0.1e-3;
+  m.bond.viscous_ratio_normal = 4.0;
+  const double radius = 1e-3, d = 2 * radius + 0.05e-3;
+  Particles p;
+  p.add({-d / 2, 0, 0}, radius, m.density, Vec3::Zero(), Vec3::Zero());
+  p.add({d / 2, 0, 0}, radius, m.density, Vec3::Zero(), Vec3::Zero());
+  Bonds b = install_bonds(p, m.bond, 1);
+  ASSERT_EQ(b.size(), 1u);
+  p.position[1].x() += 1e-7;
+  SimulationOptions o;
+  o.safety = 0.8;
+  Simulation sim(std::move(p), std::move(b), {}, m, o);
+  auto stretch = [&] { return sim.particles().position[1].x() - sim.particles().position[0].x() - d; };
+  double previous = stretch();
+  for (int s = 0; s < 3000; ++s) {
+    ASSERT_NO_THROW(sim.step()) << s;
+    const double now = stretch();
+    ASSERT_TRUE(std::isfinite(now)) << s;
+    // overdamped: the stretch creeps back to rest, never past it nor growing
+    ASSERT_LE(std::abs(now), std::abs(previous) * (1.0 + 1e-9) + 1e-18) << s;
+    previous = now;
+  }
+  EXPECT_LT(std::abs(previous), 0.9e-7);
+}
+
 TEST(EnergyBudget, CanBeSwitchedOff) {
   Material m = elastic_linear(1e9, 1500.0);
   m.damping.viscous_ratio = 0.5;

@@ -25,16 +25,29 @@ TimeStepEstimate Simulation::estimate_critical_step(const Particles& p, const Bo
                                                     double impact_speed) {
   const std::size_t n = p.size();
   std::vector<double> k_translation(n, 0.0), k_rotation(n, 0.0);
+  // the bond dashpots' coefficients on each particle, N s/m and N m s (compute_bonds' c-bar)
+  std::vector<double> c_translation(n, 0.0), c_rotation(n, 0.0);
   std::vector<int> contacts(n, 0);
   const ParallelBondLaw bond_law(material.bond);  // every law of the catalogue has the parallel bond's springs
+  const BondParameters& bp = material.bond;
   for (std::size_t k = 0; k < bonds.size(); ++k) {
     if (bonds.status[k] != BondStatus::intact) continue;
     const Index a = bonds.a[k], b = bonds.b[k];
     const BondSection s = bond_law.section(p.radius[a], p.radius[b]);
+    const double m_eff = p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]);
+    const double ia = 0.4 * p.mass[a] * p.radius[a] * p.radius[a], ib = 0.4 * p.mass[b] * p.radius[b] * p.radius[b];
+    const double i_eff = ia * ib / (ia + ib);
+    const double c_shear = 2.0 * bp.viscous_ratio_shear * std::sqrt(m_eff * s.ks_area);
     for (Index i : {a, b}) {
       k_translation[i] += s.kn_area;
       // bending and twist springs, plus the shear spring acting at the arm R_i
       k_rotation[i] += s.kn_inertia + s.ks_polar + s.ks_area * p.radius[i] * p.radius[i];
+      if (bp.has_dashpots()) {
+        c_translation[i] += std::max(2.0 * bp.viscous_ratio_normal * std::sqrt(m_eff * s.kn_area), c_shear);
+        c_rotation[i] += 2.0 * bp.viscous_ratio_rotational *
+                             (std::sqrt(i_eff * s.ks_polar) + std::sqrt(i_eff * s.kn_inertia)) +
+                         c_shear * p.radius[i] * p.radius[i];
+      }
     }
   }
   double speed = impact_speed;
@@ -91,13 +104,22 @@ TimeStepEstimate Simulation::estimate_critical_step(const Particles& p, const Bo
 
   TimeStepEstimate est;
   est.critical = std::numeric_limits<double>::infinity();
+  // A dashpot lowers the explicit scheme's limit: for a damped oscillator of ratio zeta the
+  // central difference is stable below (2 / omega)(sqrt(1 + zeta^2) - zeta), so sqrt(m / k)
+  // shrinks by that factor, with zeta = c / (2 sqrt(m k)) of the particle's summed bond dashpots
+  // (several bonds' dashpots on one sphere add up: zeta may pass 1). The contact dashpots are
+  // not counted (their ratios, below 1, leave the default safety's margin).
+  auto damped = [](double t, double c, double m, double k) {
+    const double zeta = c / (2.0 * std::sqrt(m * k));
+    return t * (std::sqrt(1.0 + zeta * zeta) - zeta);
+  };
   for (std::size_t i = 0; i < n; ++i) {
     if (k_translation[i] > 0.0) {
-      const double t = std::sqrt(p.mass[i] / k_translation[i]);
+      const double t = damped(std::sqrt(p.mass[i] / k_translation[i]), c_translation[i], p.mass[i], k_translation[i]);
       if (t < est.critical) est = {t, static_cast<Index>(i), false};
     }
     if (k_rotation[i] > 0.0) {
-      const double t = std::sqrt(p.inertia[i] / k_rotation[i]);
+      const double t = damped(std::sqrt(p.inertia[i] / k_rotation[i]), c_rotation[i], p.inertia[i], k_rotation[i]);
       if (t < est.critical) est = {t, static_cast<Index>(i), true};
     }
   }
