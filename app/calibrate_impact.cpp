@@ -1,12 +1,13 @@
 #include "calibrate_impact.hpp"
 
+#include "null_stream.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <map>
 #include <ostream>
 #include <sstream>
-#include <streambuf>
 
 #include "agglo/fragment_sink.hpp"
 #include "agglo/impact_case.hpp"
@@ -27,10 +28,6 @@ struct Condition {
   std::string label;  // shape_mode_vV_dD
   CaseConfig config;
   std::vector<std::size_t> targets;  // indices into the targets measured at it
-};
-
-class NullBuffer final : public std::streambuf {
-  int overflow(int c) override { return c; }
 };
 
 std::string condition_label(const CaseConfig& c) {
@@ -190,16 +187,24 @@ ImpactStepResult run_impact_step(const CalibrationConfig& cfg, const Calibration
   for (const auto& x : result.unknowns) start.push_back(x.start);
   std::vector<EnsembleValue> start_values;
   Evaluation start_before;
+  Material start_material;
+  // the lab-corrected material of each evaluation, in the order of the fit's history (a failed
+  // evaluation throws before it is kept)
+  std::vector<Material> evaluated;
   auto evaluate = [&](const std::vector<double>& u) {
     Evaluation before;
     std::vector<EnsembleValue> values;
+    Material material;
     if (u == start && !start_values.empty()) {
       values = start_values;
       before = start_before;
+      material = start_material;
     } else {
-      values = ensembles(corrected_material(u, &before));
+      material = corrected_material(u, &before);
+      values = ensembles(material);
     }
     result.lab_before.push_back(before);
+    evaluated.push_back(material);
     for (std::size_t k = 0; k < values.size(); ++k)
       values[k].standard_error = std::hypot(values[k].standard_error, result.level_contribution[k]);
     return values;
@@ -214,12 +219,11 @@ ImpactStepResult run_impact_step(const CalibrationConfig& cfg, const Calibration
     const double sim = n > 1 ? fin.std.ucs / std::sqrt(n) / fin.mean.ucs : 0.0;
     const double measured = cfg.uncertainty_ucs / cfg.ucs;
     result.level_sigma = std::hypot(sim, measured);
-    const Material base = corrected_material(start, &start_before);
+    const Material base = start_material = corrected_material(start, &start_before);
     constexpr double h = 0.1;  // ln(1.105): above the ensembles' chaos, within the level's reach
-    Material stronger = base;
     MicroParameters p = micro_of(base);
     p.strength *= std::exp(h);
-    stronger = with_micro(base, p);
+    const Material stronger = with_micro(base, p);
     const std::vector<EnsembleValue> a = ensembles(base), b = ensembles(stronger);
     start_values = a;
     for (std::size_t k = 0; k < a.size(); ++k) {
@@ -244,10 +248,9 @@ ImpactStepResult run_impact_step(const CalibrationConfig& cfg, const Calibration
   fo.log = &log;
   result.fit = fit_impact(evaluate, result.unknowns, result.targets, fo);
 
-  // the returned material again (the corrections are deterministic) and its compression
-  // properties, reported against the lab targets
+  // the returned material and its compression properties, reported against the lab targets
   const std::vector<double>& u = result.fit.final().unknowns;
-  result.material = corrected_material(u, nullptr);
+  result.material = evaluated.at(result.fit.best);
   const bool with_tension = lab.fitted_tension && tension;
   result.compression = evaluate_material(uniaxial, with_tension ? tension : nullptr, result.material, lab_options.parallel);
   const MacroProperties& a = result.compression.mean;

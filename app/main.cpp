@@ -29,6 +29,7 @@
 #include "agglo/provenance.hpp"
 #include "agglo/series_h5.hpp"
 #include "calibrate.hpp"
+#include "null_stream.hpp"
 #include "figures.hpp"
 #include "keys.hpp"
 #include "movie.hpp"
@@ -63,12 +64,9 @@ extern "C" void on_stop_signal(int signal_number) {
 // -q: errors and warnings only; -v: progress lines every 1 % in batch jobs (every 10 % otherwise).
 int verbosity = 0;
 
-// A stream that drops what it is given (the run's info lines under -q).
-struct NullBuffer : std::streambuf {
-  int overflow(int c) override { return c; }
-};
+// The run's info lines, or a stream that drops them under -q.
 std::ostream& info_stream() {
-  static NullBuffer null_buffer;
+  static agglo::NullBuffer null_buffer;
   static std::ostream null(&null_buffer);
   return verbosity < 0 ? null : std::cerr;
 }

@@ -109,6 +109,17 @@ std::vector<LabResult> run_on_specimens(const LabSpecimens& s, const Material& m
 
 namespace {
 
+// The residuals' coordinates (ln E, nu, ln UCS[, ln sigma_t]): calibrate's steps and
+// correct_lab_fit's one step are in them.
+Eigen::VectorXd lab_coordinates(const MacroProperties& m, bool tension) {
+  Eigen::VectorXd y(tension ? 4 : 3);
+  y[0] = std::log(m.youngs_modulus);
+  y[1] = m.poisson_ratio;
+  y[2] = std::log(m.ucs);
+  if (tension) y[3] = std::log(m.direct_tensile_strength);
+  return y;
+}
+
 struct Evaluated {
   Evaluation e;
   std::vector<LabResult> runs, tension_runs;
@@ -188,14 +199,7 @@ CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start,
     lo[3] = std::log(std::tan(o.friction_angle_min * deg));
     hi[3] = std::log(std::tan(o.friction_angle_max * deg));
   }
-  auto y_of = [&](const MacroProperties& m) {
-    Eigen::VectorXd y(n);
-    y[0] = std::log(m.youngs_modulus);
-    y[1] = m.poisson_ratio;
-    y[2] = std::log(m.ucs);
-    if (fit_tension) y[3] = std::log(m.direct_tensile_strength);
-    return y;
-  };
+  auto y_of = [&](const MacroProperties& m) { return lab_coordinates(m, fit_tension); };
   const Eigen::VectorXd y_target = y_of(target);
   // the bounded pairs: unknown index, tolerance in y, the sign of dy/dx (nu rises with kappa,
   // sigma_t falls with phi-bar)
@@ -369,13 +373,7 @@ LabCorrection correct_lab_fit(const LabSpecimens& uniaxial, const LabSpecimens* 
   if (fit.jacobian.size() < static_cast<std::size_t>(n)) throw std::logic_error("correct_lab_fit: the fit has no Jacobian");
   LabCorrection c;
   c.before = evaluate_material(uniaxial, with_tension ? tension : nullptr, m, o.parallel);
-  const MacroProperties& y = c.before.mean;
-  const MacroProperties& t = o.target;
-  Eigen::VectorXd r(n);
-  r[0] = std::log(t.youngs_modulus / y.youngs_modulus);
-  r[1] = t.poisson_ratio - y.poisson_ratio;
-  r[2] = std::log(t.ucs / y.ucs);
-  if (with_tension) r[3] = std::log(t.direct_tensile_strength / y.direct_tensile_strength);
+  const Eigen::VectorXd r = lab_coordinates(o.target, with_tension) - lab_coordinates(c.before.mean, with_tension);
   Eigen::MatrixXd J(n, n);
   for (int a = 0; a < n; ++a)
     for (int b = 0; b < n; ++b) J(a, b) = fit.jacobian[static_cast<std::size_t>(a)][static_cast<std::size_t>(b)];

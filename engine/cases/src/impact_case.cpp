@@ -425,13 +425,12 @@ template <class Io, class R> void specimen_fields(const Io& io, R& r) {
   io("setup/specimen/bonded_coordination", r.bonded_coordination);
 }
 
+// the rest of the setup (the specimen's report and from_cache: save_specimen_report)
 template <class Io, class S> void setup_fields(const Io& io, S& s) {
   io("setup/packed", s.packed);
-  io("setup/from_cache", s.from_cache);
   io("setup/relaunch", s.relaunch);
   io("setup/bonds_intact_at_launch", s.bonds_intact_at_launch);
   io("setup/sphericity", s.sphericity);
-  specimen_fields(io, s.specimen);
   auto& st = s.settle;
   io("setup/settle/requested", st.requested);
   io("setup/settle/settled", st.settled);
@@ -439,20 +438,6 @@ template <class Io, class S> void setup_fields(const Io& io, S& s) {
   io("setup/settle/bonds_broken", st.bonds_broken);
   io("setup/settle/force_ratio", st.force_ratio);
   io("setup/settle/kinetic_energy", st.kinetic_energy);
-}
-
-void save_setup(StateArchive& a, const ImpactSetup& s) {
-  setup_fields(StateWriter{a}, s);
-  a.put_string("setup/specimen/shape", s.specimen.shape);
-  a.put_string("setup/specimen/genesis", s.specimen.genesis);
-}
-
-ImpactSetup setup_of(const StateArchive& a) {
-  ImpactSetup s;
-  setup_fields(StateReader{a}, s);
-  s.specimen.shape = a.string("setup/specimen/shape");
-  s.specimen.genesis = a.string("setup/specimen/genesis");
-  return s;
 }
 
 }  // namespace
@@ -472,6 +457,22 @@ SpecimenReport specimen_report_of(const StateArchive& a, bool* from_cache) {
   r.genesis = a.string("setup/specimen/genesis");
   return r;
 }
+
+namespace {
+
+void save_setup(StateArchive& a, const ImpactSetup& s) {
+  setup_fields(StateWriter{a}, s);
+  save_specimen_report(a, s.specimen, s.from_cache);
+}
+
+ImpactSetup setup_of(const StateArchive& a) {
+  ImpactSetup s;
+  setup_fields(StateReader{a}, s);
+  s.specimen = specimen_report_of(a, &s.from_cache);
+  return s;
+}
+
+}  // namespace
 
 namespace {
 
