@@ -160,6 +160,12 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     throw InputError(c.source + ": [campaign] spin turns each replicate about the wall normal by its own angle, "
                      "replacing the base case's impact.rotation_angle; leave that at 0 (rotation_axis [0, 0, 1])");
   const std::vector<double> angles = c.angles.empty() ? std::vector<double>{base.impact.angle} : c.angles;
+  const std::vector<double> sizes = c.sizes.empty() ? std::vector<double>{0.0} : c.sizes;
+  if (!c.sizes.empty())
+    for (const auto& [key, value] : c.set)
+      if (key == "specimen.equivalent_diameter")
+        throw InputError(c.source + ": [campaign] sizes sets each case's specimen.equivalent_diameter; remove it from [set] "
+                         "(it is " + value + " there)");
 
   struct Case {
     std::string name, shape, mode;
@@ -173,17 +179,20 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
       for (double v : c.velocities)
         for (double angle : angles)
           for (double resolution : c.resolutions)
-            for (std::int64_t seed : c.seeds) {
-              const CampaignSetting setting{v, angle, resolution};
-              std::ostringstream name;
-              name << shape << "_" << mode << "_" << setting.tag() << "_s" << seed;
-              cases.push_back({name.str(), shape, mode, setting, seed});
-            }
+            for (double size : sizes)
+              for (std::int64_t seed : c.seeds) {
+                const CampaignSetting setting{v, angle, resolution, size};
+                std::ostringstream name;
+                name << shape << "_" << mode << "_" << setting.tag() << "_s" << seed;
+                cases.push_back({name.str(), shape, mode, setting, seed});
+              }
     }
-  // one packing per (shape, resolution, seed), shared by the modes, velocities and angles
+  // one packing per (shape, resolution, size, seed), shared by the modes, velocities and angles
   auto pack_key = [&](const Case& k) {
-    return k.shape + (k.setting.resolution != 1.0 ? "_r" + format_double(k.setting.resolution) : std::string()) + "_s" +
-           std::to_string(k.seed);
+    std::string key = k.shape;
+    if (k.setting.resolution != 1.0) key += "_r" + format_double(k.setting.resolution);
+    if (k.setting.size != 0.0) key += "_d" + k.setting.millimetres() + "mm";
+    return key + "_s" + std::to_string(k.seed);
   };
   auto cache_of = [&](const Case& k) { return (out / "cache" / (pack_key(k) + ".h5")).string(); };
   // the overrides of a case's packing, and of its run
@@ -199,6 +208,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
       s.insert(s.end(), {{"specimen.radius_min", format_double(base.specimen.radius_min / f)},
                          {"specimen.radius_max", format_double(base.specimen.radius_max / f)},
                          {"material.bond.installation_gap", format_double(base.material.bond.installation_gap / f)}});
+    if (k.setting.size != 0.0) s.emplace_back("specimen.equivalent_diameter", format_double(k.setting.size));
     return s;
   };
   auto run_sets = [&](const Case& k) {
@@ -275,13 +285,15 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   std::ostringstream csv;
   csv << "case,seed,status";
   for (const auto& f : fields) csv << "," << f;
-  csv << ",resolution\n";
+  csv << ",resolution" << (c.sizes.empty() ? "" : ",size") << "\n";
   for (const auto& k : cases) {
     const SummaryFile s = read_summary_file(out / "cases" / k.name / "summary.json");
     const std::string status = !s.found ? "missing" : s.status;
     csv << k.name << "," << k.seed << "," << status;
     for (const auto& f : fields) csv << "," << s.field(f);
-    csv << "," << format_double(k.setting.resolution) << "\n";
+    csv << "," << format_double(k.setting.resolution);
+    if (!c.sizes.empty()) csv << "," << format_double(k.setting.size);
+    csv << "\n";
   }
   write_csv_with_units((out / "campaign.csv").string(), csv.str());
   // 3b. the ensembles: conditions.csv, comparisons.csv, correlations.csv, breakage_parameters.json
@@ -327,7 +339,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   try {
     write_campaign_figures(out.string(), records, c.shapes, c.modes, std::cerr);
     if (!breakage.ecs.empty()) write_jk_figure(out.string(), breakage.ecs, breakage.t10, breakage.label, breakage.jk);
-    if (!breakage.trials.empty()) write_vp_figure(out.string(), breakage.trials, breakage.vp);
+    if (!breakage.trials.empty()) write_vp_figure(out.string(), breakage.trials, breakage.trial_group, breakage.vp);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "campaign: figures failed: %s\n", e.what());
     ++failures;

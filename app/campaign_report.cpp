@@ -156,10 +156,12 @@ void write_resolution_check(const fs::path& out, const std::map<Condition, std::
   const auto& quantities = campaign_quantities();
   std::vector<double> res = c.resolutions;
   std::sort(res.begin(), res.end());
-  std::vector<std::pair<double, double>> velocity_angle;
-  for (const auto& v : settings)
-    if (std::find(velocity_angle.begin(), velocity_angle.end(), std::pair{v.velocity, v.angle}) == velocity_angle.end())
-      velocity_angle.emplace_back(v.velocity, v.angle);
+  // the settings but for their resolution (velocity, angle, size), each once
+  std::vector<CampaignSetting> others;
+  for (CampaignSetting v : settings) {
+    v.resolution = 1.0;
+    if (std::find(others.begin(), others.end(), v) == others.end()) others.push_back(v);
+  }
   const auto judged = [](const DifferenceSummary& d) -> std::string {
     if (!std::isfinite(d.ci95_low)) return "";
     return d.resolved ? "false" : "true";
@@ -169,7 +171,7 @@ void write_resolution_check(const fs::path& out, const std::map<Condition, std::
     return d.resolved ? "moved" : "within the intervals";
   };
   std::ostringstream csv;
-  csv << "velocity,angle,quantity,unit,kind,shape,mode_a,mode_b,resolution_coarse,resolution_fine,value_coarse,value_fine,"
+  csv << "velocity,angle" << (c.sizes.empty() ? "" : ",size") << ",quantity,unit,kind,shape,mode_a,mode_b,resolution_coarse,resolution_fine,value_coarse,value_fine,"
          "change,ci95_low,ci95_high,n_coarse,n_fine,converged\n";
   struct Count {
     std::size_t total = 0, within = 0, moved = 0;
@@ -180,15 +182,19 @@ void write_resolution_check(const fs::path& out, const std::map<Condition, std::
      << "contrasts (the resolutions pack independent specimens): *within the intervals* when the interval includes 0, "
      << "*moved* when it excludes it. Each condition's own change is in `resolution.csv`.\n";
   bool header = false;
-  for (const auto& [velocity, angle] : velocity_angle)
+  for (const CampaignSetting& other : others)
     for (std::size_t i = 0; i + 1 < res.size(); ++i) {
-      const CampaignSetting coarse{velocity, angle, res[i]}, fine{velocity, angle, res[i + 1]};
+      CampaignSetting coarse = other, fine = other;
+      coarse.resolution = res[i];
+      fine.resolution = res[i + 1];
       const bool finest = i + 2 == res.size();
       for (std::size_t q : reported) {
         auto row = [&](const char* kind, const std::string& shape, const std::string& ma, const std::string& mb,
                        const std::vector<double>& vc, const std::vector<double>& vf, const DifferenceSummary& d) {
           const EnsembleSummary ec = summarize_ensemble(vc), ef = summarize_ensemble(vf);
-          csv << format_double(velocity) << "," << format_double(angle) << "," << quantities[q] << ","
+          csv << format_double(other.velocity) << "," << format_double(other.angle)
+              << (c.sizes.empty() ? "" : ",") << (c.sizes.empty() ? std::string() : format_double(other.size)) << ","
+              << quantities[q] << ","
               << unit_of(quantities[q]) << "," << kind << ","
               << shape << "," << ma << "," << mb << "," << format_double(res[i]) << "," << format_double(res[i + 1]) << ","
               << cell(ec.mean) << "," << cell(ef.mean) << "," << cell(d.mean) << "," << cell(d.ci95_low) << ","
@@ -233,7 +239,7 @@ void write_resolution_check(const fs::path& out, const std::map<Condition, std::
                       "| 95 % interval | verdict |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
                 header = true;
               }
-              md << "| " << CampaignSetting{velocity, angle, 1.0}.label() << " | " << quantities[q] << " | " << shape << " | "
+              md << "| " << other.label() << " | " << quantities[q] << " | " << shape << " | "
                  << c.modes[x] << " − " << c.modes[y] << " | " << format_double(res[i]) << " | " << short_number(ec.mean)
                  << " | " << format_double(res[i + 1]) << " | " << short_number(ef.mean) << " | " << short_number(d.mean)
                  << " | [" << short_number(d.ci95_low) << ", " << short_number(d.ci95_high) << "] | " << words(d) << " |\n";
@@ -298,6 +304,7 @@ BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vect
                          .set("velocity", r.setting.velocity)
                          .set("angle", r.setting.angle)
                          .set("resolution", r.setting.resolution)
+                         .set("size", r.size)
                          .set("seed", static_cast<std::int64_t>(r.seed))
                          .set("ecs", all.ecs.back())
                          .set("t10", all.t10.back()));
@@ -308,13 +315,28 @@ BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vect
   j.set("relation", "t10 = A (1 - exp(-b Ecs)), the JK drop-weight relation (Napier-Munn et al. 1996)");
   jk_json(j, pooled);
   // Vogel & Peukert: a trial per run and impact, broken when less than 80 % of the original goes on
+  // (the figure groups the trials by velocity and nominal size: the packings' equal-volume sizes
+  // scatter by a few percent around the nominal one)
   std::vector<BreakageTrial> trials;
+  std::vector<JsonObject> trial_points;
   for (const auto& r : runs) {
     if (!r.completed) continue;
     for (std::size_t k = 0; k < r.largest_of_original.size(); ++k)
-      if (std::isfinite(r.largest_of_original[k]))
+      if (std::isfinite(r.largest_of_original[k])) {
         trials.push_back({r.size, 0.5 * r.setting.velocity * r.setting.velocity, static_cast<double>(k + 1),
                           r.largest_of_original[k] < breakage_threshold});
+        all.trial_group.push_back(CampaignSetting{r.setting.velocity, 0.0, 1.0, r.setting.size}.tag());
+        trial_points.push_back(JsonObject()
+                                   .set("shape", r.shape)
+                                   .set("mode", r.mode)
+                                   .set("velocity", r.setting.velocity)
+                                   .set("seed", static_cast<std::int64_t>(r.seed))
+                                   .set("size", r.size)
+                                   .set("impact", static_cast<std::uint64_t>(k + 1))
+                                   .set("w", trials.back().energy)
+                                   .set("largest_fragment_of_original", r.largest_of_original[k])
+                                   .set("broken", trials.back().broken));
+      }
   }
   all.vp = fit_vogel_peukert(trials);
   const VogelPeukertFit& vp = all.vp;
@@ -336,26 +358,28 @@ BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vect
       "t10 counts primary spheres and pairs, not the material's progeny; use smaller spheres or larger lumps";
   if (!resolved) j.set("warning", warning);
   std::vector<JsonObject> groups;
-  std::vector<std::tuple<std::string, std::string, double, double>> keys;
+  std::vector<std::tuple<std::string, std::string, double, double, double>> keys;
   for (const auto& r : runs) {
-    const auto key = std::tuple{r.shape, r.mode, r.setting.angle, r.setting.resolution};
+    const auto key = std::tuple{r.shape, r.mode, r.setting.angle, r.setting.resolution, r.setting.size};
     if (std::find(keys.begin(), keys.end(), key) == keys.end()) keys.push_back(key);
   }
-  for (const auto& [shape, mode, angle, resolution] : keys) {
+  for (const auto& [shape, mode, angle, resolution, size] : keys) {
     std::vector<double> e, t;
     for (const auto& r : runs)
       if (r.completed && std::isfinite(r.values[t10]) && r.shape == shape && r.mode == mode &&
-          r.setting.angle == angle && r.setting.resolution == resolution) {
+          r.setting.angle == angle && r.setting.resolution == resolution && r.setting.size == size) {
         e.push_back(specific_impact_energy_kwh_per_t(r.setting.velocity));
         t.push_back(100.0 * r.values[t10]);
       }
     JsonObject g;
     g.set("shape", shape).set("mode", mode).set("angle", angle).set("resolution", resolution);
+    if (size != 0.0) g.set("size", size);
     jk_json(g, fit_jk_drop_weight(e, t));
     groups.push_back(g);
   }
   j.set("by_condition", groups);
   j.set("fitted_points", points);
+  j.set("vp_fitted_trials", trial_points);
   j.set("units", JsonObject()
                      .set("jk_A", "%")
                      .set("jk_b", "t/kWh")
@@ -366,7 +390,9 @@ BreakageFitPoints write_breakage_parameters(const fs::path& out, const std::vect
                      .set("velocity", "m/s")
                      .set("angle", "degree")
                      .set("vp_f_mat", "kg/(J m)")
-                     .set("vp_x_w_min", "J m/kg"));
+                     .set("vp_x_w_min", "J m/kg")
+                     .set("size", "m")
+                     .set("w", "J/kg"));
   write_file_atomically((out / "breakage_parameters.json").string(), j.str(2) + "\n");
 
   const auto bounds = [](double low, double high) {
@@ -456,10 +482,18 @@ BreakageFitPoints write_campaign_report(const fs::path& out, const std::vector<C
     if (name == "max_wall_force_tangential" ? oblique : !repeated || made) reported.push_back(q);
   }
 
+  // a campaign over sizes has a size column (m) after the resolution; one without keeps its tables as before
+  const std::string size_header = c.sizes.empty() ? "" : ",size";
+  const auto size_cell = [&](const CampaignSetting& v) {
+    std::string cell;  // appended: GCC 12 warns (-Wrestrict, a false positive) on "," + std::string
+    if (!c.sizes.empty()) cell.append(",").append(format_double(v.size));
+    return cell;
+  };
+
   // conditions.csv: one row per condition; per quantity Q_n, mean, std, sem, 95 % interval
   {
     std::ostringstream csv;
-    csv << "shape,mode,velocity,angle,resolution,replicates,n";
+    csv << "shape,mode,velocity,angle,resolution" << size_header << ",replicates,n";
     for (std::size_t q : reported)
       for (const char* stat : {"n", "mean", "std", "sem", "ci95_low", "ci95_high"}) csv << "," << quantities[q] << "_" << stat;
     csv << "\n";
@@ -472,7 +506,7 @@ BreakageFitPoints write_campaign_report(const fs::path& out, const std::vector<C
           completed += r.completed;
         }
       csv << shape << "," << mode << "," << format_double(setting.velocity) << "," << format_double(setting.angle) << ","
-          << format_double(setting.resolution) << "," << replicates << "," << completed;
+          << format_double(setting.resolution) << size_cell(setting) << "," << replicates << "," << completed;
       for (std::size_t q : reported) {
         const EnsembleSummary e = summarize_ensemble(values.at(cond)[q]);
         csv << "," << e.n << "," << cell(e.mean) << "," << cell(e.std) << "," << cell(e.sem) << "," << cell(e.ci95_low) << ","
@@ -486,11 +520,12 @@ BreakageFitPoints write_campaign_report(const fs::path& out, const std::vector<C
   const std::vector<Comparison> cmp = comparisons(values, c, settings, reported);
   {
     std::ostringstream csv;
-    csv << "velocity,angle,resolution,quantity,unit,comparison,shape_a,mode_a,shape_b,mode_b,paired,n_a,n_b,difference,ci95_low,ci95_high,dof,"
+    csv << "velocity,angle,resolution" << size_header << ",quantity,unit,comparison,shape_a,mode_a,shape_b,mode_b,paired,n_a,n_b,difference,ci95_low,ci95_high,dof,"
            "resolved,replicates_needed\n";
     for (const auto& k : cmp)
       csv << format_double(k.setting.velocity) << "," << format_double(k.setting.angle) << ","
-          << format_double(k.setting.resolution) << "," << quantities[k.quantity] << "," << unit_of(quantities[k.quantity])
+          << format_double(k.setting.resolution) << size_cell(k.setting) << "," << quantities[k.quantity] << ","
+          << unit_of(quantities[k.quantity])
           << "," << k.kind << "," << k.shape_a << "," << k.mode_a
           << "," << k.shape_b << "," << k.mode_b << "," << (k.d.paired ? "true" : "false") << "," << k.d.n_a << "," << k.d.n_b
           << "," << cell(k.d.mean) << "," << cell(k.d.ci95_low) << "," << cell(k.d.ci95_high) << "," << cell(k.d.dof) << ","
@@ -502,10 +537,11 @@ BreakageFitPoints write_campaign_report(const fs::path& out, const std::vector<C
   const std::vector<Correlation> cor = correlations(runs, c, settings, reported);
   {
     std::ostringstream csv;
-    csv << "velocity,angle,resolution,quantity,mode,shapes,n,spearman_rho,ci95_low,ci95_high,resolved\n";
+    csv << "velocity,angle,resolution" << size_header << ",quantity,mode,shapes,n,spearman_rho,ci95_low,ci95_high,resolved\n";
     for (const auto& k : cor)
       csv << format_double(k.setting.velocity) << "," << format_double(k.setting.angle) << ","
-          << format_double(k.setting.resolution) << "," << quantities[k.quantity] << "," << k.mode << "," << k.shapes << "," << k.r.n
+          << format_double(k.setting.resolution) << size_cell(k.setting) << "," << quantities[k.quantity] << "," << k.mode
+          << "," << k.shapes << "," << k.r.n
           << "," << cell(k.r.rho) << "," << cell(k.r.ci95_low) << "," << cell(k.r.ci95_high) << ","
           << (k.r.resolved ? "true" : "false") << "\n";
     write_csv_with_units((out / "correlations.csv").string(), csv.str());
@@ -517,7 +553,8 @@ BreakageFitPoints write_campaign_report(const fs::path& out, const std::vector<C
   for (const auto& r : runs) completed += r.completed;
   md << "# Study report\n\n"
      << "Campaign `" << campaign_path << "`: " << order.size() << " conditions (shape, mode, velocity"
-     << (oblique ? ", angle" : "") << (c.resolutions.size() > 1 ? ", resolution" : "") << "), " << c.seeds.size()
+     << (oblique ? ", angle" : "") << (c.resolutions.size() > 1 ? ", resolution" : "")
+     << (c.sizes.size() > 1 ? ", size" : "") << "), " << c.seeds.size()
      << " replicate" << (c.seeds.size() == 1 ? "" : "s") << " each (seeds";
   for (auto s : c.seeds) md << " " << s;
   md << "), " << completed << " of " << runs.size() << " runs completed. Intervals are 95 %: Student's t for a condition "
@@ -563,7 +600,7 @@ BreakageFitPoints write_campaign_report(const fs::path& out, const std::vector<C
   }
   if (c.resolutions.size() > 1) write_resolution_check(out, values, c, settings, reported, md);
   BreakageFitPoints breakage;
-  if (c.velocities.size() > 1) breakage = write_breakage_parameters(out, runs, md);
+  if (c.velocities.size() > 1 || c.sizes.size() > 1) breakage = write_breakage_parameters(out, runs, md);
   write_file_atomically((out / "study.md").string(), md.str());
   return breakage;
 }

@@ -38,6 +38,7 @@ struct BreakageFitPoints {
   std::vector<double> ecs, t10;
   std::vector<std::string> label;  // shape and mode of each point
   std::vector<BreakageTrial> trials;  // the Vogel & Peukert fit's
+  std::vector<std::string> trial_group;  // per trial: its velocity and nominal size (the figure's points)
   JkFit jk;                           // the pooled fits of breakage_parameters.json
   VogelPeukertFit vp;
 };

@@ -409,7 +409,8 @@ void write_jk_figure(const std::string& campaign_dir, const std::vector<double>&
   write_chart(c, fs::path(campaign_dir) / "figures" / "jk_t10_vs_energy.png");
 }
 
-void write_vp_figure(const std::string& campaign_dir, const std::vector<BreakageTrial>& trials, const VogelPeukertFit& fit) {
+void write_vp_figure(const std::string& campaign_dir, const std::vector<BreakageTrial>& trials,
+                     const std::vector<std::string>& groups, const VogelPeukertFit& fit) {
   render::Chart c;
   c.title = "Breakage probability (Vogel & Peukert): fraction broken and 95 % Wilson interval";
   c.x_label = "x W (J m/kg)";
@@ -421,18 +422,27 @@ void write_vp_figure(const std::string& campaign_dir, const std::vector<Breakage
     xw_max = std::max(xw_max, t.size * t.energy);
   }
   for (double k : ks) {
-    std::map<double, std::pair<int, int>> counts;  // x W -> (broken, trials)
-    for (const auto& t : trials)
-      if (t.impacts == k) {
-        auto& n = counts[t.size * t.energy];
-        n.first += t.broken;
-        n.second += 1;
+    // per condition (velocity and nominal size): the trials' mean x W, broken, trials
+    struct Count {
+      double xw_sum = 0.0;
+      int broken = 0, trials = 0;
+    };
+    std::map<std::string, Count> counts;
+    for (std::size_t i = 0; i < trials.size(); ++i)
+      if (const auto& t = trials[i]; t.impacts == k) {
+        auto& n = counts[i < groups.size() ? groups[i] : format_double(t.size * t.energy)];
+        n.xw_sum += t.size * t.energy;
+        n.broken += t.broken;
+        n.trials += 1;
       }
     const std::string name = format_double(k) + (k == 1.0 ? " impact" : " impacts");
     render::Line points{name, {}, {}, true};
-    for (const auto& [xw, n] : counts) {
+    std::vector<std::pair<double, Count>> sorted;
+    for (const auto& [group, n] : counts) sorted.emplace_back(n.xw_sum / n.trials, n);
+    std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (const auto& [xw, n] : sorted) {
       // Wilson's score interval (Wilson 1927): sensible at 0 and at 1 of few trials
-      const double z = 1.959963984540054, m = n.second, p = n.first / m;
+      const double z = 1.959963984540054, m = n.trials, p = n.broken / m;
       const double centre = (p + z * z / (2 * m)) / (1 + z * z / m);
       const double half = z / (1 + z * z / m) * std::sqrt(p * (1 - p) / m + z * z / (4 * m * m));
       points.x.push_back(xw);

@@ -56,8 +56,10 @@ void write_campaign_figures(const std::string& campaign_dir, const std::vector<C
 // as a curve.
 void write_jk_figure(const std::string& campaign_dir, const std::vector<double>& ecs, const std::vector<double>& t10,
                      const std::vector<std::string>& label, const JkFit& fit);
-// CAMPAIGN/figures/vp_breakage_probability.png: the fraction broken of each (x W, k) with its 95 %
-// Wilson interval against x W (J m/kg), and the fitted Vogel & Peukert curve for each k.
-void write_vp_figure(const std::string& campaign_dir, const std::vector<BreakageTrial>& trials, const VogelPeukertFit& fit);
+// CAMPAIGN/figures/vp_breakage_probability.png: the fraction broken of each condition (`groups`,
+// one per trial: velocity and nominal size) and impact count k, with its 95 % Wilson interval,
+// at the trials' mean x W (J m/kg), and the fitted Vogel & Peukert curve for each k.
+void write_vp_figure(const std::string& campaign_dir, const std::vector<BreakageTrial>& trials,
+                     const std::vector<std::string>& groups, const VogelPeukertFit& fit);
 
 }  // namespace agglo

@@ -1065,6 +1065,73 @@ class Campaign(unittest.TestCase):
         finally:
             case.close()
 
+    def test_a_campaign_over_sizes_fits_vogel_peukert_over_them(self):
+        # issue 19: the sizes axis sets each case's equivalent diameter (the same spheres, more of
+        # them); the Vogel & Peukert fit takes each trial's own size x (the packing's equal-volume
+        # diameter), checked against a brute-force likelihood on a grid here
+        import numpy as np
+        case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
+        try:
+            campaign = case.dir / "campaign.toml"
+            campaign.write_text(CAMPAIGN.replace('shapes = ["sphere", "cube"]', 'shapes = ["sphere"]').replace(
+                'modes = ["face", "vertex"]', 'modes = ["face"]').replace("velocities = [12.0]", "velocities = [6.0, 12.0, 20.0]").replace(
+                "seeds = [1]", "seeds = [1, 2]\nsizes = [5e-3, 8e-3]").replace('"specimen.equivalent_diameter" = 6e-3\n', ""))
+            r = run(["campaign", str(campaign)])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            out = case.dir / "campaign"
+            every = list(csv.DictReader((out / "campaign.csv").read_text().splitlines()))
+            self.assertEqual(sorted(row["case"] for row in every),
+                             sorted(f"sphere_face_v{v}_d{d}mm_s{s}" for v in (6, 12, 20) for d in (5, 8) for s in (1, 2)))
+            # one packing per size and seed, shared by the velocities
+            self.assertEqual(sorted(p.name for p in (out / "cache").glob("*.h5")),
+                             sorted(f"sphere_d{d}mm_s{s}.h5" for d in (5, 8) for s in (1, 2)))
+            size, particles = {}, {}
+            for row in every:
+                self.assertEqual(row["status"], "completed")
+                s = json.loads((out / "cases" / row["case"] / "summary.json").read_text())
+                size[row["case"]] = s["original_diameter"]
+                particles.setdefault(float(row["size"]), []).append(int(row["particles"]))
+                # the packing's equal-volume size near the nominal one (its porosity and the sphere
+                # sizes' scatter)
+                self.assertAlmostEqual(s["original_diameter"] / float(row["size"]), 1.0, delta=0.12, msg=row["case"])
+            # (8 / 5)^3 = 4.1 times the spheres
+            self.assertGreater(min(particles[0.008]), 3 * max(particles[0.005]))
+            conditions = list(csv.DictReader(
+                l for l in (out / "conditions.csv").read_text().splitlines() if not l.startswith("#")))
+            self.assertEqual(sorted((c["velocity"], c["size"], c["replicates"]) for c in conditions),
+                             sorted((v, d, "2") for v in ("6", "12", "20") for d in ("0.005", "0.008")))
+            j = json.loads((out / "breakage_parameters.json").read_text())
+            trials = j["vp_fitted_trials"]
+            self.assertEqual(j["vp_trials"], 12)
+            self.assertEqual(len(trials), 12)
+            for t in trials:
+                name = f"sphere_face_v{t['velocity']:g}_d{round(t['size'] * 1e3):d}mm_s{t['seed']}"
+                self.assertEqual(t["size"], size[name])
+                self.assertEqual(t["w"], t["velocity"] ** 2 / 2)
+                self.assertEqual(t["broken"], t["largest_fragment_of_original"] < 0.8)
+            self.assertEqual(sorted(g.get("size") for g in j["by_condition"]), [0.005, 0.008])
+            self.assertEqual(j["units"]["size"], "m")
+            xw = np.array([t["size"] * t["w"] for t in trials])
+            broken = np.array([t["broken"] for t in trials])
+            self.assertEqual(j["vp_broken"], int(broken.sum()))
+
+            def log_likelihood(f, theta):
+                a = np.maximum(0.0, xw - theta)
+                with np.errstate(divide="ignore"):
+                    return np.where(broken, np.log(-np.expm1(-f * a)), -f * a).sum()
+            # none of the 6 m/s lumps breaks, every 20 m/s one does: a fit with both outcomes
+            self.assertTrue(0 < broken.sum() < 12)
+            self.assertIsNotNone(j["vp_f_mat"])
+            if j["vp_f_mat"] is not None:
+                best = log_likelihood(j["vp_f_mat"], j["vp_x_w_min"])
+                for f in np.geomspace(j["vp_f_mat"] / 100, j["vp_f_mat"] * 100, 61):
+                    for theta in np.linspace(0, xw[broken].min() * (1 - 1e-9), 61):
+                        self.assertLessEqual(log_likelihood(f, theta), best + 1e-6 * abs(best) + 1e-9)
+            self.assertIn("5 mm lumps", (out / "study.md").read_text())
+            self.assertTrue((out / "figures" / "vp_breakage_probability.png").exists())
+        finally:
+            case.close()
+
     def test_bad_campaign_names_the_key(self):
         case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
         try:
@@ -1072,7 +1139,10 @@ class Campaign(unittest.TestCase):
             for text, said in [(CAMPAIGN.replace('"cube"]', '"cylinder"]'), ["campaign.shapes", "cylinder"]),
                                (CAMPAIGN.replace("seeds = [1]", "resolutions = [1, 1]"),
                                 ["campaign.resolutions", "1 is given twice"]),
-                               (CAMPAIGN.replace("seeds = [1]", "angles = [90]"), ["campaign.angles", "[0, 90)"])]:
+                               (CAMPAIGN.replace("seeds = [1]", "angles = [90]"), ["campaign.angles", "[0, 90)"]),
+                               (CAMPAIGN.replace("seeds = [1]", "sizes = [0.01, -0.01]"), ["campaign.sizes", "(0, 1]"]),
+                               (CAMPAIGN.replace("seeds = [1]", "sizes = [0.01]"),
+                                ["sizes sets each case's specimen.equivalent_diameter", "remove it from [set]"])]:
                 campaign.write_text(text)
                 r = run(["campaign", str(campaign)])
                 self.assertEqual(r.returncode, 2, r.stderr)

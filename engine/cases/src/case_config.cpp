@@ -711,6 +711,8 @@ CampaignConfig read_campaign_config(const std::string& path) {
   numbers("campaign.angles", c.angles, 0.0, 90.0, false, true, "[0, 90) (degrees)");
   // finer particles cost the factor^3 in spheres and about the factor again in steps
   numbers("campaign.resolutions", c.resolutions, 0.0, 4.0, true, false, "(0, 4]");
+  // the lumps' sizes (Vogel & Peukert's x): the same spheres, more of them in a larger lump
+  numbers("campaign.sizes", c.sizes, 0.0, 1.0, true, false, "(0, 1] (m, equivalent diameters)");
   r.boolean("campaign.spin", c.spin);
   if (auto seeds = integer_array(r, "campaign.seeds")) c.seeds = *seeds;
   // replicates = N: shorthand for seeds = [1, ..., N], the replicate set of every condition

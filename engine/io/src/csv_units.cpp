@@ -30,6 +30,7 @@ constexpr std::pair<std::string_view, std::string_view> column_units[] = {
     {"seconds", "s"}, {"seed", "1"}, {"replicates", "1"}, {"n", "1"}, {"n_a", "1"}, {"n_b", "1"},
     {"n_coarse", "1"}, {"n_fine", "1"}, {"dof", "1"}, {"replicates_needed", "1"}, {"shapes", "1"},
     {"spearman_rho", "1"}, {"resolution", "1"}, {"resolution_coarse", "1"}, {"resolution_fine", "1"}, {"fragments", "1"},
+    {"size", "m"},
 };
 
 constexpr std::string_view text_columns[] = {"case", "status", "shape", "mode", "kind", "quantity",

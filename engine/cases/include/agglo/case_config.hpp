@@ -141,6 +141,7 @@ struct CampaignConfig {
   std::vector<double> velocities;
   std::vector<double> angles;             // degrees, oblique impacts; empty = the base case's impact.angle
   std::vector<double> resolutions = {1};  // particle-size factors: radii (and installation gap) / factor
+  std::vector<double> sizes;              // lumps' equivalent diameters (m); empty = the base case's
   bool spin = false;                      // each replicate turned about the wall normal by a random angle
   std::vector<std::int64_t> seeds = {1};
   std::int64_t parallel = 0;         // cases at once; 0 = one per core
