@@ -35,13 +35,20 @@ add_executable(agglo_lab_tests test_lab.cpp)
 target_link_libraries(agglo_lab_tests PRIVATE agglo_validation agglo_engine GTest::gtest GTest::gtest_main)
 add_test(NAME lab_tests COMMAND agglo_lab_tests)
 set_tests_properties(lab_tests PROPERTIES TIMEOUT 600)
-# The validation tests (the hidden-effect tests among them) share their packed specimens: one process.
+# The validation tests (the hidden-effect tests among them) share their packed specimens within a
+# process; two processes (the hidden effects made on independent packings need repeats and seeds:
+# minutes each) so that ctest -j2 runs them side by side.
 add_executable(agglo_validation_tests test_validation.cpp)
 target_link_libraries(agglo_validation_tests PRIVATE agglo_validation agglo_engine GTest::gtest GTest::gtest_main)
 target_compile_definitions(agglo_validation_tests PRIVATE AGGLO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_test(NAME validation_tests COMMAND agglo_validation_tests)
+set(validation_split "HiddenEffect.Rate*:HiddenEffect.Rolling*:HiddenEffect.ALevel*")
+add_test(NAME validation_tests COMMAND agglo_validation_tests --gtest_filter=-${validation_split})
+add_test(NAME validation_tests_2 COMMAND agglo_validation_tests --gtest_filter=${validation_split})
 # one thread: the specimens are small, and spinning OpenMP threads crawl on a loaded machine
-set_tests_properties(validation_tests PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_NUM_THREADS=1")
+set_tests_properties(validation_tests validation_tests_2 PROPERTIES TIMEOUT 1500 ENVIRONMENT "OMP_NUM_THREADS=1")
+# `agglo validate` on impact data (child processes): a hidden rate effect named, null data not
+add_test(NAME cli_validation_impact COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_validation_impact.py -v)
+set_tests_properties(cli_validation_impact PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 1500)
 gtest_discover_tests(agglo_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
 add_test(NAME cli_end_to_end COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_cli.py -v)

@@ -1001,6 +1001,19 @@ class Campaign(unittest.TestCase):
         finally:
             case.close()
 
+    def assert_vp_maximum(self, j, xw, broken):
+        # no (f, x W_min) on a grid has a higher binomial log-likelihood than the fit's
+        import numpy as np
+
+        def log_likelihood(f, theta):
+            a = np.maximum(0.0, xw - theta)
+            with np.errstate(divide="ignore"):
+                return np.where(broken, np.log(-np.expm1(-f * a)), -f * a).sum()
+        best = log_likelihood(j["vp_f_mat"], j["vp_x_w_min"])
+        for f in np.geomspace(j["vp_f_mat"] / 100, j["vp_f_mat"] * 100, 61):
+            for theta in np.linspace(0, xw[broken].min() * (1 - 1e-9), 61):
+                self.assertLessEqual(log_likelihood(f, theta), best + 1e-6 * abs(best) + 1e-9)
+
     def test_a_campaign_over_velocities_fits_the_jk_breakage_parameters(self):
         # issue 19: t10 = A (1 - exp(-b Ecs)) over the runs (t10 in %, Ecs = v^2/2 in kWh/t), checked
         # against a brute-force profile on a grid of b here: the best fit, and the residual sum of
@@ -1049,17 +1062,9 @@ class Campaign(unittest.TestCase):
             self.assertEqual((j["vp_trials"], j["vp_broken"]), (4, int(broken.sum())))
             x = json.loads((out / "cases" / every[0]["case"] / "summary.json").read_text())["original_diameter"]
             xw = x * np.array([float(row["velocity"]) ** 2 / 2 for row in every])
-
-            def log_likelihood(f, theta):
-                a = np.maximum(0.0, xw - theta)
-                with np.errstate(divide="ignore"):
-                    return np.where(broken, np.log(-np.expm1(-f * a)), -f * a).sum()
             self.assertEqual(j["vp_f_mat"] is not None, 0 < broken.sum() < 4)  # a fit needs both outcomes
             if j["vp_f_mat"] is not None:
-                best = log_likelihood(j["vp_f_mat"], j["vp_x_w_min"])
-                for f in np.geomspace(j["vp_f_mat"] / 100, j["vp_f_mat"] * 100, 61):
-                    for theta in np.linspace(0, xw[broken].min() * (1 - 1e-9), 61):
-                        self.assertLessEqual(log_likelihood(f, theta), best + 1e-6 * abs(best) + 1e-9)
+                self.assert_vp_maximum(j, xw, broken)
             self.assertTrue((out / "figures" / "jk_t10_vs_energy.png").exists())
             self.assertTrue((out / "figures" / "vp_breakage_probability.png").exists())
         finally:
@@ -1114,19 +1119,10 @@ class Campaign(unittest.TestCase):
             xw = np.array([t["size"] * t["w"] for t in trials])
             broken = np.array([t["broken"] for t in trials])
             self.assertEqual(j["vp_broken"], int(broken.sum()))
-
-            def log_likelihood(f, theta):
-                a = np.maximum(0.0, xw - theta)
-                with np.errstate(divide="ignore"):
-                    return np.where(broken, np.log(-np.expm1(-f * a)), -f * a).sum()
             # none of the 6 m/s lumps breaks, every 20 m/s one does: a fit with both outcomes
             self.assertTrue(0 < broken.sum() < 12)
             self.assertIsNotNone(j["vp_f_mat"])
-            if j["vp_f_mat"] is not None:
-                best = log_likelihood(j["vp_f_mat"], j["vp_x_w_min"])
-                for f in np.geomspace(j["vp_f_mat"] / 100, j["vp_f_mat"] * 100, 61):
-                    for theta in np.linspace(0, xw[broken].min() * (1 - 1e-9), 61):
-                        self.assertLessEqual(log_likelihood(f, theta), best + 1e-6 * abs(best) + 1e-9)
+            self.assert_vp_maximum(j, xw, broken)
             self.assertIn("5 mm lumps", (out / "study.md").read_text())
             self.assertTrue((out / "figures" / "vp_breakage_probability.png").exists())
         finally:

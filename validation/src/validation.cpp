@@ -172,13 +172,28 @@ Stats stats(const std::vector<double>& v) {
   return s;
 }
 
+// What a scatter is pooled over: one quantity of one kind of test (a disc's Brazilian strength
+// scatters several times as much as a cylinder's direct tensile strength: pooled together, the
+// disc's scatter blurred every direct tension point).
+std::string scatter_key(const std::string& quantity, const Conditions& c) { return quantity + " " + c.test; }
+
 // Simulated mean and pooled relative scatter of every (condition, quantity) at one scan node.
 struct NodePrediction {
   std::vector<std::map<std::string, Stats>> per_condition;
-  std::map<std::string, double> pooled_rel_var;  // per quantity
+  std::map<std::string, double> pooled_rel_var;  // per scatter_key (quantity and test kind)
   std::map<std::string, int> pooled_dof;
+  std::vector<std::string> test;  // per condition: its test kind
   std::vector<std::map<std::string, double>> context;  // condition: strain_rate, velocity, diameter
 };
+
+// Which packing a condition's seed simulates: the analysis packs each specimen geometry once per
+// seed, and the conditions that differ only in rate, velocity or impact mode (or test kind, for a
+// cylinder pulled apart and one crushed) reuse it. Their scatters between seeds are then the
+// same packings' again: they pool into the variance, but not into its degrees of freedom.
+std::string packing_of(const Conditions& c) {
+  if (c.test == "impact") return "impact " + c.shape + " " + format_double(c.size);
+  return (c.test == "brazilian" ? "disc " : "cylinder ") + format_double(c.size);
+}
 
 NodePrediction predict_node(const std::vector<ConditionGroup>& groups, const std::vector<SimOutcome>& outcomes,
                             std::size_t offset, std::size_t seeds) {
@@ -186,6 +201,8 @@ NodePrediction predict_node(const std::vector<ConditionGroup>& groups, const std
   p.per_condition.resize(groups.size());
   p.context.resize(groups.size());
   std::map<std::string, double> ss;
+  std::map<std::string, std::map<std::string, int>> dof_by_packing;  // scatter key -> packing -> dof
+  for (const auto& g : groups) p.test.push_back(g.conditions.test);
   for (std::size_t c = 0; c < groups.size(); ++c) {
     for (const auto& [q, vals] : groups[c].values) {
       std::vector<double> v;
@@ -198,8 +215,11 @@ NodePrediction predict_node(const std::vector<ConditionGroup>& groups, const std
       if (st.n > 1) {
         const double ref = absolute_quantity(q) ? 1.0 : st.mean;
         if (ref > 0) {
-          ss[q] += (st.n - 1) * (st.std / ref) * (st.std / ref);
-          p.pooled_dof[q] += st.n - 1;
+          const std::string key = scatter_key(q, groups[c].conditions);
+          ss[key] += (st.n - 1) * (st.std / ref) * (st.std / ref);
+          p.pooled_dof[key] += st.n - 1;
+          int& d = dof_by_packing[key][packing_of(groups[c].conditions)];
+          d = std::max(d, st.n - 1);
         }
       }
     }
@@ -225,6 +245,11 @@ NodePrediction predict_node(const std::vector<ConditionGroup>& groups, const std
     if (with_near > 0) p.context[c]["peak_cracks_near_platens"] = near / with_near;
   }
   for (auto& [q, v] : ss) p.pooled_rel_var[q] = p.pooled_dof[q] > 0 ? v / p.pooled_dof[q] : 0.0;
+  // the variance is pooled over every condition; its degrees of freedom are the packings'
+  for (auto& [q, d] : p.pooled_dof) {
+    d = 0;
+    for (const auto& [packing, n] : dof_by_packing[q]) d += n;
+  }
   return p;
 }
 
@@ -234,6 +259,7 @@ struct MeasuredPoint {
   std::string quantity;
   double mean, std;
   int n;
+  std::string scatter;  // scatter_key
 };
 
 std::vector<MeasuredPoint> measured_points(const std::vector<ConditionGroup>& groups) {
@@ -241,7 +267,7 @@ std::vector<MeasuredPoint> measured_points(const std::vector<ConditionGroup>& gr
   for (std::size_t c = 0; c < groups.size(); ++c)
     for (const auto& [q, vals] : groups[c].values) {
       const Stats s = stats(vals);
-      if (s.n > 0) out.push_back({c, q, s.mean, s.std, s.n});
+      if (s.n > 0) out.push_back({c, q, s.mean, s.std, s.n, scatter_key(q, groups[c].conditions)});
     }
   return out;
 }
@@ -253,8 +279,8 @@ std::map<std::string, std::pair<double, int>> measured_pooled(const std::vector<
     if (p.n < 2) continue;
     const double ref = absolute_quantity(p.quantity) ? 1.0 : p.mean;
     if (!(ref > 0)) continue;
-    out[p.quantity].first += (p.n - 1) * (p.std / ref) * (p.std / ref);
-    out[p.quantity].second += p.n - 1;
+    out[p.scatter].first += (p.n - 1) * (p.std / ref) * (p.std / ref);
+    out[p.scatter].second += p.n - 1;
   }
   for (auto& [q, v] : out) v.first /= v.second;
   return out;
@@ -265,6 +291,7 @@ struct PointPrediction {
   double mean = std::numeric_limits<double>::quiet_NaN();
   double scatter = 0.0;  // relative std per simulation (absolute for absolute quantities)
   int seeds = 0;
+  int scatter_dof = 0;   // degrees of freedom of `scatter` (the fewer of the two nodes')
 };
 
 Point make_point(const MeasuredPoint& m, const PointPrediction& pr,
@@ -283,8 +310,8 @@ Point make_point(const MeasuredPoint& m, const PointPrediction& pr,
   // quantity, else the model's plus the stated measurement noise
   // (pooled over the conditions: two or three repeats alone say little about a scatter)
   double meas_rel_var;
-  if (pooled.count(m.quantity)) {
-    meas_rel_var = pooled.at(m.quantity).first;
+  if (pooled.count(m.scatter)) {
+    meas_rel_var = pooled.at(m.scatter).first;
   } else {
     meas_rel_var = pr.scatter * pr.scatter + noise * noise;
   }
@@ -298,17 +325,27 @@ Point make_point(const MeasuredPoint& m, const PointPrediction& pr,
   return p;
 }
 
-// The negative log-likelihood (x2, constants dropped) of a set of points: means, and for
-// repeated measurements their scatter against the model's (plus the stated noise).
-double point_objective(const Point& p, const MeasuredPoint& m, double model_rel_var, double noise) {
+// The negative log-likelihood (x2, constants dropped) of one point's mean.
+double point_objective(const Point& p) {
   if (!std::isfinite(p.residual)) return 0.0;
-  double v = (p.residual / p.uncertainty) * (p.residual / p.uncertainty) + 2.0 * std::log(p.uncertainty);
-  if (m.n >= 2 && !absolute_quantity(m.quantity) && m.mean > 0) {
-    const double meas = (m.std / m.mean) * (m.std / m.mean);
-    const double pred = std::max(1e-8, model_rel_var + noise * noise);
-    v += (m.n - 1) * (meas / pred + std::log(pred));
-  }
-  return v;
+  return (p.residual / p.uncertainty) * (p.residual / p.uncertainty) + 2.0 * std::log(p.uncertainty);
+}
+
+// The negative log-likelihood (x2, constants dropped) of the measured scatter of one quantity:
+// the repeats' relative variance s^2 pooled over the conditions (d1 degrees of freedom) against
+// the model's sigma^2 plus the stated noise. The model's variance is itself estimated, from its
+// seeds (d2 degrees of freedom, its packings'), so s^2 is sigma^2 times an F(d1, d2) variate,
+// whose likelihood as a function of sigma^2 is, up to constants,
+// d1 ln sigma^2 + (d1 + d2) ln(1 + d1 s^2 / (d2 sigma^2)); the chi^2 form d1 (s^2 / sigma^2 +
+// ln sigma^2) as d2 grows. (Issue 19: with the chi^2 form, once per condition, a variance from
+// three seeds was taken as known four times over: its noise from node to node made the
+// objective jump by tens and outweighed the means; a hidden rolling resistance of 2 was fitted
+// at 0.24, a hidden rate coefficient of 0.3 at 0.)
+double scatter_objective(double measured_var, int d1, double model_var, int d2, double noise) {
+  if (d1 <= 0) return 0.0;
+  const double pred = std::max(1e-8, model_var + noise * noise);
+  if (d2 <= 0) return d1 * (measured_var / pred + std::log(pred));
+  return d1 * std::log(pred) + (d1 + d2) * std::log1p(d1 * measured_var / (d2 * pred));
 }
 
 // The prediction at scan value x by piecewise-linear interpolation between the nodes (log of
@@ -328,11 +365,19 @@ PointPrediction interpolate(const std::vector<double>& nodes, const std::vector<
     p.mean = (1 - t) * a.mean + t * b.mean;
   else
     p.mean = std::exp((1 - t) * std::log(a.mean) + t * std::log(b.mean));
+  auto key = [&](const NodePrediction& n) {
+    return condition < n.test.size() ? q + " " + n.test[condition] : q;
+  };
   auto pooled = [&](const NodePrediction& n) {
-    auto it = n.pooled_rel_var.find(q);
+    auto it = n.pooled_rel_var.find(key(n));
     return it == n.pooled_rel_var.end() ? 0.0 : it->second;
   };
   p.scatter = std::sqrt(std::max(0.0, (1 - t) * pooled(preds[k]) + t * pooled(preds[nodes.size() > 1 ? k + 1 : k])));
+  auto dof = [&](const NodePrediction& n) {
+    auto it = n.pooled_dof.find(key(n));
+    return it == n.pooled_dof.end() ? 0 : it->second;
+  };
+  p.scatter_dof = std::min(dof(preds[k]), dof(preds[nodes.size() > 1 ? k + 1 : k]));
   return p;
 }
 
@@ -478,7 +523,9 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
     }
     tests.push_back(t);
   }
-  // trends: the quantity with the most distinct values of the variable
+  // trends: the quantity with the most distinct values of the variable. A quantity compared by its
+  // difference (the damage ratio of impacts) trends too: its residuals are differences, and the
+  // slope is theirs per decade (impact data hold no strength, and would otherwise have no test)
   auto trend = [&](const std::string& name, const std::string& what, const std::vector<std::string>& keys,
                    const std::string& extension) {
     CauseTest t;
@@ -487,7 +534,7 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
     t.extension = extension;
     std::map<std::string, std::vector<std::size_t>> by_q;
     for (std::size_t i = 0; i < pts.size(); ++i)
-      if (usable(pts[i])) by_q[pts[i].quantity].push_back(i);
+      if (std::isfinite(pts[i].residual)) by_q[pts[i].quantity].push_back(i);
     std::string best;
     std::size_t best_distinct = 0;
     std::map<std::string, std::vector<double>> xs;
@@ -507,7 +554,9 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
         if (std::isfinite(v)) d.insert(v);
       }
       xs[q] = x;
-      if (d.size() > best_distinct) {
+      // at a tie, a quantity compared by its log ratio before one compared by its difference
+      if (d.size() > best_distinct ||
+          (d.size() == best_distinct && !best.empty() && absolute_quantity(best) && !absolute_quantity(q))) {
         best_distinct = d.size();
         best = q;
       }
@@ -536,7 +585,8 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
     t.effect_error = s.se;
     t.statistic = s.slope / s.se;
     t.p_value = student_t_two_sided_p(t.statistic, dof_or(s.dof));
-    t.description += " (slope of ln(measured/simulated) " + best + " per decade)";
+    t.description += absolute_quantity(best) ? " (slope of measured - simulated " + best + " per decade)"
+                                             : " (slope of ln(measured/simulated) " + best + " per decade)";
     tests.push_back(t);
   };
   trend("rate_trend", "trend of the residuals with strain rate (laboratory) or impact velocity",
@@ -547,8 +597,11 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
     t.name = "scatter";
     t.description = "measured scatter between repeats larger than the model's between seeds (plus the stated noise)";
     t.extension = "weibull";
+    // (the model's degrees of freedom are its packings': the seeds' scatter at two rates of one
+    // specimen is the same packings' twice; a laboratory's repeats are specimens of their own)
     double meas = 0, sim = 0;
-    int dm = 0, ds = 0;
+    int dm = 0, ds = 0, ds_packings = 0;
+    std::map<std::string, int> packing_dof;
     for (const auto& m : mp) {
       if (m.n < 2 || absolute_quantity(m.quantity) || !(m.mean > 0)) continue;
       meas += (m.n - 1) * (m.std / m.mean) * (m.std / m.mean);
@@ -557,14 +610,17 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
       if (s.n > 1 && s.mean > 0) {
         sim += (s.n - 1) * ((s.std / s.mean) * (s.std / s.mean) + noise * noise);
         ds += s.n - 1;
+        int& d = packing_dof[m.quantity + " " + packing_of(groups[m.condition].conditions)];
+        d = std::max(d, s.n - 1);
       }
     }
+    for (const auto& [key, d] : packing_dof) ds_packings += d;
     if (dm > 0 && ds > 0 && sim > 0) {
       t.applicable = true;
       const double vm = meas / dm, vs = sim / ds;
       t.effect = std::sqrt(vm / vs);
       t.statistic = vm / vs;
-      t.p_value = f_upper_p(t.statistic, dm, ds);
+      t.p_value = f_upper_p(t.statistic, dm, ds_packings);
       t.description += " (ratio of the relative stds, measured CV " + fmt(std::sqrt(vm)) + " against " +
                        fmt(std::sqrt(vs)) + ")";
     } else {
@@ -653,10 +709,16 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
   // 1. the base model at every condition and seed
   const std::vector<SimOutcome> base_out = run(jobs_for({}, "base"));
   const NodePrediction base = predict_node(groups, base_out, 0, nseeds);
-  auto points_at = [&](const std::vector<double>& nodes, const std::vector<NodePrediction>& preds, double x) {
+  // the points at scan value x against the measured means `data` (mp, or a redrawn copy of it)
+  auto points_of = [&](const std::vector<MeasuredPoint>& data, const std::vector<double>& nodes,
+                       const std::vector<NodePrediction>& preds, double x) {
     std::vector<Point> pts;
-    for (const auto& m : mp) pts.push_back(make_point(m, interpolate(nodes, preds, m.condition, m.quantity, x), pooled, o.measurement_noise));
+    for (const auto& m : data)
+      pts.push_back(make_point(m, interpolate(nodes, preds, m.condition, m.quantity, x), pooled, o.measurement_noise));
     return pts;
+  };
+  auto points_at = [&](const std::vector<double>& nodes, const std::vector<NodePrediction>& preds, double x) {
+    return points_of(mp, nodes, preds, x);
   };
   R.points = points_at({0.0}, {base}, 0.0);
   {
@@ -697,26 +759,43 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
   auto level_group = [](const std::string& q) {
     return q == "ucs" || q == "tensile_strength" ? std::string("strength") : q;
   };
-  std::vector<double> base_recalibrated(R.points.size(), std::numeric_limits<double>::quiet_NaN());
-  for (std::size_t i = 0; i < R.points.size(); ++i) {
-    if (!std::isfinite(R.points[i].residual)) continue;
-    double sw = 0.0, swr = 0.0;
-    for (std::size_t j = 0; j < R.points.size(); ++j) {
-      if (mp[j].condition == mp[i].condition || level_group(mp[j].quantity) != level_group(mp[i].quantity) ||
-          !std::isfinite(R.points[j].residual))
-        continue;
-      const double w = 1.0 / (R.points[j].uncertainty * R.points[j].uncertainty);
-      sw += w;
-      swr += w * R.points[j].residual;
+  auto recalibrated = [&](const std::vector<Point>& points) {
+    std::vector<double> out(points.size(), std::numeric_limits<double>::quiet_NaN());
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      if (!std::isfinite(points[i].residual)) continue;
+      double sw = 0.0, swr = 0.0;
+      for (std::size_t j = 0; j < points.size(); ++j) {
+        if (mp[j].condition == mp[i].condition || level_group(mp[j].quantity) != level_group(mp[i].quantity) ||
+            !std::isfinite(points[j].residual))
+          continue;
+        const double w = 1.0 / (points[j].uncertainty * points[j].uncertainty);
+        sw += w;
+        swr += w * points[j].residual;
+      }
+      out[i] = sw > 0.0 ? points[i].residual - swr / sw : points[i].residual;
     }
-    base_recalibrated[i] = sw > 0.0 ? R.points[i].residual - swr / sw : R.points[i].residual;
-  }
+    return out;
+  };
+  const std::vector<double> base_recalibrated = recalibrated(R.points);
+  // The data redrawn within their uncertainties (each point's residual uncertainty: the
+  // measurement's and the simulation's standard errors), for the gain's parametric bootstrap
+  // below: a log quantity's mean times exp(u z), a difference quantity's plus u z (z standard
+  // normal, keyed by draw and point, so every extension sees the same redraws).
+  const int redraws = o.bootstrap > 0 ? std::max(50, o.bootstrap / 10) : 0;
+  std::vector<std::vector<MeasuredPoint>> redrawn(redraws, mp);
+  for (int d = 0; d < redraws; ++d)
+    for (std::size_t i = 0; i < mp.size(); ++i) {
+      const std::uint64_t key = mix64(0x9a7aULL + static_cast<std::uint64_t>(d) * 1000003ULL + i * 7ULL);
+      const double z = std::sqrt(-2.0 * std::log(uniform_open01(key))) * std::cos(2.0 * pi * uniform_open01(key + 1));
+      const double u = R.points[i].uncertainty;
+      redrawn[d][i].mean = absolute_quantity(mp[i].quantity) ? mp[i].mean + u * z : mp[i].mean * std::exp(u * z);
+    }
 
   // 3. fit the extensions: scan every node at every condition and seed
-  auto model_rel_var = [&](const std::vector<double>& nodes, const std::vector<NodePrediction>& preds, const MeasuredPoint& m,
+  auto model_scatter = [&](const std::vector<double>& nodes, const std::vector<NodePrediction>& preds, const MeasuredPoint& m,
                            double x) {
     const PointPrediction pr = interpolate(nodes, preds, m.condition, m.quantity, x);
-    return pr.scatter * pr.scatter;
+    return std::pair{pr.scatter * pr.scatter, pr.scatter_dof};
   };
   for (const Extension& ext : standard_extensions(o.base_bond_friction_angle)) {
     if (std::find(o.extensions.begin(), o.extensions.end(), ext.name) == o.extensions.end()) continue;
@@ -747,21 +826,61 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
       nodes.push_back(grid[k]);
       preds.push_back(predict_node(groups, out, k * groups.size() * nseeds, nseeds));
     }
-    // objective over a set of conditions at scan value x
-    auto objective = [&](double x, const std::function<bool(std::size_t)>& use) {
-      double v = 0;
-      const auto pts = points_at(nodes, preds, x);
+    // The extension recalibrated as the base is: its residuals at x less the level of each group
+    // (the strengths together, every other quantity its own; inverse-variance weighted) over the
+    // points of the conditions `use` admits. An extension is judged on what recalibration cannot
+    // do: a level offset (a uniformly weaker material, the packing scatter between the measured
+    // specimens and the simulated ones) is fitted by the level whatever the extension, so the
+    // extension gains only from the structure of the residuals (their trend, the compression-
+    // tension difference, the scatter). (Issue 19: without the level the rate extension had to
+    // explain a 10 % weaker set of measured packings and lost to the recalibrated base.)
+    auto levelled = [&](std::vector<Point> pts, const std::function<bool(std::size_t)>& use) {
+      std::map<std::string, std::pair<double, double>> level;  // group -> (sum w, sum w r)
       for (std::size_t i = 0; i < pts.size(); ++i)
-        if (use(mp[i].condition)) v += point_objective(pts[i], mp[i], model_rel_var(nodes, preds, mp[i], x), o.measurement_noise);
+        if (std::isfinite(pts[i].residual) && use(mp[i].condition)) {
+          const double w = 1.0 / (pts[i].uncertainty * pts[i].uncertainty);
+          auto& l = level[level_group(mp[i].quantity)];
+          l.first += w;
+          l.second += w * pts[i].residual;
+        }
+      for (std::size_t i = 0; i < pts.size(); ++i) {
+        const auto it = level.find(level_group(mp[i].quantity));
+        if (std::isfinite(pts[i].residual) && it != level.end() && it->second.first > 0.0)
+          pts[i].residual -= it->second.second / it->second.first;
+      }
+      return pts;
+    };
+    // objective over a set of conditions at scan value x, against the measured means `data`: the
+    // means point by point, the scatter once per quantity (pooled over the conditions used)
+    auto objective_of = [&](const std::vector<MeasuredPoint>& data, double x, const std::function<bool(std::size_t)>& use) {
+      double v = 0;
+      const auto pts = levelled(points_of(data, nodes, preds, x), use);
+      std::map<std::string, std::pair<double, int>> measured_scatter;  // quantity -> (sum (n-1) s^2, dof)
+      std::map<std::string, std::pair<double, int>> model;             // quantity -> (sigma^2, dof)
+      for (std::size_t i = 0; i < pts.size(); ++i) {
+        if (!use(data[i].condition)) continue;
+        v += point_objective(pts[i]);
+        const MeasuredPoint& m = data[i];
+        if (m.n >= 2 && !absolute_quantity(m.quantity) && m.mean > 0) {
+          auto& ms = measured_scatter[m.scatter];
+          ms.first += (m.n - 1) * (m.std / m.mean) * (m.std / m.mean);
+          ms.second += m.n - 1;
+          model[m.scatter] = model_scatter(nodes, preds, m, x);
+        }
+      }
+      for (const auto& [q, ms] : measured_scatter)
+        v += scatter_objective(ms.first / ms.second, ms.second, model[q].first, model[q].second, o.measurement_noise);
       return v;
     };
+    auto objective = [&](double x, const std::function<bool(std::size_t)>& use) { return objective_of(mp, x, use); };
     std::vector<double> fine;
     const int steps = 200;
     for (int i = 0; i <= steps; ++i) fine.push_back(nodes.back() * i / steps);
-    auto argmin = [&](const std::function<bool(std::size_t)>& use, double* best_value) {
+    auto argmin_of = [&](const std::vector<MeasuredPoint>& data, const std::function<bool(std::size_t)>& use,
+                         double* best_value) {
       double best = 0, bv = std::numeric_limits<double>::infinity();
       for (double x : fine) {
-        const double v = objective(x, use);
+        const double v = objective_of(data, x, use);
         if (v < bv - 1e-12) {
           bv = v;
           best = x;
@@ -769,6 +888,9 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
       }
       if (best_value) *best_value = bv;
       return best;
+    };
+    auto argmin = [&](const std::function<bool(std::size_t)>& use, double* best_value) {
+      return argmin_of(mp, use, best_value);
     };
     auto all = [](std::size_t) { return true; };
     double best_all = 0;
@@ -797,23 +919,47 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
     F.points = points_at(nodes, preds, F.scan_estimate);
     // 4. held-out error: leave one condition out, fit on the others, predict it
     std::vector<double> rb, re, raw;
-    if (groups.size() >= 2) {
+    // the held-out residuals of the extension against `data`, point by point in mp's order
+    auto heldout_of = [&](const std::vector<MeasuredPoint>& data) {
+      std::vector<double> r(data.size(), std::numeric_limits<double>::quiet_NaN());
       for (std::size_t c = 0; c < groups.size(); ++c) {
-        const double xc = argmin([&](std::size_t k) { return k != c; }, nullptr);
-        const auto pts = points_at(nodes, preds, xc);
+        const auto others = [&](std::size_t k) { return k != c; };
+        const double xc = argmin_of(data, others, nullptr);
+        const auto pts = levelled(points_of(data, nodes, preds, xc), others);
         for (std::size_t i = 0; i < pts.size(); ++i)
+          if (data[i].condition == c) r[i] = pts[i].residual;
+      }
+      return r;
+    };
+    if (groups.size() >= 2) {
+      const std::vector<double> heldout = heldout_of(mp);
+      for (std::size_t c = 0; c < groups.size(); ++c)
+        for (std::size_t i = 0; i < mp.size(); ++i)
           if (mp[i].condition == c) {
             rb.push_back(base_recalibrated[i]);
             raw.push_back(R.points[i].residual);
-            re.push_back(pts[i].residual);
+            re.push_back(heldout[i]);
           }
-      }
       F.heldout_residuals = re;
       F.heldout_error_base = rms(rb);
       F.heldout_error_base_as_is = rms(raw);
       F.heldout_error = rms(re);
       F.gain = F.heldout_error_base - F.heldout_error;
       F.gain_std = bootstrap_gain_std(rb, re, o.bootstrap, &F.heldout_error_base_std, &F.heldout_error_std);
+      // The resampled conditions say how the gain varies between conditions, not how much of it
+      // is the data's noise: with few conditions whose differences agree, their bootstrap is
+      // tiny, and an extension that fits the noise of four points passed (issue 19: null impact
+      // data named weibull at five of those standard deviations). So the gain is also recomputed
+      // on data redrawn within their uncertainties — the base recalibrated and the extension's
+      // held-out fits repeated on each (a parametric bootstrap) — and the larger spread counts.
+      std::vector<double> gains;
+      for (const auto& data : redrawn) {
+        const std::vector<double> b = recalibrated(points_of(data, {0.0}, {base}, 0.0));
+        gains.push_back(rms(b) - rms(heldout_of(data)));
+      }
+      F.gain_std_conditions = F.gain_std;
+      F.gain_std_data = gains.size() > 1 ? stats(gains).std : 0.0;
+      F.gain_std = std::max(F.gain_std_conditions, F.gain_std_data);
       // accepted after all the fits (the threshold depends on how many were fitted), see below
       if (groups.size() < 3)
         F.skipped = "two conditions only: too few held-out conditions to judge a gain (reported, not accepted)";
@@ -938,6 +1084,8 @@ JsonObject validation_json(const ValidationResult& r, const ValidationOptions& o
           .set("heldout_error_std", f.heldout_error_std)
           .set("gain", f.gain)
           .set("gain_std", f.gain_std)
+          .set("gain_std_conditions", f.gain_std_conditions)
+          .set("gain_std_data", f.gain_std_data)
           .set("acceptance_threshold", f.threshold)
           .set("accepted", f.accepted)
           .set("scan", f.scan)

@@ -102,6 +102,8 @@ struct ExtensionFit {
   double heldout_error_base_as_is = 0.0;  // the base model without its level fitted
   double heldout_error_base_std = 0.0, heldout_error_std = 0.0;
   double gain = 0.0, gain_std = 0.0;  // heldout_error_base - heldout_error, bootstrap std
+  // the two spreads gain_std is the larger of: the conditions resampled, the data redrawn
+  double gain_std_conditions = 0.0, gain_std_data = 0.0;
   // accepted: gain > threshold x gain_std (threshold: two, or the one-sided normal quantile of
   // alpha / the number of extensions fitted when that is larger: Bonferroni over them)
   double threshold = 2.0;
