@@ -184,6 +184,7 @@ ImpactRun run_one_impact(const agglo::CaseConfig& c, agglo::ImpactSetup* prepare
   agglo::write_fragments_csv((std::filesystem::path(dir) / "fragments.csv").string(), run.fragments);
   agglo::write_fragment_history_csv((std::filesystem::path(dir) / "fragments_history.csv").string(),
                                     fragments.history().rows());
+  agglo::write_fragment_history_h5((std::filesystem::path(dir) / "series.h5").string(), fragments.history().rows());
   run.sizes = agglo::size_distribution(run.fragments, fragments.original_diameter(), fragments.resolution());
   agglo::write_size_distribution_csv((std::filesystem::path(dir) / "size_distribution.csv").string(), run.sizes);
   agglo::write_case_figures(dir, run.fragments, c.output.render);
@@ -658,6 +659,8 @@ int fragments_command(const std::string& dir) {
   agglo::write_fragments_csv((std::filesystem::path(dir) / "fragments.csv").string(), cf.final);
   agglo::write_fragment_series_csv((std::filesystem::path(dir) / "fragments_series.csv").string(), cf.frames);
   agglo::write_fragment_history_csv((std::filesystem::path(dir) / "fragments_history.csv").string(), cf.history.rows());
+  if (std::filesystem::exists(std::filesystem::path(dir) / "series.h5"))
+    agglo::write_fragment_history_h5((std::filesystem::path(dir) / "series.h5").string(), cf.history.rows());
   const agglo::FragmentReport& r = cf.final;
   std::printf("%zu frames; final: %zu fragments, %zu debris, largest fragment %.4f of the mass\n"
               "d10 %.4g m, d50 %.4g m, d90 %.4g m, t10 %.4f\nwrote %s/fragments.csv, fragments_series.csv and "

@@ -1,6 +1,8 @@
 #include "agglo/csv_units.hpp"
 #include "agglo/fragment_history.hpp"
 
+#include "agglo/series_h5.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -52,6 +54,35 @@ void write_fragment_history_csv(const std::string& path, const std::vector<Fragm
     s << '\n';
   }
   write_csv_with_units(path, s.str());
+}
+
+void write_fragment_history_h5(const std::string& path, const std::vector<FragmentHistoryRow>& rows) {
+  const auto column = [](std::string name, std::string units, bool integer = false) {
+    H5TableColumn c;
+    c.name = std::move(name);
+    c.units = std::move(units);
+    c.is_integer = integer;
+    return c;
+  };
+  std::vector<H5TableColumn> c = {column("time", "s"),           column("fragment_id", "1", true),
+                                  column("particles", "1", true), column("mass", "kg"),
+                                  column("equivalent_diameter", "m"), column("velocity_x", "m/s"),
+                                  column("velocity_y", "m/s"),    column("velocity_z", "m/s"),
+                                  column("parent_fragment", "1", true)};
+  for (const auto& r : rows) {
+    c[0].real.push_back(r.time);
+    c[1].integer.push_back(r.id);
+    c[2].integer.push_back(static_cast<std::int64_t>(r.particles));
+    c[3].real.push_back(r.mass);
+    c[4].real.push_back(r.equivalent_diameter);
+    for (int k = 0; k < 3; ++k) c[5 + k].real.push_back(r.velocity[k]);
+    c[8].integer.push_back(r.parent);
+  }
+  write_h5_table(path, "fragment_history",
+                 "the fragments (debris included) of every saved frame, one row per fragment and frame, as "
+                 "fragments_history.csv; parent_fragment is the id the fragment's particles had in the frame "
+                 "before (-1 at the first frame)",
+                 c);
 }
 
 namespace {

@@ -122,6 +122,16 @@ class Case:
         return _read_csv(self.folder / "fragments.csv")
 
     @property
+    def fragment_history(self):
+        """/fragment_history of series.h5: every saved frame's fragments, one row per fragment and
+        frame (time, fragment_id, particles, mass, equivalent_diameter, velocity_x/y/z,
+        parent_fragment, -1 at the first frame), as name -> numpy column."""
+        import h5py
+        with h5py.File(self.folder / "series.h5", "r") as f:
+            g = f["fragment_history"]
+            return {k: g[k][:] for k in g}
+
+    @property
     def impacts(self):
         """impacts.csv of a repeated impact ([impact] impacts > 1) as name -> numpy column, one
         row per impact; None for a single impact. Impact N >= 2 has its own folder, `impact_folder(N)`."""
@@ -144,9 +154,10 @@ class Case:
         return Frame(t, load_frame(particles), load_frame(bonds) if bonds is not None else {})
 
     def as_frame(self, what="series"):
-        """`series` or `fragments` as a pandas DataFrame (pandas must be installed)."""
+        """`series`, `fragments` or `fragment_history` as a pandas DataFrame (pandas must be installed)."""
         import pandas as pd
-        return pd.DataFrame(self.series if what == "series" else self.fragments)
+        return pd.DataFrame({"series": lambda: self.series, "fragments": lambda: self.fragments,
+                             "fragment_history": lambda: self.fragment_history}[what]())
 
 
 def load_case(folder):

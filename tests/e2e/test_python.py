@@ -82,6 +82,17 @@ class Package(unittest.TestCase):
         self.assertAlmostEqual(frags["mass"].sum(), agglo.load_case(self.dir / "out").frame(-1).particles["mass"].sum(),
                                delta=1e-15)
 
+    def test_fragment_history_of_every_frame(self):
+        case = agglo.load_case(self.dir / "out")
+        h = case.fragment_history
+        times = sorted(set(h["time"].tolist()))
+        self.assertEqual(len(times), len(case.frames))
+        # the last frame's fragments are fragments.csv's
+        last = h["time"] == times[-1]
+        self.assertEqual(sorted(h["fragment_id"][last].tolist()), sorted(case.fragments["fragment_id"].tolist()))
+        self.assertEqual(int(h["particles"][last].sum()), self.summary["particles"])
+        self.assertTrue((h["parent_fragment"][h["time"] == times[0]] == -1).all())
+
     def test_run_from_toml_with_overrides_and_errors(self):
         path = self.dir / "case.toml"
         path.write_text(agglo.to_toml(self.case))

@@ -364,6 +364,26 @@ class Outputs(unittest.TestCase):
         with Case() as case:
             self.assertEqual(case.run("--set", "output.frame_interval=3e-5").returncode, 0)
             in_run = (case.out / "fragments_history.csv").read_text()
+            # series.h5 holds the same table (issue 16), read with h5py: ids and counts as integers
+            import h5py
+            with h5py.File(case.out / "series.h5", "r") as f:
+                g = f["fragment_history"]
+                table = {k: g[k][()] for k in g}
+                units = {k: g[k].attrs["units"].decode() if isinstance(g[k].attrs["units"], bytes) else g[k].attrs["units"]
+                         for k in g}
+            csv_rows = [l.split(",") for l in in_run.splitlines()[1:]]
+            header = in_run.splitlines()[0].split(",")
+            self.assertEqual(sorted(table), sorted(header))
+            self.assertEqual(units["mass"], "kg")
+            self.assertEqual(units["velocity_z"], "m/s")
+            for name in ("fragment_id", "particles", "parent_fragment"):
+                self.assertEqual(table[name].dtype.kind, "i", name)
+            for k, name in enumerate(header):
+                for row, value in zip(csv_rows, table[name]):
+                    if name == "parent_fragment" and row[k] == "":
+                        self.assertEqual(value, -1)  # no frame before
+                    else:
+                        self.assertEqual(float(row[k]), float(value), name)
             # a second method: agglo fragments relabels the saved frames
             self.assertEqual(agglo(["fragments", str(case.out)]).returncode, 0)
             self.assertEqual((case.out / "fragments_history.csv").read_text(), in_run)

@@ -159,4 +159,44 @@ void SeriesWriter::set_group_attribute(const std::string& key, std::int64_t valu
   if (err < 0) impl_->fail("cannot write the attribute " + key + " of /series");
 }
 
+
+void write_h5_table(const std::string& path, const std::string& group, const std::string& description,
+                    const std::vector<H5TableColumn>& columns) {
+  errno = 0;
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  if (file < 0) throw_io_error("cannot open the HDF5 file", path);
+  // closes the file on every way out; the error names the file and what failed
+  struct Closer {
+    hid_t file;
+    ~Closer() { H5Fclose(file); }
+  } closer{file};
+  auto fail = [&](const std::string& what) { throw_io_error(what + " in", path); };
+  const std::string name = "/" + group;
+  if (H5Lexists(file, name.c_str(), H5P_DEFAULT) > 0 && H5Ldelete(file, name.c_str(), H5P_DEFAULT) < 0)
+    fail("cannot replace " + name);
+  const hid_t g = H5Gcreate2(file, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  if (g < 0) fail("cannot create " + name);
+  bool ok = write_string_attribute(g, ".", "description", description);
+  for (const auto& c : columns) {
+    const hsize_t n = c.is_integer ? c.integer.size() : c.real.size();
+    const hid_t space = H5Screate_simple(1, &n, nullptr);
+    const hid_t type = c.is_integer ? H5T_NATIVE_INT64 : H5T_NATIVE_DOUBLE;
+    const hid_t ds = H5Dcreate2(g, c.name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    ok = ok && ds >= 0 &&
+         (n == 0 || H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                             c.is_integer ? static_cast<const void*>(c.integer.data())
+                                          : static_cast<const void*>(c.real.data())) >= 0);
+    if (ds >= 0) H5Dclose(ds);
+    H5Sclose(space);
+    ok = ok && write_string_attribute(g, c.name.c_str(), "units", c.units);
+    if (!ok) {
+      H5Gclose(g);
+      fail("cannot write " + name + "/" + c.name);
+    }
+  }
+  H5Gclose(g);
+  errno = 0;
+  if (H5Fflush(file, H5F_SCOPE_GLOBAL) < 0) fail("cannot flush");
+}
+
 }  // namespace agglo

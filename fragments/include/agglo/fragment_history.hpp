@@ -40,5 +40,8 @@ class FragmentHistory {
 // time,fragment_id,particles,mass,equivalent_diameter,velocity_x,velocity_y,velocity_z,
 // parent_fragment (empty at the first frame); round-trip precision.
 void write_fragment_history_csv(const std::string& path, const std::vector<FragmentHistoryRow>& rows);
+// The same table as the group /fragment_history of the HDF5 file `path` (series.h5), a dataset per
+// column with its units, ids and counts as 64-bit integers, parent_fragment -1 at the first frame.
+void write_fragment_history_h5(const std::string& path, const std::vector<FragmentHistoryRow>& rows);
 
 }  // namespace agglo

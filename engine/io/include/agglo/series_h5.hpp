@@ -44,4 +44,19 @@ class SeriesWriter {
   std::size_t buffered_ = 0, written_ = 0;
 };
 
+// One column of a table written as a group of an HDF5 file: doubles, or 64-bit integers (counts
+// and ids stay integers).
+struct H5TableColumn {
+  std::string name, units;
+  std::vector<double> real;             // the values, unless `integer` holds them
+  std::vector<std::int64_t> integer;
+  bool is_integer = false;
+};
+
+// Writes `columns` (all the same length) as 1-D datasets of the group `group` of the existing
+// HDF5 file `path`, each with a "units" attribute, and `description` on the group; a group of
+// that name already there is replaced. Throws OutputError naming the file on failure.
+void write_h5_table(const std::string& path, const std::string& group, const std::string& description,
+                    const std::vector<H5TableColumn>& columns);
+
 }  // namespace agglo
