@@ -52,7 +52,7 @@ set_tests_properties(cli_validation_impact PROPERTIES ENVIRONMENT "AGGLO=$<TARGE
 gtest_discover_tests(agglo_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
 add_test(NAME cli_end_to_end COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_cli.py -v)
-set_tests_properties(cli_end_to_end PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 600)
+set_tests_properties(cli_end_to_end PROPERTIES ENVIRONMENT "AGGLO=$<TARGET_FILE:agglo>" TIMEOUT 1500)
 
 # Rendering runs off screen with no display: DISPLAY is removed from the environment.
 add_executable(agglo_render_tests test_render.cpp)

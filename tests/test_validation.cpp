@@ -270,6 +270,37 @@ TEST(ValidationCaution, CrushedBrazilianDiscsAreNamedInTheCompressionTensionTest
   }
 }
 
+TEST(ValidationCaution, FailedSimulationsAreNoAgreement) {
+  // A simulator whose runs all fail (a binary replaced under a running validation did this): the
+  // conclusion must say that nothing was simulated, not that "the model agrees with these data";
+  // with the uniaxial runs only failing, it says which points are left out.
+  for (const bool all : {true, false}) {
+    Simulator fake = [all](const std::vector<SimJob>& jobs) {
+      std::vector<SimOutcome> out;
+      for (const auto& j : jobs) {
+        SimOutcome o;
+        o.ok = !all && j.conditions.test != "uniaxial";
+        if (o.ok) o.values["tensile_strength"] = 3e6 * (1.0 + 0.01 * static_cast<double>(j.seed % 3));
+        out.push_back(o);
+      }
+      return out;
+    };
+    const MeasurementSet data = parse_measurements(
+        "test,size,strain_rate,repeat,ucs,tensile_strength\nuniaxial,0.006,20,1,30.3e6,\nuniaxial,0.006,20,2,29.7e6,\n"
+        "brazilian,0.008,20,1,,3.02e6\nbrazilian,0.008,20,2,,2.98e6\n",
+        "failed.csv");
+    ValidationOptions o;
+    o.seeds = {1, 2, 3};
+    const ValidationResult r = validate_measurements(data, fake, o);
+    EXPECT_EQ(r.named_cause, "");
+    EXPECT_EQ(r.conclusion.find("agrees"), all ? std::string::npos : r.conclusion.find("agrees")) << r.conclusion;
+    if (all)
+      EXPECT_EQ(r.conclusion.rfind("No conclusion: the simulations failed at every condition", 0), 0u) << r.conclusion;
+    else
+      EXPECT_EQ(r.conclusion.rfind("1 of 2 measured points have no simulated value", 0), 0u) << r.conclusion;
+  }
+}
+
 TEST(HiddenEffect, RateDependentStrengthIsNamedAndRecovered) {
   // Hidden: rate_coefficient C = 0.3 (rate_0 = 1 /s, tau = 1e-5 s). Conditions: 6 mm cylinders
   // at 30, 100, 300 and 1000 /s, 4 repeats each on independent packings, 3 analysis seeds; noise

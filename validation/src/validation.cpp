@@ -709,11 +709,11 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
   // 1. the base model at every condition and seed
   const std::vector<SimOutcome> base_out = run(jobs_for({}, "base"));
   const NodePrediction base = predict_node(groups, base_out, 0, nseeds);
-  // the points at scan value x against the measured means `data` (mp, or a redrawn copy of it)
-  auto points_of = [&](const std::vector<MeasuredPoint>& data, const std::vector<double>& nodes,
+  // the points at scan value x against the measured means `meas` (mp, or a redrawn copy of it)
+  auto points_of = [&](const std::vector<MeasuredPoint>& meas, const std::vector<double>& nodes,
                        const std::vector<NodePrediction>& preds, double x) {
     std::vector<Point> pts;
-    for (const auto& m : data)
+    for (const auto& m : meas)
       pts.push_back(make_point(m, interpolate(nodes, preds, m.condition, m.quantity, x), pooled, o.measurement_noise));
     return pts;
   };
@@ -850,17 +850,17 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
       }
       return pts;
     };
-    // objective over a set of conditions at scan value x, against the measured means `data`: the
+    // objective over a set of conditions at scan value x, against the measured means `meas`: the
     // means point by point, the scatter once per quantity (pooled over the conditions used)
-    auto objective_of = [&](const std::vector<MeasuredPoint>& data, double x, const std::function<bool(std::size_t)>& use) {
+    auto objective_of = [&](const std::vector<MeasuredPoint>& meas, double x, const std::function<bool(std::size_t)>& use) {
       double v = 0;
-      const auto pts = levelled(points_of(data, nodes, preds, x), use);
+      const auto pts = levelled(points_of(meas, nodes, preds, x), use);
       std::map<std::string, std::pair<double, int>> measured_scatter;  // quantity -> (sum (n-1) s^2, dof)
       std::map<std::string, std::pair<double, int>> model;             // quantity -> (sigma^2, dof)
       for (std::size_t i = 0; i < pts.size(); ++i) {
-        if (!use(data[i].condition)) continue;
+        if (!use(meas[i].condition)) continue;
         v += point_objective(pts[i]);
-        const MeasuredPoint& m = data[i];
+        const MeasuredPoint& m = meas[i];
         if (m.n >= 2 && !absolute_quantity(m.quantity) && m.mean > 0) {
           auto& ms = measured_scatter[m.scatter];
           ms.first += (m.n - 1) * (m.std / m.mean) * (m.std / m.mean);
@@ -876,11 +876,11 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
     std::vector<double> fine;
     const int steps = 200;
     for (int i = 0; i <= steps; ++i) fine.push_back(nodes.back() * i / steps);
-    auto argmin_of = [&](const std::vector<MeasuredPoint>& data, const std::function<bool(std::size_t)>& use,
+    auto argmin_of = [&](const std::vector<MeasuredPoint>& meas, const std::function<bool(std::size_t)>& use,
                          double* best_value) {
       double best = 0, bv = std::numeric_limits<double>::infinity();
       for (double x : fine) {
-        const double v = objective_of(data, x, use);
+        const double v = objective_of(meas, x, use);
         if (v < bv - 1e-12) {
           bv = v;
           best = x;
@@ -919,15 +919,15 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
     F.points = points_at(nodes, preds, F.scan_estimate);
     // 4. held-out error: leave one condition out, fit on the others, predict it
     std::vector<double> rb, re, raw;
-    // the held-out residuals of the extension against `data`, point by point in mp's order
-    auto heldout_of = [&](const std::vector<MeasuredPoint>& data) {
-      std::vector<double> r(data.size(), std::numeric_limits<double>::quiet_NaN());
+    // the held-out residuals of the extension against `meas`, point by point in mp's order
+    auto heldout_of = [&](const std::vector<MeasuredPoint>& meas) {
+      std::vector<double> r(meas.size(), std::numeric_limits<double>::quiet_NaN());
       for (std::size_t c = 0; c < groups.size(); ++c) {
         const auto others = [&](std::size_t k) { return k != c; };
-        const double xc = argmin_of(data, others, nullptr);
-        const auto pts = levelled(points_of(data, nodes, preds, xc), others);
+        const double xc = argmin_of(meas, others, nullptr);
+        const auto pts = levelled(points_of(meas, nodes, preds, xc), others);
         for (std::size_t i = 0; i < pts.size(); ++i)
-          if (data[i].condition == c) r[i] = pts[i].residual;
+          if (meas[i].condition == c) r[i] = pts[i].residual;
       }
       return r;
     };
@@ -953,9 +953,9 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
       // on data redrawn within their uncertainties — the base recalibrated and the extension's
       // held-out fits repeated on each (a parametric bootstrap) — and the larger spread counts.
       std::vector<double> gains;
-      for (const auto& data : redrawn) {
-        const std::vector<double> b = recalibrated(points_of(data, {0.0}, {base}, 0.0));
-        gains.push_back(rms(b) - rms(heldout_of(data)));
+      for (const auto& meas : redrawn) {
+        const std::vector<double> b = recalibrated(points_of(meas, {0.0}, {base}, 0.0));
+        gains.push_back(rms(b) - rms(heldout_of(meas)));
       }
       F.gain_std_conditions = F.gain_std;
       F.gain_std_data = gains.size() > 1 ? stats(gains).std : 0.0;
@@ -977,10 +977,10 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
   {
     int fitted = 0;
     for (const auto& f : R.fits) fitted += f.fitted;
-    const double threshold = std::max(2.0, normal_quantile_upper(o.alpha / std::max(1, fitted)));
+    const double accept = std::max(2.0, normal_quantile_upper(o.alpha / std::max(1, fitted)));
     for (auto& f : R.fits) {
-      f.threshold = threshold;
-      f.accepted = f.fitted && f.gain > 0 && f.gain > threshold * f.gain_std && f.scan_estimate > 0 && groups.size() >= 3;
+      f.threshold = accept;
+      f.accepted = f.fitted && f.gain > 0 && f.gain > accept * f.gain_std && f.scan_estimate > 0 && groups.size() >= 3;
     }
   }
 
@@ -1017,7 +1017,21 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
       << fmt(R.fits.empty() ? 2.0 : R.fits.front().threshold)
       << " standard deviations. The model agrees with these data within their uncertainty.";
   }
-  R.conclusion = c.str();
+  // points without a simulated value (every seed's simulation failed) are no agreement: say so
+  // first, and say nothing else where none is left
+  std::size_t unsimulated = 0;
+  for (const auto& p : R.points) unsimulated += !std::isfinite(p.simulated);
+  if (unsimulated == R.points.size() && !R.points.empty()) {
+    R.named_cause.clear();
+    R.conclusion = "No conclusion: the simulations failed at every condition (" + std::to_string(R.failed_simulations) +
+                   " of " + std::to_string(R.simulations) + " simulations; see logs/).";
+  } else if (unsimulated > 0) {
+    R.conclusion = std::to_string(unsimulated) + " of " + std::to_string(R.points.size()) +
+                   " measured points have no simulated value (their simulations failed; see logs/) and are left out. " +
+                   c.str();
+  } else {
+    R.conclusion = c.str();
+  }
   return R;
 }
 
