@@ -709,12 +709,19 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
   // 1. the base model at every condition and seed
   const std::vector<SimOutcome> base_out = run(jobs_for({}, "base"));
   const NodePrediction base = predict_node(groups, base_out, 0, nseeds);
-  // the points at scan value x against the measured means `meas` (mp, or a redrawn copy of it)
+  // the points at scan value x against the measured means `meas` (mp, or a redrawn copy of it).
+  // Their uncertainties are the base model's at every x: weights that moved with the scanned
+  // parameter followed the noise of three seeds' scatter from node to node (with one specimen per
+  // condition the uncertainty is the model's scatter alone: the objective of shpb_concrete.csv
+  // jumped from 60 to 926 between neighbouring nodes); the variance's information is the scatter
+  // term's.
   auto points_of = [&](const std::vector<MeasuredPoint>& meas, const std::vector<double>& nodes,
                        const std::vector<NodePrediction>& preds, double x) {
     std::vector<Point> pts;
     for (const auto& m : meas)
       pts.push_back(make_point(m, interpolate(nodes, preds, m.condition, m.quantity, x), pooled, o.measurement_noise));
+    if (R.points.size() == pts.size())
+      for (std::size_t i = 0; i < pts.size(); ++i) pts[i].uncertainty = R.points[i].uncertainty;
     return pts;
   };
   auto points_at = [&](const std::vector<double>& nodes, const std::vector<NodePrediction>& preds, double x) {
