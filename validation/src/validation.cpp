@@ -181,8 +181,7 @@ std::string scatter_key(const std::string& quantity, const Conditions& c) { retu
 struct NodePrediction {
   std::vector<std::map<std::string, Stats>> per_condition;
   std::map<std::string, double> pooled_rel_var;  // per scatter_key (quantity and test kind)
-  std::map<std::string, int> pooled_dof;
-  std::vector<std::string> test;  // per condition: its test kind
+  std::map<std::string, int> pooled_dof;  // per scatter_key: the packings' degrees of freedom
   std::vector<std::map<std::string, double>> context;  // condition: strain_rate, velocity, diameter
 };
 
@@ -201,8 +200,8 @@ NodePrediction predict_node(const std::vector<ConditionGroup>& groups, const std
   p.per_condition.resize(groups.size());
   p.context.resize(groups.size());
   std::map<std::string, double> ss;
+  std::map<std::string, int> pooled_n;  // scatter key -> sum (n - 1): the variance's divisor
   std::map<std::string, std::map<std::string, int>> dof_by_packing;  // scatter key -> packing -> dof
-  for (const auto& g : groups) p.test.push_back(g.conditions.test);
   for (std::size_t c = 0; c < groups.size(); ++c) {
     for (const auto& [q, vals] : groups[c].values) {
       std::vector<double> v;
@@ -217,7 +216,7 @@ NodePrediction predict_node(const std::vector<ConditionGroup>& groups, const std
         if (ref > 0) {
           const std::string key = scatter_key(q, groups[c].conditions);
           ss[key] += (st.n - 1) * (st.std / ref) * (st.std / ref);
-          p.pooled_dof[key] += st.n - 1;
+          pooled_n[key] += st.n - 1;
           int& d = dof_by_packing[key][packing_of(groups[c].conditions)];
           d = std::max(d, st.n - 1);
         }
@@ -244,11 +243,11 @@ NodePrediction predict_node(const std::vector<ConditionGroup>& groups, const std
     }
     if (with_near > 0) p.context[c]["peak_cracks_near_platens"] = near / with_near;
   }
-  for (auto& [q, v] : ss) p.pooled_rel_var[q] = p.pooled_dof[q] > 0 ? v / p.pooled_dof[q] : 0.0;
   // the variance is pooled over every condition; its degrees of freedom are the packings'
-  for (auto& [q, d] : p.pooled_dof) {
-    d = 0;
-    for (const auto& [packing, n] : dof_by_packing[q]) d += n;
+  for (const auto& [key, v] : ss) {
+    p.pooled_rel_var[key] = pooled_n[key] > 0 ? v / pooled_n[key] : 0.0;
+    int& d = p.pooled_dof[key];
+    for (const auto& [packing, n] : dof_by_packing[key]) d += n;
   }
   return p;
 }
@@ -351,7 +350,9 @@ double scatter_objective(double measured_var, int d1, double model_var, int d2, 
 // The prediction at scan value x by piecewise-linear interpolation between the nodes (log of
 // the mean for log quantities, the relative scatter linearly).
 PointPrediction interpolate(const std::vector<double>& nodes, const std::vector<NodePrediction>& preds,
-                            std::size_t condition, const std::string& q, double x) {
+                            const MeasuredPoint& m, double x) {
+  const std::size_t condition = m.condition;
+  const std::string& q = m.quantity;
   std::size_t k = 0;
   while (k + 2 < nodes.size() && x > nodes[k + 1]) ++k;
   const double x0 = nodes[k], x1 = nodes.size() > 1 ? nodes[k + 1] : nodes[k];
@@ -365,16 +366,13 @@ PointPrediction interpolate(const std::vector<double>& nodes, const std::vector<
     p.mean = (1 - t) * a.mean + t * b.mean;
   else
     p.mean = std::exp((1 - t) * std::log(a.mean) + t * std::log(b.mean));
-  auto key = [&](const NodePrediction& n) {
-    return condition < n.test.size() ? q + " " + n.test[condition] : q;
-  };
   auto pooled = [&](const NodePrediction& n) {
-    auto it = n.pooled_rel_var.find(key(n));
+    auto it = n.pooled_rel_var.find(m.scatter);
     return it == n.pooled_rel_var.end() ? 0.0 : it->second;
   };
   p.scatter = std::sqrt(std::max(0.0, (1 - t) * pooled(preds[k]) + t * pooled(preds[nodes.size() > 1 ? k + 1 : k])));
   auto dof = [&](const NodePrediction& n) {
-    auto it = n.pooled_dof.find(key(n));
+    auto it = n.pooled_dof.find(m.scatter);
     return it == n.pooled_dof.end() ? 0 : it->second;
   };
   p.scatter_dof = std::min(dof(preds[k]), dof(preds[nodes.size() > 1 ? k + 1 : k]));
@@ -719,7 +717,7 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
                        const std::vector<NodePrediction>& preds, double x) {
     std::vector<Point> pts;
     for (const auto& m : meas)
-      pts.push_back(make_point(m, interpolate(nodes, preds, m.condition, m.quantity, x), pooled, o.measurement_noise));
+      pts.push_back(make_point(m, interpolate(nodes, preds, m, x), pooled, o.measurement_noise));
     if (R.points.size() == pts.size())
       for (std::size_t i = 0; i < pts.size(); ++i) pts[i].uncertainty = R.points[i].uncertainty;
     return pts;
@@ -766,20 +764,37 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
   auto level_group = [](const std::string& q) {
     return q == "ucs" || q == "tensile_strength" ? std::string("strength") : q;
   };
+  // The points recalibrated: their residuals less the level of each group (inverse-variance
+  // weighted) over the points of the conditions `use` admits. The extensions are recalibrated so
+  // too (below): an extension is judged on what recalibration cannot do — a level offset (a
+  // uniformly weaker material, the packing scatter between the measured specimens and the
+  // simulated ones) is fitted by the level whatever the extension, so the extension gains only
+  // from the structure of the residuals (their trend, the compression-tension difference, the
+  // scatter). (Issue 19: without the level the rate extension had to explain a 10 % weaker set of
+  // measured packings and lost to the recalibrated base.)
+  auto levelled = [&](std::vector<Point> pts, const std::function<bool(std::size_t)>& use) {
+    std::map<std::string, std::pair<double, double>> level;  // group -> (sum w, sum w r)
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      if (std::isfinite(pts[i].residual) && use(mp[i].condition)) {
+        const double w = 1.0 / (pts[i].uncertainty * pts[i].uncertainty);
+        auto& l = level[level_group(mp[i].quantity)];
+        l.first += w;
+        l.second += w * pts[i].residual;
+      }
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const auto it = level.find(level_group(mp[i].quantity));
+      if (std::isfinite(pts[i].residual) && it != level.end() && it->second.first > 0.0)
+        pts[i].residual -= it->second.second / it->second.first;
+    }
+    return pts;
+  };
+  // held out: each condition's residuals with the levels fitted on the other conditions
   auto recalibrated = [&](const std::vector<Point>& points) {
     std::vector<double> out(points.size(), std::numeric_limits<double>::quiet_NaN());
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      if (!std::isfinite(points[i].residual)) continue;
-      double sw = 0.0, swr = 0.0;
-      for (std::size_t j = 0; j < points.size(); ++j) {
-        if (mp[j].condition == mp[i].condition || level_group(mp[j].quantity) != level_group(mp[i].quantity) ||
-            !std::isfinite(points[j].residual))
-          continue;
-        const double w = 1.0 / (points[j].uncertainty * points[j].uncertainty);
-        sw += w;
-        swr += w * points[j].residual;
-      }
-      out[i] = sw > 0.0 ? points[i].residual - swr / sw : points[i].residual;
+    for (std::size_t c = 0; c < groups.size(); ++c) {
+      const auto pts = levelled(points, [c](std::size_t k) { return k != c; });
+      for (std::size_t i = 0; i < pts.size(); ++i)
+        if (mp[i].condition == c && std::isfinite(points[i].residual)) out[i] = pts[i].residual;
     }
     return out;
   };
@@ -797,11 +812,14 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
       const double u = R.points[i].uncertainty;
       redrawn[d][i].mean = absolute_quantity(mp[i].quantity) ? mp[i].mean + u * z : mp[i].mean * std::exp(u * z);
     }
+  // the recalibrated base's held-out error on each redraw, the same for every extension
+  std::vector<double> redrawn_base_error;
+  for (const auto& meas : redrawn) redrawn_base_error.push_back(rms(recalibrated(points_of(meas, {0.0}, {base}, 0.0))));
 
   // 3. fit the extensions: scan every node at every condition and seed
   auto model_scatter = [&](const std::vector<double>& nodes, const std::vector<NodePrediction>& preds, const MeasuredPoint& m,
                            double x) {
-    const PointPrediction pr = interpolate(nodes, preds, m.condition, m.quantity, x);
+    const PointPrediction pr = interpolate(nodes, preds, m, x);
     return std::pair{pr.scatter * pr.scatter, pr.scatter_dof};
   };
   for (const Extension& ext : standard_extensions(o.base_bond_friction_angle)) {
@@ -833,30 +851,6 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
       nodes.push_back(grid[k]);
       preds.push_back(predict_node(groups, out, k * groups.size() * nseeds, nseeds));
     }
-    // The extension recalibrated as the base is: its residuals at x less the level of each group
-    // (the strengths together, every other quantity its own; inverse-variance weighted) over the
-    // points of the conditions `use` admits. An extension is judged on what recalibration cannot
-    // do: a level offset (a uniformly weaker material, the packing scatter between the measured
-    // specimens and the simulated ones) is fitted by the level whatever the extension, so the
-    // extension gains only from the structure of the residuals (their trend, the compression-
-    // tension difference, the scatter). (Issue 19: without the level the rate extension had to
-    // explain a 10 % weaker set of measured packings and lost to the recalibrated base.)
-    auto levelled = [&](std::vector<Point> pts, const std::function<bool(std::size_t)>& use) {
-      std::map<std::string, std::pair<double, double>> level;  // group -> (sum w, sum w r)
-      for (std::size_t i = 0; i < pts.size(); ++i)
-        if (std::isfinite(pts[i].residual) && use(mp[i].condition)) {
-          const double w = 1.0 / (pts[i].uncertainty * pts[i].uncertainty);
-          auto& l = level[level_group(mp[i].quantity)];
-          l.first += w;
-          l.second += w * pts[i].residual;
-        }
-      for (std::size_t i = 0; i < pts.size(); ++i) {
-        const auto it = level.find(level_group(mp[i].quantity));
-        if (std::isfinite(pts[i].residual) && it != level.end() && it->second.first > 0.0)
-          pts[i].residual -= it->second.second / it->second.first;
-      }
-      return pts;
-    };
     // objective over a set of conditions at scan value x, against the measured means `meas`: the
     // means point by point, the scatter once per quantity (pooled over the conditions used)
     auto objective_of = [&](const std::vector<MeasuredPoint>& meas, double x, const std::function<bool(std::size_t)>& use) {
@@ -872,7 +866,7 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
           auto& ms = measured_scatter[m.scatter];
           ms.first += (m.n - 1) * (m.std / m.mean) * (m.std / m.mean);
           ms.second += m.n - 1;
-          model[m.scatter] = model_scatter(nodes, preds, m, x);
+          if (!model.count(m.scatter)) model[m.scatter] = model_scatter(nodes, preds, m, x);  // pooled: one per key
         }
       }
       for (const auto& [q, ms] : measured_scatter)
@@ -932,7 +926,7 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
       for (std::size_t c = 0; c < groups.size(); ++c) {
         const auto others = [&](std::size_t k) { return k != c; };
         const double xc = argmin_of(meas, others, nullptr);
-        const auto pts = levelled(points_of(meas, nodes, preds, xc), others);
+        const auto pts = levelled(points_of(meas, nodes, preds, xc), others);  // recalibrated, as the base
         for (std::size_t i = 0; i < pts.size(); ++i)
           if (meas[i].condition == c) r[i] = pts[i].residual;
       }
@@ -960,10 +954,7 @@ ValidationResult validate_measurements(const MeasurementSet& data, const Simulat
       // on data redrawn within their uncertainties — the base recalibrated and the extension's
       // held-out fits repeated on each (a parametric bootstrap) — and the larger spread counts.
       std::vector<double> gains;
-      for (const auto& meas : redrawn) {
-        const std::vector<double> b = recalibrated(points_of(meas, {0.0}, {base}, 0.0));
-        gains.push_back(rms(b) - rms(heldout_of(meas)));
-      }
+      for (std::size_t d = 0; d < redrawn.size(); ++d) gains.push_back(redrawn_base_error[d] - rms(heldout_of(redrawn[d])));
       F.gain_std_conditions = F.gain_std;
       F.gain_std_data = gains.size() > 1 ? stats(gains).std : 0.0;
       F.gain_std = std::max(F.gain_std_conditions, F.gain_std_data);
