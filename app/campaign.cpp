@@ -191,8 +191,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   auto pack_key = [&](const Case& k) {
     std::string key = k.shape;
     if (k.setting.resolution != 1.0) key += "_r" + format_double(k.setting.resolution);
-    if (k.setting.size != 0.0) key += "_d" + k.setting.millimetres() + "mm";
-    return key + "_s" + std::to_string(k.seed);
+    return key + k.setting.size_tag() + "_s" + std::to_string(k.seed);
   };
   auto cache_of = [&](const Case& k) { return (out / "cache" / (pack_key(k) + ".h5")).string(); };
   // the overrides of a case's packing, and of its run

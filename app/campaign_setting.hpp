@@ -22,6 +22,8 @@ struct CampaignSetting {
 
   // the size in mm, to the micrometre (0.0123 m: "12.3", not 12.299999999999999)
   [[nodiscard]] std::string millimetres() const { return format_double(std::round(size * 1e6) / 1e3); }
+  // the size's part of a file name: "_d12mm", "" at the base case's size
+  [[nodiscard]] std::string size_tag() const { return size != 0.0 ? "_d" + millimetres() + "mm" : std::string(); }
   // the file-name tag: v10, v10_a30, v10_r1.5, v10_a30_r1.5, v10_d12mm
   [[nodiscard]] std::string tag() const {
     // appended piece by piece: GCC 12 warns (-Wrestrict, a false positive) on "v" + std::string
@@ -29,7 +31,7 @@ struct CampaignSetting {
     t += format_double(velocity);
     if (angle != 0.0) t.append("_a").append(format_double(angle));
     if (resolution != 1.0) t.append("_r").append(format_double(resolution));
-    if (size != 0.0) t.append("_d").append(millimetres()).append("mm");
+    t.append(size_tag());
     return t;
   }
   // in words: "10 m/s", "10 m/s at 30°", "10 m/s, radii / 1.5", "10 m/s, 12 mm lumps"

@@ -740,6 +740,10 @@ seeds = [1]
 "impact.duration" = 6e-5
 """
 
+# the sphere alone, in its one mode: the breakage-parameter campaigns
+SPHERE_CAMPAIGN = CAMPAIGN.replace('shapes = ["sphere", "cube"]', 'shapes = ["sphere"]').replace(
+    'modes = ["face", "vertex"]', 'modes = ["face"]')
+
 
 class Campaign(unittest.TestCase):
     def test_campaign_runs_each_case_once_and_tabulates_them(self):
@@ -1022,8 +1026,7 @@ class Campaign(unittest.TestCase):
         case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
         try:
             campaign = case.dir / "campaign.toml"
-            campaign.write_text(CAMPAIGN.replace('shapes = ["sphere", "cube"]', 'shapes = ["sphere"]').replace(
-                'modes = ["face", "vertex"]', 'modes = ["face"]').replace("velocities = [12.0]", "velocities = [10.0, 15.0, 20.0, 40.0]").replace(
+            campaign.write_text(SPHERE_CAMPAIGN.replace("velocities = [12.0]", "velocities = [10.0, 15.0, 20.0, 40.0]").replace(
                 '"specimen.equivalent_diameter" = 6e-3', '"specimen.equivalent_diameter" = 12e-3').replace(
                 '"impact.duration" = 6e-5', '"impact.duration" = 1e-4'))
             r = run(["campaign", str(campaign)])
@@ -1078,8 +1081,7 @@ class Campaign(unittest.TestCase):
         case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
         try:
             campaign = case.dir / "campaign.toml"
-            campaign.write_text(CAMPAIGN.replace('shapes = ["sphere", "cube"]', 'shapes = ["sphere"]').replace(
-                'modes = ["face", "vertex"]', 'modes = ["face"]').replace("velocities = [12.0]", "velocities = [6.0, 12.0, 20.0]").replace(
+            campaign.write_text(SPHERE_CAMPAIGN.replace("velocities = [12.0]", "velocities = [6.0, 12.0, 20.0]").replace(
                 "seeds = [1]", "seeds = [1, 2]\nsizes = [5e-3, 8e-3]").replace('"specimen.equivalent_diameter" = 6e-3\n', ""))
             r = run(["campaign", str(campaign)])
             self.assertEqual(r.returncode, 0, r.stderr)
