@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <exception>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -10,6 +11,7 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -24,6 +26,7 @@
 #include "agglo/summary_file.hpp"
 #include "campaign_report.hpp"
 #include "campaign_setting.hpp"
+#include "distribution.hpp"
 #include "figures.hpp"
 #include "output_folder.hpp"
 
@@ -47,7 +50,9 @@ std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, 
   using clock = std::chrono::steady_clock;
   const auto batch_start = clock::now();
   std::vector<clock::time_point> started(jobs.size());
-  const std::vector<std::string> env = environment_with("OMP_NUM_THREADS", std::to_string(threads));
+  // (never a rank's MPI variables: a child agglo would take itself for a rank)
+  const std::vector<std::string> env =
+      environment_without(environment_with("OMP_NUM_THREADS", std::to_string(threads)), mpi_environment_prefixes());
   std::size_t next = 0, done = 0;
   while (done < jobs.size()) {
     while (next < jobs.size() && static_cast<int>(running.size()) < slots) {
@@ -105,12 +110,12 @@ double spin_angle(std::int64_t seed) {
 // Completed with the config it would have now: a case completed before the campaign's [set] or
 // base case changed is stale, and is run again (the hash is of the resolved config, see
 // config_hash).
-bool completed_as(const fs::path& case_dir, const std::string& hash, const std::string& name) {
+bool completed_as(const fs::path& case_dir, const std::string& hash, const std::string& name, bool say) {
   const SummaryFile s = read_summary_file(case_dir / "summary.json");
   if (!s.completed()) return false;
   const std::string& was = s.config_hash;
   if (was == hash) return true;
-  std::fprintf(stderr, "campaign: %s was completed with another config (hash %s, now %s): run again\n", name.c_str(),
+  if (say) std::fprintf(stderr, "campaign: %s was completed with another config (hash %s, now %s): run again\n", name.c_str(),
                was.empty() ? "none" : was.c_str(), hash.c_str());
   return false;
 }
@@ -129,7 +134,38 @@ std::string resumable_checkpoint(const fs::path& case_dir, const std::string& ha
   return "";
 }
 
+// The shards of a campaign: each group of cases that share a packing goes whole to one shard
+// (so no two shards pack the same cache file), the groups largest first to the shard with the
+// least work so far (longest processing time first; ties to the lower shard, then by name: the
+// same split on every machine). Returns each group's shard, 0-based.
+std::map<std::string, int> assign_shards(const std::map<std::string, double>& group_cost, int shards) {
+  std::vector<std::pair<std::string, double>> groups(group_cost.begin(), group_cost.end());
+  std::stable_sort(groups.begin(), groups.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+  std::vector<double> load(static_cast<std::size_t>(shards), 0.0);
+  std::map<std::string, int> shard_of;
+  for (const auto& [key, cost] : groups) {
+    const auto least = std::min_element(load.begin(), load.end());
+    *least += cost;
+    shard_of[key] = static_cast<int>(least - load.begin());
+  }
+  return shard_of;
+}
+
 }  // namespace
+
+std::pair<int, int> parse_shard(const std::string& text, const std::string& option) {
+  const auto slash = text.find('/');
+  auto whole = [](const std::string& t, int* v) {
+    if (t.empty() || t.size() > 6 || t.find_first_not_of("0123456789") != std::string::npos) return false;
+    *v = std::stoi(t);
+    return true;
+  };
+  int i = 0, n = 0;
+  if (slash == std::string::npos || !whole(text.substr(0, slash), &i) || !whole(text.substr(slash + 1), &n) || n < 1 ||
+      i < 1 || i > n)
+    throw InputError(option + " " + text + ": expected I/N with 1 <= I <= N (the I-th of N shards: --shard 2/4)");
+  return {i, n};
+}
 
 int run_campaign(const std::string& campaign_path, const std::string& self_exe, const CampaignOptions& options) {
   CampaignConfig c = read_campaign_config(campaign_path);
@@ -137,22 +173,52 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   c.set.insert(c.set.end(), options.sets.begin(), options.sets.end());  // later keys win in agglo run
   if (options.jobs > 0) c.parallel = options.jobs;
   const fs::path out = c.out;
-  // one campaign at a time in a folder; it resumes what an earlier one left
-  const OutputFolder folder(out.string(), {}, false, "[campaign] out");
-  fs::create_directories(out / "cases");
-  fs::create_directories(out / "cache");
-  fs::create_directories(out / "logs");
-  // the whole thread budget, never more: cases side by side, each with its share
-  const int budget = thread_budget();
-  int slots = c.parallel > 0 ? static_cast<int>(c.parallel) : budget;
+  const bool sharded = options.shard_count > 0;
+  if (sharded && (options.shard_index < 1 || options.shard_index > options.shard_count))
+    throw InputError("--shard " + std::to_string(options.shard_index) + "/" + std::to_string(options.shard_count) +
+                     ": expected I/N with 1 <= I <= N");
+  const std::string shard_name =
+      sharded ? "shard_" + std::to_string(options.shard_index) + "_of_" + std::to_string(options.shard_count) : "";
+  // under mpirun, rank 0 owns the folder and the report; every rank runs cases
+  Distribution* const ranks = distribution();
+  const bool leader = ranks == nullptr || ranks->rank() == 0;
+  // one campaign at a time in a folder, or its shards side by side (each shard once); it resumes
+  // what an earlier one left
+  std::unique_ptr<OutputFolder> folder, shard_folder;
+  std::exception_ptr setup_error;
+  if (leader) try {
+      folder = std::make_unique<OutputFolder>(out.string(), std::vector<std::string>{}, false, "[campaign] out", sharded);
+      if (sharded) shard_folder = std::make_unique<OutputFolder>((out / "shards" / shard_name).string(),
+                                                                 std::vector<std::string>{}, false, "--shard");
+      fs::create_directories(out / "cases");
+      fs::create_directories(out / "cache");
+      fs::create_directories(out / "logs");
+    } catch (...) {
+      setup_error = std::current_exception();
+    }
+  if (ranks && !ranks->all(setup_error == nullptr) && !setup_error)
+    throw InputError("campaign " + out.string() + ": rank 0 could not take the campaign's folder (its message says why)");
+  if (setup_error) std::rethrow_exception(setup_error);
+  // the whole thread budget, never more: cases side by side, each with its share; a rank runs one
+  // case at a time, with the threads of its share of its machine
+  const int budget = ranks ? std::max(1, thread_budget() / (std::getenv("OMP_NUM_THREADS") ? 1 : ranks->local_size()))
+                           : thread_budget();
+  int slots = ranks ? 1 : c.parallel > 0 ? static_cast<int>(c.parallel) : budget;
   if (slots > budget) {
     std::fprintf(stderr, "campaign: %d cases at once would exceed the thread budget of %d (OMP_NUM_THREADS); running %d\n",
                  slots, budget, budget);
     slots = budget;
   }
   const int threads = std::max(1, budget / slots);
-  std::fprintf(stderr, "campaign: %d cases at once, %d thread%s each (budget %d)\n", slots, threads,
-               threads == 1 ? "" : "s", budget);
+  if (ranks && leader)
+    std::fprintf(stderr, "campaign: %d MPI ranks (%d on this machine), each one case at a time with %d thread%s\n",
+                 ranks->size(), ranks->local_size(), threads, threads == 1 ? "" : "s");
+  else if (!ranks)
+    std::fprintf(stderr, "campaign: %d cases at once, %d thread%s each (budget %d)\n", slots, threads,
+                 threads == 1 ? "" : "s", budget);
+  auto run_all = [&](const std::vector<Job>& jobs) {
+    return ranks ? ranks->run_jobs(self_exe, jobs, threads, "campaign") : run_jobs(self_exe, jobs, slots, threads);
+  };
 
   // the base case as every case starts from it: the sizes a resolution scales, the spin it replaces
   const CaseConfig base = read_case_config(c.base, c.set);
@@ -194,6 +260,28 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     return key + k.setting.size_tag() + "_s" + std::to_string(k.seed);
   };
   auto cache_of = [&](const Case& k) { return (out / "cache" / (pack_key(k) + ".h5")).string(); };
+  // what a case costs, relative to the others, in particle-steps: particles go as (D f / R)^3 and
+  // steps as f / R (the time step follows the radii), D the lump's size, f the resolution
+  auto relative_cost = [&](const Case& k) {
+    const double d = k.setting.size != 0.0 ? k.setting.size : base.specimen.equivalent_diameter;
+    const double f = k.setting.resolution;
+    return d * d * d * f * f * f * f;
+  };
+  // the cases of this shard (all of them without --shard)
+  std::vector<bool> mine(cases.size(), true);
+  if (sharded) {
+    std::map<std::string, double> group_cost;
+    for (const auto& k : cases) group_cost[pack_key(k)] += relative_cost(k);
+    const std::map<std::string, int> shard_of = assign_shards(group_cost, options.shard_count);
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < cases.size(); ++i) {
+      mine[i] = shard_of.at(pack_key(cases[i])) == options.shard_index - 1;
+      count += mine[i];
+    }
+    if (leader)
+      std::fprintf(stderr, "campaign: shard %d of %d: %zu of %zu cases (%zu packings)\n", options.shard_index,
+                   options.shard_count, count, cases.size(), group_cost.size());
+  }
   // the overrides of a case's packing, and of its run
   using Sets = std::vector<std::pair<std::string, std::string>>;
   auto pack_sets = [&](const Case& k) {
@@ -228,32 +316,40 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   // what each case's summary must record to count as done: the hash of the config it runs
   std::vector<bool> done(cases.size());
   for (std::size_t i = 0; i < cases.size(); ++i)
-    done[i] = completed_as(out / "cases" / cases[i].name, config_hash(read_case_config(c.base, run_sets(cases[i]))),
-                           cases[i].name);
+    done[i] = mine[i] && completed_as(out / "cases" / cases[i].name, config_hash(read_case_config(c.base, run_sets(cases[i]))),
+                                      cases[i].name, leader);
 
   // 1. pack each (shape, seed) once; a case reuses the cached agglomerate
-  std::vector<Job> packs;
+  // (largest first: case costs differ a hundredfold, and the last to start sets the wall time)
+  std::vector<std::pair<double, Job>> packs;
   std::map<std::string, bool> queued;
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const Case& k = cases[i];
-    if (done[i]) continue;
+    if (done[i] || !mine[i]) continue;
     const std::string key = pack_key(k);
     if (queued[key]) continue;
     queued[key] = true;
     Job j{"pack " + key, {"pack", c.base}, (out / "logs" / ("pack_" + key + ".log")).string()};
     const auto extra = as_args(pack_sets(k));
     j.args.insert(j.args.end(), extra.begin(), extra.end());
-    packs.push_back(j);
+    packs.emplace_back(relative_cost(k), j);
   }
+  auto largest_first = [](std::vector<std::pair<double, Job>>& jobs) {
+    std::stable_sort(jobs.begin(), jobs.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+    std::vector<Job> sorted;
+    for (auto& j : jobs) sorted.push_back(std::move(j.second));
+    return sorted;
+  };
   int failures = 0;
-  for (int code : run_jobs(self_exe, packs, slots, threads)) failures += code != 0;
+  for (int code : run_all(largest_first(packs))) failures += code != 0;
 
   // 2. the impacts, skipping completed cases
-  std::vector<Job> runs;
+  std::vector<std::pair<double, Job>> runs;
   std::size_t skipped = 0;
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const Case& k = cases[i];
     const fs::path dir = out / "cases" / k.name;
+    if (!mine[i]) continue;
     if (done[i]) {
       ++skipped;
       continue;
@@ -261,18 +357,42 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     const std::string log = (out / "logs" / (k.name + ".log")).string();
     // a killed case goes on from its checkpoint (bit-identical to an uninterrupted run)
     if (!resumable_checkpoint(dir, config_hash(read_case_config(c.base, run_sets(k)))).empty()) {
-      std::fprintf(stderr, "campaign: %s was stopped: resumed from its checkpoint\n", k.name.c_str());
-      runs.push_back(Job{k.name, {"resume", dir.string()}, log});
+      if (leader) std::fprintf(stderr, "campaign: %s was stopped: resumed from its checkpoint\n", k.name.c_str());
+      runs.emplace_back(relative_cost(k), Job{k.name, {"resume", dir.string()}, log});
       continue;
     }
     // the campaign owns its case folders: what a killed or stale run left is cleared first
     Job j{k.name, {"run", c.base, "--out", dir.string(), "--overwrite"}, log};
     const auto extra = as_args(run_sets(k));
     j.args.insert(j.args.end(), extra.begin(), extra.end());
-    runs.push_back(j);
+    runs.emplace_back(relative_cost(k), j);
   }
-  if (skipped) std::fprintf(stderr, "campaign: %zu cases already completed, not run again\n", skipped);
-  for (int code : run_jobs(self_exe, runs, slots, threads)) failures += code != 0;
+  if (skipped && leader) std::fprintf(stderr, "campaign: %zu cases already completed, not run again\n", skipped);
+  for (int code : run_all(largest_first(runs))) failures += code != 0;
+  // the other ranks are done: rank 0 has every case's exit code, and writes what follows
+  if (!leader) return 0;
+
+  if (sharded) {
+    // a shard writes no report (it has a part of the cases): what it ran, beside its lock
+    std::vector<std::string> names;
+    for (std::size_t i = 0; i < cases.size(); ++i)
+      if (mine[i]) names.push_back(cases[i].name);
+    write_file_atomically((out / "shards" / shard_name / "shard.json").string(),
+                          JsonObject()
+                              .set("campaign", fs::absolute(campaign_path).string())
+                              .set("shard", options.shard_index)
+                              .set("shards", options.shard_count)
+                              .set("cases", names)
+                              .set("failed", failures)
+                              .set("provenance", provenance_json())
+                              .str() +
+                              "\n");
+    std::fprintf(stderr,
+                 "campaign: shard %d of %d: %zu cases, %d failed. Once every shard is done, `agglo campaign %s` "
+                 "without --shard finds them completed and writes the report\n",
+                 options.shard_index, options.shard_count, names.size(), failures, campaign_path.c_str());
+    return failures == 0 ? 0 : 4;
+  }
 
   // 3. campaign.csv from the summaries
   const std::vector<std::string> fields = {

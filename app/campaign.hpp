@@ -24,11 +24,18 @@ struct CampaignOptions {
   std::string out;
   std::vector<std::pair<std::string, std::string>> sets;
   int jobs = 0;  // cases at once; 0 = [campaign] parallel, else one per thread of the budget
+  // --shard I/N: run only the I-th of N disjoint sets of cases (1 <= I <= N), for a scheduler's
+  // job array; 0/0 runs every case. Shards run side by side in the campaign's folder; a campaign
+  // run without --shard afterwards finds their cases completed and writes the report.
+  int shard_index = 0, shard_count = 0;
 };
+// "I/N" as (I, N); an InputError naming `option` unless 1 <= I <= N.
+std::pair<int, int> parse_shard(const std::string& text, const std::string& option = "--shard");
 
 // `agglo campaign CAMPAIGN.toml`: packs each (shape, seed) once, runs the cases as child
 // `agglo run` processes, several at once within the thread budget (cases side by side on one
 // thread each is the better use of cores: they share nothing), skips those already completed,
-// writes campaign.csv. Returns the exit code (non-zero when a case failed).
+// writes campaign.csv. Returns the exit code (non-zero when a case failed). The cases sharing a
+// packing stay together, in one shard; packings and cases start largest first.
 int run_campaign(const std::string& campaign_path, const std::string& self_exe, const CampaignOptions& options = {});
 }  // namespace agglo

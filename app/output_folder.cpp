@@ -27,7 +27,7 @@ const std::vector<std::string>& run_outputs() {
 }
 
 OutputFolder::OutputFolder(const std::string& dir, const std::vector<std::string>& outputs, bool overwrite,
-                           const std::string& option) {
+                           const std::string& option, bool shared) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir))
@@ -37,7 +37,7 @@ OutputFolder::OutputFolder(const std::string& dir, const std::vector<std::string
   lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (lock_fd_ < 0)
     throw InputError(option + " " + dir + ": the output folder is not writable (" + std::strerror(errno) + ")");
-  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+  if (::flock(lock_fd_, (shared ? LOCK_SH : LOCK_EX) | LOCK_NB) != 0) {
     std::ifstream in(lock);
     std::string pid;
     std::getline(in, pid);
@@ -47,7 +47,8 @@ OutputFolder::OutputFolder(const std::string& dir, const std::vector<std::string
                      (pid.empty() ? std::string() : " (pid " + pid + ")") + "; wait for it or choose another folder");
   }
   const std::string pid = std::to_string(::getpid()) + "\n";
-  if (::ftruncate(lock_fd_, 0) != 0 || ::write(lock_fd_, pid.data(), pid.size()) < 0) {
+  // (a shared holder leaves the pid of whoever wrote it: several hold the folder at once)
+  if (!shared && (::ftruncate(lock_fd_, 0) != 0 || ::write(lock_fd_, pid.data(), pid.size()) < 0)) {
     // the lock holds without the pid; the pid only names the holder in the message above
   }
   std::vector<fs::path> earlier;

@@ -14,8 +14,10 @@ class OutputFolder {
   // of run writes; when any is present, the folder holds an earlier run: refused with an
   // InputError unless `overwrite`, which removes them. Every failure is an InputError naming the
   // folder and the reason (the CLI exits 2).
+  // `shared`: a lock that other shared holders may hold too, but no exclusive one (the shards of
+  // a campaign run side by side in its folder; a whole campaign excludes them, and they it).
   OutputFolder(const std::string& dir, const std::vector<std::string>& outputs, bool overwrite,
-               const std::string& option = "--out");
+               const std::string& option = "--out", bool shared = false);
   ~OutputFolder();
   OutputFolder(const OutputFolder&) = delete;
   OutputFolder& operator=(const OutputFolder&) = delete;

@@ -34,6 +34,20 @@ std::vector<std::string> environment_with(const std::string& name, const std::st
   return env;
 }
 
+std::vector<std::string> environment_without(std::vector<std::string> env, const std::vector<std::string>& prefixes) {
+  std::erase_if(env, [&](const std::string& e) {
+    for (const auto& p : prefixes)
+      if (e.rfind(p, 0) == 0) return true;
+    return false;
+  });
+  return env;
+}
+
+const std::vector<std::string>& mpi_environment_prefixes() {
+  static const std::vector<std::string> prefixes = {"OMPI_", "PMIX_", "PMI_", "HYDRA_", "MPI_LOCAL", "OPAL_"};
+  return prefixes;
+}
+
 pid_t start_process(const std::vector<std::string>& argv, const std::string& log, const std::vector<std::string>* env) {
   const std::vector<char*> args = c_strings(argv);
   const std::vector<char*> envp = env ? c_strings(*env) : std::vector<char*>{};
@@ -64,6 +78,15 @@ ChildExit wait_any_process() {
   do e.pid = waitpid(-1, &status, 0);
   while (e.pid < 0 && errno == EINTR);
   e.code = e.pid > 0 ? exit_code(status) : -1;
+  return e;
+}
+
+ChildExit poll_process(pid_t pid) {
+  int status = 0;
+  ChildExit e;
+  do e.pid = waitpid(pid, &status, WNOHANG);
+  while (e.pid < 0 && errno == EINTR);
+  e.code = e.pid > 0 ? exit_code(status) : (e.pid == 0 ? 0 : -1);
   return e;
 }
 

@@ -106,7 +106,7 @@ INSTANTIATE_TEST_SUITE_P(Catalogue, RestartLaws,
                                            Variant{"hertz_parallel", ContactModel::hertz_mindlin, BondModel::parallel, 0.0},
                                            Variant{"linear_flat_joint_rolling", ContactModel::linear,
                                                    BondModel::flat_joint, 0.5}),
-                         [](const auto& info) { return std::string(info.param.name); });
+                         [](const auto& test_info) { return std::string(test_info.param.name); });
 
 TEST(Checkpoint, ArraysOfEveryTypeAndShapeRoundTrip) {
   StateArchive a;

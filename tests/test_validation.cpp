@@ -420,19 +420,22 @@ TEST(HiddenEffect, NullDataClaimNothing) {
 // The false-alarm rate (issue 19): AGGLO_VALIDATION_NULL_SETS=N null data sets, each on its own
 // independent packings (seeds 10001 + 1000 k + 100 c + r) and its own noise draws, the null test's
 // conditions, every extension fitted; counts the sets where a cause is named. A benchmark
-// (about 1.5 min a set on one thread), skipped in the default suite; docs/validation.md states
-// the rate it measured.
+// (about 4 min a set on one thread), skipped in the default suite; docs/validation.md states
+// the rate it measured. AGGLO_VALIDATION_NULL_FIRST=K starts at set K + 1, so that two processes
+// can share the sets (0 and 10 with 10 sets each are the sets 1-20 of one process).
 TEST(HiddenEffect, NullFalseAlarmRate) {
   const char* env = std::getenv("AGGLO_VALIDATION_NULL_SETS");
   const int sets = env ? std::atoi(env) : 0;
   if (sets <= 0) GTEST_SKIP() << "set AGGLO_VALIDATION_NULL_SETS=20 to measure the false-alarm rate";
+  const char* first_env = std::getenv("AGGLO_VALIDATION_NULL_FIRST");
+  const int first = first_env ? std::max(0, std::atoi(first_env)) : 0;
   const double noise = 0.01;
   std::vector<Planned> plan = {{{"uniaxial", "", "", 0.0, 0.006, 100.0}, 4},
                                {{"uniaxial", "", "", 0.0, 0.006, 300.0}, 4},
                                {{"brazilian", "", "", 0.0, 0.008, 100.0}, 4}};
   int named = 0, level = 0;
   std::map<std::string, int> accepted;
-  for (int k = 0; k < sets; ++k) {
+  for (int k = first; k < first + sets; ++k) {
     const std::string csv = make_data(plan, {}, noise, {"ucs", "tensile_strength"}, 10001 + 1000 * k, 1.0,
                                       static_cast<std::uint64_t>(k + 1));
     const ValidationResult r = validate_text(csv, noise, "null_set.csv", "all", {}, {1, 2, 3});

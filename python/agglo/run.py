@@ -1,4 +1,4 @@
-"""Running a case through the agglo executable."""
+"""Running a case: through the agglo executable, or in process through the compiled agglo._core."""
 import json
 import math
 import os
@@ -63,25 +63,81 @@ def to_toml(config, prefix=""):
     return out
 
 
-def run(case, out=None, sets=None, overwrite=False, threads=None, check=True):
+def core():
+    """The compiled module agglo._core (built by scripts/build where pybind11 is installed)."""
+    try:
+        from . import _core
+    except ImportError as e:
+        raise ImportError("agglo._core is not built: install pybind11-dev (scripts/install-deps) and run "
+                          f"scripts/build ({e})") from e
+    return _core
+
+
+def core_available():
+    """Whether agglo._core (the engine in process) is built in this checkout."""
+    try:
+        core()
+        return True
+    except ImportError:
+        return False
+
+
+def _set_args(sets):
+    """{"impact.velocity": 5} or ["impact.velocity=5"] as KEY=VALUE strings."""
+    return [s if isinstance(s, str) else f"{s[0]}={_toml_value(s[1])}"
+            for s in (sets.items() if isinstance(sets, dict) else (sets or []))]
+
+
+def _case_file(case, tmp, has_out=True):
+    """The TOML file of a case given as a dict (written into tmp) or as a path."""
+    if isinstance(case, dict):
+        if not has_out:
+            raise ValueError("run(dict): give out= (the output folder)")
+        path = Path(tmp) / "case.toml"
+        path.write_text(to_toml(_absolute_paths(case)))
+        return path
+    return Path(case)
+
+
+def _in_process(call, *args, **kwargs):
+    """A call into agglo._core with agglo's errors as AggloError and the CLI's exit codes."""
+    _core = core()
+    try:
+        return call(*args, **kwargs)
+    except _core.InputError as e:
+        raise AggloError(2, f"agglo: error: {e}") from e
+    except _core.SimulationError as e:
+        raise AggloError(3, f"agglo: error: {e}") from e
+    except _core.OutputError as e:
+        raise AggloError(5, f"agglo: error: an output could not be written: {e}") from e
+
+
+def run(case, out=None, sets=None, overwrite=False, threads=None, check=True, in_process=False):
     """Runs a case (a dict, or the path of a TOML file) and returns its summary (a dict).
 
     `sets` are key=value overrides ({"impact.velocity": 5} or ["impact.velocity=5"]); `out` the
     output folder (default: the case's own). Relative paths in a dict case are relative to the
-    working directory. Raises AggloError when agglo exits non-zero (with check=True)."""
+    working directory. Raises AggloError when agglo exits non-zero (with check=True).
+
+    in_process=True runs it in this process through agglo._core (the same code as `agglo run`, no
+    executable started; Ctrl-C stops it at a checkpoint as it stops the CLI, AggloError code 130).
+    Otherwise the run goes through the executable (agglo_executable())."""
     with tempfile.TemporaryDirectory() as tmp:
-        if isinstance(case, dict):
-            path = Path(tmp) / "case.toml"
-            path.write_text(to_toml(_absolute_paths(case)))
-            if out is None:
-                raise ValueError("run(dict): give out= (the output folder)")
-        else:
-            path = Path(case)
+        path = _case_file(case, tmp, has_out=out is not None)
+        if in_process:
+            _core = core()
+            set_args = _set_args(sets)
+            folder = Path(out) if out is not None else Path(_in_process(_core.case_output_dir, str(path), set_args))
+            code = _in_process(_core.run_case, str(path), "" if out is None else str(out), set_args, overwrite, "",
+                               int(threads or 0))
+            if code != 0 and check:
+                raise AggloError(code, f"agglo: error: the run ended with status {code}")
+            return json.loads((folder / "summary.json").read_text())
         args = [agglo_executable(), "run", str(path)]
         if out is not None:
             args += ["--out", str(out)]
-        for s in (sets.items() if isinstance(sets, dict) else (sets or [])):
-            args += ["--set", s if isinstance(s, str) else f"{s[0]}={_toml_value(s[1])}"]
+        for s in _set_args(sets):
+            args += ["--set", s]
         if overwrite:
             args.append("--overwrite")
         if threads:

@@ -1,13 +1,17 @@
 #!/usr/bin/python3
 """The Python package (python/agglo) on a real case folder: import from the checkout root, run a
 case from a dict and from TOML, read it back as numpy arrays, checked against h5py, VTK's own
-reader and summary.json; and the example script that redraws a campaign figure."""
+reader and summary.json; and the example script that redraws a campaign figure. The compiled part
+(agglo._core, pybind11): a case run in process against the same case run by the executable, a
+specimen and its bonds against `agglo pack` and numpy, an agglomerate file against h5py."""
 import csv
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
+import tomllib
 import unittest
 from pathlib import Path
 
@@ -21,17 +25,23 @@ import agglo  # noqa: E402
 from test_cli import COAL, MAKE_LATTICE, read_vtu_arrays  # noqa: E402
 
 
+def ball_case(frame_interval):
+    """A temporary folder with a 201-sphere FCC ball (ball.csv) and a 20 m/s impact case of it."""
+    tmp = tempfile.TemporaryDirectory()
+    folder = Path(tmp.name)
+    subprocess.run([sys.executable, str(MAKE_LATTICE), "0.5e-3", "3.2e-3", str(folder / "ball.csv")], check=True,
+                   capture_output=True)
+    case = {"material": {"file": str(COAL)},
+            "specimen": {"shape": "particles", "file": str(folder / "ball.csv")},
+            "impact": {"velocity": 20.0, "duration": 1.2e-4},
+            "output": {"series_interval": 0, "frame_interval": frame_interval}}
+    return tmp, folder, case
+
+
 class Package(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.tmp = tempfile.TemporaryDirectory()
-        cls.dir = Path(cls.tmp.name)
-        subprocess.run([sys.executable, str(MAKE_LATTICE), "0.5e-3", "3.2e-3", str(cls.dir / "ball.csv")], check=True,
-                       capture_output=True)
-        cls.case = {"material": {"file": str(COAL)},
-                    "specimen": {"shape": "particles", "file": str(cls.dir / "ball.csv")},
-                    "impact": {"velocity": 20.0, "duration": 1.2e-4},
-                    "output": {"series_interval": 0, "frame_interval": 4e-5}}
+        cls.tmp, cls.dir, cls.case = ball_case(4e-5)
         cls.summary = agglo.run(cls.case, out=cls.dir / "out", threads=1)
 
     @classmethod
@@ -175,6 +185,110 @@ class Package(unittest.TestCase):
         self.assertTrue((c.impact_folder(2) / "series.h5").exists())
         self.assertEqual(c.impact_folder(1), c.folder)
         self.assertIsNone(agglo.load_case(self.dir / "out").impacts)
+
+
+# skipped only where the build made no module (no pybind11); a module that is there must import
+CORE_BUILT = any((ROOT / "python" / "agglo").glob("_core*.so"))
+
+
+@unittest.skipUnless(CORE_BUILT, "agglo._core not built (pybind11-dev missing)")
+class InProcess(unittest.TestCase):
+    """agglo._core: the engine in the Python process."""
+
+    @classmethod
+    def setUpClass(cls):
+        from agglo import _core  # noqa: F401  (an ImportError here is a failure, not a skip)
+        cls.tmp, cls.dir, cls.case = ball_case(6e-5)
+        # a packed lump: 5 mm sphere of the published coal's spheres (seconds to pack)
+        cls.packed = {"material": {"file": str(COAL)},
+                      "specimen": {"shape": "sphere", "equivalent_diameter": 0.005, "seed": 7}}
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def test_a_run_in_process_is_the_executable_run(self):
+        # the same case, one thread each: the engine is deterministic, so every number of the
+        # summary and every sample of the series agree exactly; only the provenance differs
+        by_exe = agglo.run(self.case, out=self.dir / "exe", threads=1)
+        before = signal.getsignal(signal.SIGINT)
+        in_proc = agglo.run(self.case, out=self.dir / "inproc", threads=1, in_process=True)
+        self.assertIs(signal.getsignal(signal.SIGINT), before)  # Python's Ctrl-C handler is back
+        self.assertEqual(in_proc["status"], "completed")
+        for k in ("particles", "bonds_initial", "bonds_broken", "damage_ratio", "max_wall_force", "steps",
+                  "fragment_count", "largest_fragment_mass_fraction", "energy_balance_error"):
+            self.assertEqual(in_proc[k], by_exe[k], k)
+        self.assertIn("in process", in_proc["provenance"]["command_line"])
+        a, b = agglo.load_case(self.dir / "exe"), agglo.load_case(self.dir / "inproc")
+        for k in ("wall_force", "kinetic_energy", "bonds_broken"):
+            np.testing.assert_array_equal(a.series[k], b.series[k])
+        self.assertEqual(len(b.frames), len(a.frames))
+        # a second run in the same process starts clean (no stop flag or verbosity left over)
+        again = agglo.run(self.case, out=self.dir / "inproc2", threads=1, in_process=True)
+        self.assertEqual(again["bonds_broken"], by_exe["bonds_broken"])
+
+    def test_errors_in_process_are_the_cli_errors(self):
+        with self.assertRaises(agglo.AggloError) as e:
+            agglo.run(self.case, out=self.dir / "bad", sets={"impact.velocity": -1.0}, in_process=True)
+        self.assertEqual(e.exception.code, 2)
+        self.assertIn("impact.velocity", str(e.exception))
+        self.assertFalse((self.dir / "bad" / "summary.json").exists())  # refused before the folder is touched
+        (self.dir / "taken").mkdir()
+        (self.dir / "taken" / "summary.json").write_text("{}")
+        with self.assertRaises(agglo.AggloError) as e:
+            agglo.run(self.case, out=self.dir / "taken", in_process=True)
+        self.assertEqual(e.exception.code, 2)
+        self.assertEqual((self.dir / "taken" / "summary.json").read_text(), "{}")
+
+    def test_specimen_and_its_bonds(self):
+        sp = agglo.specimen(self.packed)
+        p, b = sp.particles, sp.bonds
+        # against the CLI: agglo pack of the same case prints the same counts and writes the same spheres
+        path = self.dir / "packed.toml"
+        path.write_text(agglo.to_toml(self.packed))
+        r = subprocess.run([agglo.agglo_executable(), "pack", str(path), "--out", str(self.dir / "lump.h5")],
+                           capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn(f"left {len(p)}\n", r.stdout)
+        self.assertIn(f"bonds {len(b)},", r.stdout)
+        with h5py.File(self.dir / "lump.h5", "r") as f:
+            np.testing.assert_array_equal(f["particles/position"][:], p.position)
+            np.testing.assert_array_equal(f["particles/radius"][:], p.radius)
+        # by hand: each bond joins a < b at their centre distance, strengths positive; the bonded
+        # coordination and the solid fraction recomputed from the arrays are the report's
+        self.assertTrue(np.all(b.a < b.b))
+        d = np.linalg.norm(p.position[b.b] - p.position[b.a], axis=1)
+        np.testing.assert_allclose(b.rest_length, d, rtol=1e-12)
+        self.assertTrue(np.all(b.tensile_strength > 0) and np.all(b.cohesion > 0))
+        self.assertAlmostEqual(b.coordination(len(p)).mean(), 2 * len(b) / len(p), places=12)
+        self.assertAlmostEqual(sp.report["bonded_coordination"], 2 * len(b) / len(p), places=9)
+        volume = np.pi / 6 * 0.005 ** 3
+        self.assertAlmostEqual(sp.report["solid_fraction"], p.solid_volume() / volume, places=9)
+        self.assertGreaterEqual(sp.report["solid_fraction"], 0.5)  # dense, as every packed specimen
+        np.testing.assert_allclose(p.mass, 4 / 3 * np.pi * p.radius ** 3 * tomllib.loads(COAL.read_text())
+                                   ["material"]["density"], rtol=1e-12)
+
+    def test_read_agglomerate(self):
+        path = self.dir / "packed2.toml"
+        path.write_text(agglo.to_toml(self.packed))
+        subprocess.run([agglo.agglo_executable(), "pack", str(path), "--out", str(self.dir / "lump2.h5")], check=True,
+                       capture_output=True)
+        lump = agglo.read_agglomerate(self.dir / "lump2.h5", density=1000.0)
+        with h5py.File(self.dir / "lump2.h5", "r") as f:
+            np.testing.assert_array_equal(lump.position, f["particles/position"][:])
+            np.testing.assert_array_equal(lump.radius, f["particles/radius"][:])
+            self.assertEqual(lump.description, f.attrs["description"].decode() if isinstance(
+                f.attrs["description"], bytes) else f.attrs["description"])
+        np.testing.assert_allclose(lump.mass, 1000.0 * 4 / 3 * np.pi * lump.radius ** 3, rtol=1e-12)
+        csv_lump = agglo.read_agglomerate(self.dir / "ball.csv")
+        self.assertEqual(len(csv_lump), 201)
+        self.assertIsNone(csv_lump.mass)
+        bad = self.dir / "bad.csv"
+        bad.write_text("x,y,z,radius\n0,0,0,-1\n")
+        with self.assertRaises(agglo.AggloError) as e:
+            agglo.read_agglomerate(bad)
+        self.assertEqual(e.exception.code, 2)
+        self.assertIn("bad.csv", str(e.exception))
 
 
 if __name__ == "__main__":

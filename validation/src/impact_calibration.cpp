@@ -276,13 +276,13 @@ ImpactFitResult fit_impact(const ImpactEvaluator& evaluate, const std::vector<Im
         if (at[j] > b) hi[j] = std::min(hi[j], half);
         if (at[j] < b) lo[j] = std::max(lo[j], half);
       }
-      std::ostringstream m;
-      m << "impact " << note << " at";
-      for (Eigen::Index j = 0; j < n; ++j) m << " " << unknowns[static_cast<std::size_t>(j)].name << " " << at[j];
-      m << " failed (" << error.what() << "): the fit goes on within";
-      for (Eigen::Index j = 0; j < n; ++j) m << " [" << lo[j] << ", " << hi[j] << "]";
-      result.failures.push_back(m.str());
-      if (o.log) *o.log << "calibrate: " << m.str() << "\n" << std::flush;
+      std::ostringstream message;
+      message << "impact " << note << " at";
+      for (Eigen::Index j = 0; j < n; ++j) message << " " << unknowns[static_cast<std::size_t>(j)].name << " " << at[j];
+      message << " failed (" << error.what() << "): the fit goes on within";
+      for (Eigen::Index j = 0; j < n; ++j) message << " [" << lo[j] << ", " << hi[j] << "]";
+      result.failures.push_back(message.str());
+      if (o.log) *o.log << "calibrate: " << message.str() << "\n" << std::flush;
       return failed;
     }
     if (e.values.size() != targets.size()) throw std::logic_error("impact calibration: the evaluator returned too few values");

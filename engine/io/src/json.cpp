@@ -144,6 +144,15 @@ JsonObject& JsonObject::set(const std::string& key, const std::vector<double>& v
   items_.emplace_back(key, out + "]");
   return *this;
 }
+JsonObject& JsonObject::set(const std::string& key, const std::vector<std::string>& v) {
+  std::string out = "[";
+  for (std::size_t k = 0; k < v.size(); ++k) {
+    if (k) out += ", ";
+    out += json_escape(v[k]);
+  }
+  items_.emplace_back(key, out + "]");
+  return *this;
+}
 JsonObject& JsonObject::set(const std::string& key, const std::vector<JsonObject>& v) {
   std::string out = "[";
   for (std::size_t k = 0; k < v.size(); ++k) out += (k ? ", " : "") + v[k].str(1);

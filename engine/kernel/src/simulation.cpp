@@ -19,6 +19,11 @@ constexpr std::size_t wall_block = 1024;  // particles per fixed block of the wa
 
 }  // namespace
 
+// GCC 12 reports -Wfree-nonheap-object at the end of this function (the local vectors' destructors,
+// "nonzero offset [8, ...]") once the kernel is built position-independent for the Python module: a
+// false positive of its access analysis on inlined std::vector code; the vectors own heap blocks.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wfree-nonheap-object"
 TimeStepEstimate Simulation::estimate_critical_step(const Particles& p, const Bonds& bonds,
                                                     const std::vector<Wall>& walls,
                                                     const Material& material,
@@ -125,6 +130,7 @@ TimeStepEstimate Simulation::estimate_critical_step(const Particles& p, const Bo
   }
   return est;
 }
+#pragma GCC diagnostic pop
 
 double resolve_time_step(double requested, double safety, const TimeStepEstimate& est,
                          std::string* warning) {

@@ -19,6 +19,7 @@ class JsonObject {
   JsonObject& set(const std::string& key, const JsonObject& v);
   JsonObject& set(const std::string& key, const std::vector<double>& v);      // an array of numbers
   JsonObject& set(const std::string& key, const std::vector<JsonObject>& v);  // an array of objects
+  JsonObject& set(const std::string& key, const std::vector<std::string>& v);  // an array of strings
   [[nodiscard]] std::string str(int indent = 0) const;
 
  private:
