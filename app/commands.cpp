@@ -452,6 +452,7 @@ int execute_run(const agglo::CaseConfig& c, const std::string& case_path, std::c
         .set("particle_steps_per_second",
              r.loop_seconds > 0 ? static_cast<double>(r.particles) * static_cast<double>(r.steps) / r.loop_seconds : 0.0)
         .set("phase_seconds", timers)
+        .set("peak_rss_bytes", agglo::peak_rss_bytes())
         .set("shape", c.specimen.shape)
         .set("mode", c.specimen.shape == "particles" ? std::string("file") : c.impact.mode)
         .set("velocity", c.impact.velocity)

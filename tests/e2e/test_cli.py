@@ -1374,6 +1374,9 @@ class LabTests(unittest.TestCase):
             self.assertEqual(s["status"], "completed")
             self.assertEqual(s["test"], "uniaxial")
             self.assertEqual(s["height"], 0.01)  # default 2 x diameter
+            # the run's peak memory (getrusage), bytes: more than the agglo binary's own, less than the machine
+            self.assertIsInstance(s["peak_rss_bytes"], int)
+            self.assertTrue(2 ** 20 < s["peak_rss_bytes"] < os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
             rows = read_csv(case.out / "stress_strain.csv")
             # UCS is the largest stress of the record, the stress the mean platen force over pi D^2/4
             self.assertEqual(s["ucs"], max(row["stress"] for row in rows))

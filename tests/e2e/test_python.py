@@ -7,6 +7,7 @@ specimen and its bonds against `agglo pack` and numpy, an agglomerate file again
 import csv
 import json
 import os
+import resource
 import signal
 import subprocess
 import sys
@@ -226,6 +227,15 @@ class InProcess(unittest.TestCase):
         # a second run in the same process starts clean (no stop flag or verbosity left over)
         again = agglo.run(self.case, out=self.dir / "inproc2", threads=1, in_process=True)
         self.assertEqual(again["bonds_broken"], by_exe["bonds_broken"])
+        # peak_rss_bytes (issue 21): in process, the process's own peak as Python's getrusage sees
+        # it (kB on Linux), never more than it afterwards; the executable's run needed less than
+        # this Python process, which holds numpy, h5py and the module besides
+        after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+        self.assertGreater(again["peak_rss_bytes"], 10 * 2 ** 20)
+        self.assertLessEqual(again["peak_rss_bytes"], after)
+        self.assertGreater(by_exe["peak_rss_bytes"], 2 ** 20)
+        self.assertLess(by_exe["peak_rss_bytes"], after)
+        self.assertEqual(by_exe["units"]["peak_rss_bytes"], "B")
 
     def test_errors_in_process_are_the_cli_errors(self):
         with self.assertRaises(agglo.AggloError) as e:

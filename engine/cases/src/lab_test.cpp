@@ -592,7 +592,8 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
       .set("loop_seconds", r.loop_seconds)
       .set("particle_steps_per_second",
            r.loop_seconds > 0 ? static_cast<double>(r.particles) * static_cast<double>(r.steps) / r.loop_seconds : 0.0)
-      .set("phase_seconds", timers);
+      .set("phase_seconds", timers)
+      .set("peak_rss_bytes", peak_rss_bytes());
   if (r.flat_joint.initial > 0) s.set("flat_joint_elements", flat_joint_json(r.flat_joint));
   s.set("specimen", specimen_json(sr, from_cache));
   s.set("units", summary_units());  // last: readers that take a key's first occurrence see the value

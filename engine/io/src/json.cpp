@@ -88,7 +88,7 @@ const std::pair<const char*, const char*> summary_unit_table[] = {
       {"packed_particles", "1"}, {"packing_porosity", "1"}, {"carved_particles", "1"}, {"floaters_removed", "1"},
       {"mean_overlap", "1"}, {"locked_in_radius_factor", "1"}, {"porosity", "1"}, {"isotropic_stress", "Pa"},
       {"floaters_grown", "1"}, {"particles_lost", "1"}, {"solid_fraction", "1"}, {"contact_coordination", "1"},
-      {"bonded_coordination", "1"}, {"bond_effective_tensile_strength", "Pa"}, {"initial", "1"}, {"broken_tensile", "1"}, {"broken_shear", "1"}, {"unbalanced_force_ratio", "1"}, {"kinetic_energy", "J"}, {"launched_mass_fraction", "1"}, {"bonds_intact_at_launch", "1"}, {"cumulative_bonds_broken", "1"}, {"cumulative_damage_ratio", "1"}, {"breakage", "1"}, {"largest_fragment_of_original", "1"}, {"settle_steps", "1"}, {"settle_bonds_broken", "1"}, {"impact", "1"}, {"impacts_done", "1"}, {"final_largest_fragment_of_original", "1"}};
+      {"bonded_coordination", "1"}, {"bond_effective_tensile_strength", "Pa"}, {"initial", "1"}, {"broken_tensile", "1"}, {"broken_shear", "1"}, {"unbalanced_force_ratio", "1"}, {"kinetic_energy", "J"}, {"launched_mass_fraction", "1"}, {"bonds_intact_at_launch", "1"}, {"cumulative_bonds_broken", "1"}, {"cumulative_damage_ratio", "1"}, {"breakage", "1"}, {"largest_fragment_of_original", "1"}, {"settle_steps", "1"}, {"settle_bonds_broken", "1"}, {"impact", "1"}, {"impacts_done", "1"}, {"final_largest_fragment_of_original", "1"}, {"peak_rss_bytes", "B"}};
 }  // namespace
 
 JsonObject summary_units() {

@@ -1,5 +1,7 @@
 #include "agglo/provenance.hpp"
 
+#include <sys/resource.h>
+
 #include <unistd.h>
 
 #include <chrono>
@@ -68,6 +70,12 @@ const Provenance& provenance() {
 std::string version_line() {
   const Provenance& p = provenance();
   return "agglo " + p.version + " (commit " + p.commit + ", " + p.build_type + ")";
+}
+
+std::uint64_t peak_rss_bytes() {
+  rusage usage{};
+  if (::getrusage(RUSAGE_SELF, &usage) != 0 || usage.ru_maxrss < 0) return 0;
+  return static_cast<std::uint64_t>(usage.ru_maxrss) * 1024u;  // Linux reports kilobytes
 }
 
 JsonObject provenance_json() {

@@ -3,6 +3,7 @@
 // command line, the start time, the host, the thread count). Every output records it, so a
 // file found later says what made it (summary.json, series.h5, case.resolved.toml, campaign
 // and validation reports).
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,9 @@ std::string version_line();
 JsonObject provenance_json();
 // The provenance as TOML comment lines ("# agglo ...\n# command: ...\n..."), for file headers.
 std::string provenance_comment();
+// The process's peak resident memory so far, in bytes (getrusage's ru_maxrss; 0 where unknown):
+// summary.json's peak_rss_bytes, the memory a run needed (in process, the whole process's).
+std::uint64_t peak_rss_bytes();
 // (key, value) pairs, for HDF5 root attributes.
 std::vector<std::pair<std::string, std::string>> provenance_attributes();
 
