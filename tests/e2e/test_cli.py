@@ -745,6 +745,117 @@ SPHERE_CAMPAIGN = CAMPAIGN.replace('shapes = ["sphere", "cube"]', 'shapes = ["sp
     'modes = ["face", "vertex"]', 'modes = ["face"]')
 
 
+class DistributedCampaign(unittest.TestCase):
+    """A campaign spread over processes (issue 21), against one serial run of it: 2 shapes x their
+    modes x seeds 1 and 2 (6 impacts, 4 packings)."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
+        cls.campaign = cls.case.dir / "campaign.toml"
+        cls.campaign.write_text(CAMPAIGN.replace("seeds = [1]", "seeds = [1, 2]"))
+        serial = run(["campaign", str(cls.campaign), "--out", str(cls.case.dir / "serial")])
+        assert serial.returncode == 0, serial.stderr
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.case.close()
+
+    def assert_serial_report(self, folder):
+        """campaign.csv equal to the serial run's but for the timing columns, the ensemble tables equal."""
+        rows = lambda f: [{k: v for k, v in row.items() if "seconds" not in k}
+                          for row in csv.DictReader((f / "campaign.csv").read_text().splitlines())]
+        self.assertEqual(rows(self.case.dir / "serial"), rows(folder))
+        for table in ("conditions.csv", "comparisons.csv"):
+            self.assertEqual((self.case.dir / "serial" / table).read_text(), (folder / table).read_text(), table)
+
+    def test_shards_split_the_cases_and_merge_into_the_serial_report(self):
+        # --shard I/N (issue 21, a scheduler's job array): two shards run side by side in one folder,
+        # each a disjoint set of whole packing groups; the campaign run afterwards without --shard
+        # finds every case completed and writes the report a serial run writes (campaign.csv equal
+        # but for the timing columns)
+        import fcntl
+        case, campaign = self.case, self.campaign
+        one = {**ENV, "OMP_NUM_THREADS": "1"}
+        shards = [subprocess.Popen([AGGLO, "campaign", str(campaign), "--out", str(case.dir / "sharded"), "--shard",
+                                    f"{i}/2"], env=one, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                  for i in (1, 2)]
+        for p in shards:
+            _, err = p.communicate(timeout=600)
+            self.assertEqual(p.returncode, 0, err)
+            self.assertIn("without --shard", err)
+        self.assertFalse((case.dir / "sharded" / "campaign.csv").exists())  # no report from a part
+        parts = [json.loads((case.dir / "sharded" / "shards" / f"shard_{i}_of_2" / "shard.json").read_text())
+                 for i in (1, 2)]
+        names = [set(p["cases"]) for p in parts]
+        self.assertFalse(names[0] & names[1])
+        every = {row["case"] for row in csv.DictReader((case.dir / "serial" / "campaign.csv").read_text().splitlines())}
+        self.assertEqual(names[0] | names[1], every)
+        self.assertEqual(len(every), 6)
+        for part in names:  # a packing's cases in one shard: no two shards pack one cache file
+            packs = {n.split("_")[0] + "_" + n.split("_")[-1] for n in part}
+            for other in names:
+                if other is not part:
+                    self.assertFalse(packs & {n.split("_")[0] + "_" + n.split("_")[-1] for n in other})
+        # the merge: nothing runs again, and the table is the serial one's
+        merged = run(["campaign", str(campaign), "--out", str(case.dir / "sharded")])
+        self.assertEqual(merged.returncode, 0, merged.stderr)
+        self.assertIn("6 cases already completed", merged.stderr)
+        self.assert_serial_report(case.dir / "sharded")
+        # the locks: shards share the folder, a whole campaign excludes them and they it
+        lock = open(case.dir / "sharded" / ".agglo.lock", "a")
+        try:
+            fcntl.flock(lock, fcntl.LOCK_SH)  # as a running shard holds it
+            r = run(["campaign", str(campaign), "--out", str(case.dir / "sharded")])
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("in use", r.stderr)
+            r = run(["campaign", str(campaign), "--out", str(case.dir / "sharded"), "--shard", "1/2"])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            fcntl.flock(lock, fcntl.LOCK_UN)
+            fcntl.flock(lock, fcntl.LOCK_EX)  # as a whole campaign holds it
+            r = run(["campaign", str(campaign), "--out", str(case.dir / "sharded"), "--shard", "2/2"])
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("in use", r.stderr)
+        finally:
+            lock.close()
+        for bad in ("3/2", "0/2", "1/0", "x", "1/2/3", "-1/2"):
+            r = run(["campaign", str(campaign), "--out", str(case.dir / "sharded"), "--shard", bad])
+            self.assertEqual(r.returncode, 2, bad)
+            self.assertIn("--shard", r.stderr, bad)
+
+    @unittest.skipUnless(shutil.which("mpirun") and "MPI campaigns" in run(["--version"]).stdout,
+                         "agglo built without MPI, or no mpirun")
+    def test_mpi_ranks_share_the_cases_and_write_the_serial_report(self):
+        # mpirun -n 2 agglo campaign (issue 21): rank 0 hands the packings, then the impacts, out
+        # to whichever rank is free; the report is the serial run's (campaign.csv equal but for the
+        # timing columns); every case ran once, and a second MPI run, or a serial one, finds them
+        # all completed
+        case, campaign = self.case, self.campaign
+        mpi_env = {**ENV, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
+        mpirun = ["mpirun", "-n", "2", "--oversubscribe", AGGLO]
+        r = subprocess.run([*mpirun, "campaign", str(campaign), "--out", str(case.dir / "mpi")], capture_output=True,
+                           text=True, env=mpi_env, timeout=600)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("2 MPI ranks", r.stderr)
+        ranks = {line.rsplit(" on rank ", 1)[1] for line in r.stderr.splitlines()
+                 if line.startswith("campaign: started ") and " on rank " in line}
+        self.assertEqual(ranks, {"0", "1"})  # both ranks ran cases
+        self.assertEqual(r.stderr.count(" done on rank "), 4 + 6)  # 4 packings, 6 impacts, each once
+        self.assert_serial_report(case.dir / "mpi")
+        again = subprocess.run([*mpirun, "campaign", str(campaign), "--out", str(case.dir / "mpi")],
+                               capture_output=True, text=True, env=mpi_env, timeout=600)
+        self.assertEqual(again.returncode, 0, again.stderr)
+        self.assertIn("6 cases already completed", again.stderr)
+        self.assertEqual(again.stderr.count("campaign: started "), 0)
+        alone = run(["campaign", str(campaign), "--out", str(case.dir / "mpi")])
+        self.assertIn("6 cases already completed", alone.stderr)
+        # under mpirun only the campaign shares work out: a run is refused, on every rank
+        bad = subprocess.run([*mpirun, "run", str(case.case), "--out", str(case.dir / "one")], capture_output=True,
+                             text=True, env=mpi_env, timeout=120)
+        self.assertEqual(bad.returncode, 2, bad.stderr)
+        self.assertIn("only agglo campaign", bad.stderr)
+
+
 class Campaign(unittest.TestCase):
     def test_campaign_runs_each_case_once_and_tabulates_them(self):
         case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
@@ -809,116 +920,6 @@ class Campaign(unittest.TestCase):
             self.assertEqual(r3.stderr.count("was completed with another config"), 3, r3.stderr)
             s = json.loads((case.dir / "campaign" / "cases" / "cube_face_v12_s1" / "summary.json").read_text())
             self.assertAlmostEqual(s["simulated_time"], 5e-5, delta=s["time_step"])
-        finally:
-            case.close()
-
-    def test_shards_split_the_cases_and_merge_into_the_serial_report(self):
-        # --shard I/N (issue 21, a scheduler's job array): two shards run side by side in one folder,
-        # each a disjoint set of whole packing groups; the campaign run afterwards without --shard
-        # finds every case completed and writes the report a serial run writes (campaign.csv equal
-        # but for the timing columns)
-        import fcntl
-        case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
-        try:
-            campaign = case.dir / "campaign.toml"
-            campaign.write_text(CAMPAIGN.replace("seeds = [1]", "seeds = [1, 2]"))
-            serial = run(["campaign", str(campaign), "--out", str(case.dir / "serial")])
-            self.assertEqual(serial.returncode, 0, serial.stderr)
-            one = {**ENV, "OMP_NUM_THREADS": "1"}
-            shards = [subprocess.Popen([AGGLO, "campaign", str(campaign), "--out", str(case.dir / "sharded"), "--shard",
-                                        f"{i}/2"], env=one, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-                      for i in (1, 2)]
-            for p in shards:
-                _, err = p.communicate(timeout=600)
-                self.assertEqual(p.returncode, 0, err)
-                self.assertIn("without --shard", err)
-            self.assertFalse((case.dir / "sharded" / "campaign.csv").exists())  # no report from a part
-            parts = [json.loads((case.dir / "sharded" / "shards" / f"shard_{i}_of_2" / "shard.json").read_text())
-                     for i in (1, 2)]
-            names = [set(p["cases"]) for p in parts]
-            self.assertFalse(names[0] & names[1])
-            every = {row["case"] for row in csv.DictReader((case.dir / "serial" / "campaign.csv").read_text().splitlines())}
-            self.assertEqual(names[0] | names[1], every)
-            self.assertEqual(len(every), 6)
-            for part in names:  # a packing's cases in one shard: no two shards pack one cache file
-                packs = {n.split("_")[0] + "_" + n.split("_")[-1] for n in part}
-                for other in names:
-                    if other is not part:
-                        self.assertFalse(packs & {n.split("_")[0] + "_" + n.split("_")[-1] for n in other})
-            # the merge: nothing runs again, and the table is the serial one's
-            merged = run(["campaign", str(campaign), "--out", str(case.dir / "sharded")])
-            self.assertEqual(merged.returncode, 0, merged.stderr)
-            self.assertIn("6 cases already completed", merged.stderr)
-            a = list(csv.DictReader((case.dir / "serial" / "campaign.csv").read_text().splitlines()))
-            b = list(csv.DictReader((case.dir / "sharded" / "campaign.csv").read_text().splitlines()))
-            strip = lambda rows: [{k: v for k, v in r.items() if "seconds" not in k} for r in rows]
-            self.assertEqual(strip(a), strip(b))
-            self.assertEqual((case.dir / "serial" / "conditions.csv").read_text(),
-                             (case.dir / "sharded" / "conditions.csv").read_text())
-            # the locks: shards share the folder, a whole campaign excludes them and they it
-            lock = open(case.dir / "sharded" / ".agglo.lock", "a")
-            try:
-                fcntl.flock(lock, fcntl.LOCK_SH)  # as a running shard holds it
-                r = run(["campaign", str(campaign), "--out", str(case.dir / "sharded")])
-                self.assertEqual(r.returncode, 2, r.stderr)
-                self.assertIn("in use", r.stderr)
-                r = run(["campaign", str(campaign), "--out", str(case.dir / "sharded"), "--shard", "1/2"])
-                self.assertEqual(r.returncode, 0, r.stderr)
-                fcntl.flock(lock, fcntl.LOCK_UN)
-                fcntl.flock(lock, fcntl.LOCK_EX)  # as a whole campaign holds it
-                r = run(["campaign", str(campaign), "--out", str(case.dir / "sharded"), "--shard", "2/2"])
-                self.assertEqual(r.returncode, 2, r.stderr)
-                self.assertIn("in use", r.stderr)
-            finally:
-                lock.close()
-            for bad in ("3/2", "0/2", "1/0", "x", "1/2/3", "-1/2"):
-                r = run(["campaign", str(campaign), "--out", str(case.dir / "sharded"), "--shard", bad])
-                self.assertEqual(r.returncode, 2, bad)
-                self.assertIn("--shard", r.stderr, bad)
-        finally:
-            case.close()
-
-    @unittest.skipUnless(shutil.which("mpirun") and "MPI campaigns" in run(["--version"]).stdout,
-                         "agglo built without MPI, or no mpirun")
-    def test_mpi_ranks_share_the_cases_and_write_the_serial_report(self):
-        # mpirun -n 2 agglo campaign (issue 21): rank 0 hands the packings, then the impacts, out
-        # to whichever rank is free; the report is the serial run's (campaign.csv equal but for the
-        # timing columns); every case ran once, and a second MPI run, or a serial one, finds them
-        # all completed
-        case = CaseDir(PACKED_CASE.replace("@SHAPE@", "sphere").replace("@MODE@", "face"), csv_rows="x,y,z,radius\n")
-        mpi_env = {**ENV, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
-        mpirun = ["mpirun", "-n", "2", "--oversubscribe", AGGLO]
-        try:
-            campaign = case.dir / "campaign.toml"
-            campaign.write_text(CAMPAIGN.replace("seeds = [1]", "seeds = [1, 2]"))
-            serial = run(["campaign", str(campaign), "--out", str(case.dir / "serial")])
-            self.assertEqual(serial.returncode, 0, serial.stderr)
-            r = subprocess.run([*mpirun, "campaign", str(campaign), "--out", str(case.dir / "mpi")], capture_output=True,
-                               text=True, env=mpi_env, timeout=600)
-            self.assertEqual(r.returncode, 0, r.stderr)
-            self.assertIn("2 MPI ranks", r.stderr)
-            ranks = {line.rsplit(" on rank ", 1)[1] for line in r.stderr.splitlines()
-                     if line.startswith("campaign: started ") and " on rank " in line}
-            self.assertEqual(ranks, {"0", "1"})  # both ranks ran cases
-            self.assertEqual(r.stderr.count(" done on rank "), 4 + 6)  # 4 packings, 6 impacts, each once
-            a = list(csv.DictReader((case.dir / "serial" / "campaign.csv").read_text().splitlines()))
-            b = list(csv.DictReader((case.dir / "mpi" / "campaign.csv").read_text().splitlines()))
-            strip = lambda rows: [{k: v for k, v in row.items() if "seconds" not in k} for row in rows]
-            self.assertEqual(strip(a), strip(b))
-            for table in ("conditions.csv", "comparisons.csv"):
-                self.assertEqual((case.dir / "serial" / table).read_text(), (case.dir / "mpi" / table).read_text())
-            again = subprocess.run([*mpirun, "campaign", str(campaign), "--out", str(case.dir / "mpi")],
-                                   capture_output=True, text=True, env=mpi_env, timeout=600)
-            self.assertEqual(again.returncode, 0, again.stderr)
-            self.assertIn("6 cases already completed", again.stderr)
-            self.assertEqual(again.stderr.count("campaign: started "), 0)
-            alone = run(["campaign", str(campaign), "--out", str(case.dir / "mpi")])
-            self.assertIn("6 cases already completed", alone.stderr)
-            # under mpirun only the campaign shares work out: a run is refused, on every rank
-            bad = subprocess.run([*mpirun, "run", str(case.case), "--out", str(case.dir / "one")], capture_output=True,
-                                 text=True, env=mpi_env, timeout=120)
-            self.assertEqual(bad.returncode, 2, bad.stderr)
-            self.assertIn("only agglo campaign", bad.stderr)
         finally:
             case.close()
 
