@@ -16,8 +16,8 @@ and read_agglomerate() (built by scripts/build where pybind11 is installed: core
 """
 from .case import Case, Frame, load_case, load_frame
 from .campaign import load_campaign
-from .run import AggloError, agglo_executable, core_available, run, to_toml
+from .run import AggloError, agglo_executable, core_available, resume, run, to_toml
 from .specimen import Agglomerate, Bonds, Specimen, read_agglomerate, specimen
 
 __all__ = ["Agglomerate", "AggloError", "Bonds", "Case", "Frame", "Specimen", "agglo_executable", "core_available",
-           "load_campaign", "load_case", "load_frame", "read_agglomerate", "run", "specimen", "to_toml"]
+           "load_campaign", "load_case", "load_frame", "read_agglomerate", "resume", "run", "specimen", "to_toml"]

@@ -151,6 +151,28 @@ def run(case, out=None, sets=None, overwrite=False, threads=None, check=True, in
         return json.loads((folder / "summary.json").read_text())
 
 
+def resume(folder, sets=None, threads=None, check=True, in_process=False):
+    """Continues a stopped run in its own folder from its newest checkpoint (`agglo resume`) and
+    returns its summary; `sets` as for run() (impact.duration=T runs on to a longer duration).
+    Raises AggloError when it fails (with check=True); in_process=True as for run()."""
+    folder = Path(folder)
+    if in_process:
+        code = _in_process(core().resume_case, str(folder), _set_args(sets), int(threads or 0))
+    else:
+        args = [agglo_executable(), "resume", str(folder)]
+        for s in _set_args(sets):
+            args += ["--set", s]
+        if threads:
+            args += ["--threads", str(threads)]
+        r = subprocess.run(args, capture_output=True, text=True, errors="replace")
+        code = r.returncode
+        if code != 0 and check:
+            raise AggloError(code, r.stderr)
+    if code != 0 and check:
+        raise AggloError(code, f"agglo: error: the resumed run ended with status {code}")
+    return json.loads((folder / "summary.json").read_text())
+
+
 def _absolute_paths(case):
     """File keys of a dict case made absolute (the case file itself lives in a temporary folder)."""
     case = {k: (dict(v) if isinstance(v, dict) else v) for k, v in case.items()}

@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import tomllib
 import unittest
 from pathlib import Path
@@ -236,6 +237,28 @@ class InProcess(unittest.TestCase):
         self.assertGreater(by_exe["peak_rss_bytes"], 2 ** 20)
         self.assertLess(by_exe["peak_rss_bytes"], after)
         self.assertEqual(by_exe["units"]["peak_rss_bytes"], "B")
+
+    def test_ctrl_c_stops_a_run_in_process_at_a_checkpoint(self):
+        # SIGINT during a run in process (what Ctrl-C sends): the run stops at its next step with a
+        # checkpoint (AggloError 130, summary "interrupted"), Python's handler comes back, and the
+        # run resumed in process ends where the uninterrupted run of the executable ends
+        case = dict(self.case, impact={"velocity": 20.0, "duration": 1.5e-3}, output={"series_interval": 0})
+        whole = agglo.run(case, out=self.dir / "whole", threads=1)
+        timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+        timer.start()
+        try:
+            with self.assertRaises(agglo.AggloError) as e:
+                agglo.run(case, out=self.dir / "stopped", threads=1, in_process=True)
+        finally:
+            timer.cancel()
+        self.assertEqual(e.exception.code, 128 + signal.SIGINT)
+        self.assertIs(signal.getsignal(signal.SIGINT), signal.default_int_handler)
+        stopped = json.loads((self.dir / "stopped" / "summary.json").read_text())
+        self.assertEqual(stopped["status"], "interrupted")
+        resumed = agglo.resume(self.dir / "stopped", threads=1, in_process=True)
+        self.assertEqual(resumed["status"], "completed")
+        for k in ("steps", "bonds_broken", "damage_ratio", "max_wall_force", "energy_balance_error"):
+            self.assertEqual(resumed[k], whole[k], k)
 
     def test_errors_in_process_are_the_cli_errors(self):
         with self.assertRaises(agglo.AggloError) as e:
