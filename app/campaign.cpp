@@ -42,6 +42,22 @@ int thread_budget() {
   return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
+JobQueue::JobQueue(const std::vector<Job>& jobs) : jobs_(jobs), started_(jobs.size(), 0), finished_(jobs.size(), 0) {}
+
+long JobQueue::take() {
+  while (first_ < started_.size() && started_[first_]) ++first_;
+  for (std::size_t i = first_; i < started_.size(); ++i) {
+    if (started_[i]) continue;
+    const long after = jobs_[i].after;
+    if (after >= 0 && !finished_[static_cast<std::size_t>(after)]) continue;
+    started_[i] = 1;
+    return static_cast<long>(i);
+  }
+  return -1;
+}
+
+void JobQueue::finish(std::size_t job) { finished_[job] = 1; }
+
 // Runs the jobs, `slots` at a time, each child with OMP_NUM_THREADS=threads; no shell.
 // Returns the exit code of each job.
 std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, int slots, int threads, const char* who) {
@@ -53,28 +69,34 @@ std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, 
   // (never a rank's MPI variables: a child agglo would take itself for a rank)
   const std::vector<std::string> env =
       environment_without(environment_with("OMP_NUM_THREADS", std::to_string(threads)), mpi_environment_prefixes());
-  std::size_t next = 0, done = 0;
+  JobQueue queue(jobs);
+  std::size_t done = 0;
   while (done < jobs.size()) {
-    while (next < jobs.size() && static_cast<int>(running.size()) < slots) {
-      const Job& j = jobs[next];
+    while (static_cast<int>(running.size()) < slots) {
+      const long next = queue.take();
+      if (next < 0) break;
+      const auto k = static_cast<std::size_t>(next);
+      const Job& j = jobs[k];
       std::vector<std::string> argv = {exe};
       argv.insert(argv.end(), j.args.begin(), j.args.end());
       const pid_t pid = start_process(argv, j.log, &env);
       if (pid < 0) {
-        codes[next] = 127;  // the shell's code for a program it could not run
+        codes[k] = 127;  // the shell's code for a program it could not run
+        queue.finish(k);
         ++done;
       } else {
-        running[pid] = next;
-        started[next] = clock::now();
+        running[pid] = k;
+        started[k] = clock::now();
         std::fprintf(stderr, "%s: started %s\n", who, j.name.c_str());
       }
-      ++next;
     }
-    if (running.empty()) continue;
+    // every job has ended, or (cannot happen: a job's `after` comes before it) none can start
+    if (running.empty()) break;
     const ChildExit exited = wait_any_process();
     if (exited.pid <= 0) {  // no child left to wait for: the running ones' results are lost
       for (const auto& [pid, index] : running) {
         codes[index] = -1;
+        queue.finish(index);
         std::fprintf(stderr, "%s: %s FAILED (could not be waited for)\n", who, jobs[index].name.c_str());
       }
       done += running.size();
@@ -84,6 +106,7 @@ std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, 
     auto it = running.find(exited.pid);
     if (it == running.end()) continue;
     codes[it->second] = exited.code;
+    queue.finish(it->second);
     const double took = std::chrono::duration<double>(clock::now() - started[it->second]).count();
     const double elapsed = std::chrono::duration<double>(clock::now() - batch_start).count();
     const double eta = elapsed / static_cast<double>(done + 1) * static_cast<double>(jobs.size() - done - 1);
@@ -319,8 +342,9 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     done[i] = mine[i] && completed_as(out / "cases" / cases[i].name, config_hash(read_case_config(c.base, run_sets(cases[i]))),
                                       cases[i].name, leader);
 
-  // 1. pack each (shape, seed) once; a case reuses the cached agglomerate
-  // (largest first: case costs differ a hundredfold, and the last to start sets the wall time)
+  // 1. pack each (shape, seed) once; a case reuses the cached agglomerate, and starts once its
+  // packing has ended (largest first: case costs differ a hundredfold, and the last to start sets
+  // the wall time)
   std::vector<std::pair<double, Job>> packs;
   std::map<std::string, bool> queued;
   for (std::size_t i = 0; i < cases.size(); ++i) {
@@ -340,8 +364,14 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     for (auto& j : jobs) sorted.push_back(std::move(j.second));
     return sorted;
   };
-  int failures = 0;
-  for (int code : run_all(largest_first(packs))) failures += code != 0;
+  std::vector<Job> jobs = largest_first(packs);
+  std::map<std::string, long> pack_job;  // the packing's job, by its name ("pack " + key)
+  for (std::size_t i = 0; i < jobs.size(); ++i) pack_job[jobs[i].name] = static_cast<long>(i);
+  auto after_packing = [&](const Case& k, Job j) {
+    const auto it = pack_job.find("pack " + pack_key(k));
+    j.after = it == pack_job.end() ? -1 : it->second;
+    return j;
+  };
 
   // 2. the impacts, skipping completed cases
   std::vector<std::pair<double, Job>> runs;
@@ -358,17 +388,19 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     // a killed case goes on from its checkpoint (bit-identical to an uninterrupted run)
     if (!resumable_checkpoint(dir, config_hash(read_case_config(c.base, run_sets(k)))).empty()) {
       if (leader) std::fprintf(stderr, "campaign: %s was stopped: resumed from its checkpoint\n", k.name.c_str());
-      runs.emplace_back(relative_cost(k), Job{k.name, {"resume", dir.string()}, log});
+      runs.emplace_back(relative_cost(k), after_packing(k, Job{k.name, {"resume", dir.string()}, log}));
       continue;
     }
     // the campaign owns its case folders: what a killed or stale run left is cleared first
     Job j{k.name, {"run", c.base, "--out", dir.string(), "--overwrite"}, log};
     const auto extra = as_args(run_sets(k));
     j.args.insert(j.args.end(), extra.begin(), extra.end());
-    runs.emplace_back(relative_cost(k), j);
+    runs.emplace_back(relative_cost(k), after_packing(k, j));
   }
   if (skipped && leader) std::fprintf(stderr, "campaign: %zu cases already completed, not run again\n", skipped);
-  for (int code : run_all(largest_first(runs))) failures += code != 0;
+  for (auto& j : largest_first(runs)) jobs.push_back(std::move(j));
+  int failures = 0;
+  for (int code : run_all(jobs)) failures += code != 0;
   // the other ranks are done: rank 0 has every case's exit code, and writes what follows
   if (!leader) return 0;
 

@@ -10,6 +10,23 @@ struct Job {
   std::string name;
   std::vector<std::string> args;
   std::string log;
+  long after = -1;  // the index of a job that must end before this one starts (its packing); -1: none
+};
+
+// The order the jobs start in: the first not yet started whose `after` has ended (failed or not:
+// a case whose packing failed packs for itself, or fails on its own).
+class JobQueue {
+ public:
+  explicit JobQueue(const std::vector<Job>& jobs);
+  // The next job to start, or -1 when none is ready now.
+  long take();
+  void finish(std::size_t job);
+  [[nodiscard]] bool all_started() const { return first_ == started_.size(); }
+
+ private:
+  const std::vector<Job>& jobs_;
+  std::vector<char> started_, finished_;
+  std::size_t first_ = 0;  // every job before it has started
 };
 // Runs the jobs, `slots` at a time, each child with OMP_NUM_THREADS=threads, without a shell
 // (posix_spawn). Returns the exit code of each job.

@@ -1,7 +1,7 @@
-// MPI campaigns (distribution.hpp): rank 0 hands the jobs out as ranks become free. Messages
-// carry job indices only (every rank holds the same list); each call of run_jobs is a round of
-// its own tags, so a rank that has gone on to the next round (the impacts after the packings)
-// is not answered from the round before.
+// MPI campaigns (distribution.hpp): rank 0 hands the jobs out as ranks become free, each as soon
+// as the job it waits for (its packing) has ended. Messages carry job indices only (every rank
+// holds the same list); each call of run_jobs is a round of its own tags, so a rank that has gone
+// on to a later round is not answered from the one before.
 #include <mpi.h>
 #include <unistd.h>
 
@@ -17,6 +17,8 @@
 namespace agglo {
 
 namespace {
+
+constexpr int wait_job = -2;  // rank 0's answer while no job is ready
 
 // The environment of a process that mpirun (Open MPI, MPICH's hydra, PMIx, SLURM's srun) started.
 bool started_by_mpirun() {
@@ -65,12 +67,19 @@ class MpiDistribution final : public Distribution {
     const int n = static_cast<int>(jobs.size());
     std::vector<int> codes(jobs.size(), -1);
     if (rank_ != 0) {
-      // ask for a job, run it, report it with the next request, until rank 0 answers -1
+      // ask for a job, run it, report it with the next request, until rank 0 answers -1 (-2: none
+      // is ready yet, ask again)
       int message[2] = {-1, 0};
       for (;;) {
         MPI_Send(message, 2, MPI_INT, 0, request_tag, MPI_COMM_WORLD);
         int job = -1;
         MPI_Recv(&job, 1, MPI_INT, 0, job_tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+        message[0] = -1;
+        message[1] = 0;
+        if (job == wait_job) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(50));
+          continue;
+        }
         if (job < 0 || job >= n) break;
         const pid_t pid = start(job);
         const int code = pid < 0 ? 127 : wait_process(pid);
@@ -85,11 +94,13 @@ class MpiDistribution final : public Distribution {
     const auto round_start = clock::now();
     std::vector<clock::time_point> started(jobs.size());
     std::vector<int> ran_on(jobs.size(), 0);
-    int next = 0, done = 0, retired = 0;
+    JobQueue queue(jobs);
+    int done = 0, retired = 0;
     pid_t local_pid = -1;
     int local_job = -1;
     auto finished = [&](int job, int code) {
       codes[static_cast<std::size_t>(job)] = code;
+      queue.finish(static_cast<std::size_t>(job));
       ++done;
       const double took = std::chrono::duration<double>(clock::now() - started[static_cast<std::size_t>(job)]).count();
       const double elapsed = std::chrono::duration<double>(clock::now() - round_start).count();
@@ -98,8 +109,11 @@ class MpiDistribution final : public Distribution {
                    jobs[static_cast<std::size_t>(job)].name.c_str(), code == 0 ? "done" : "FAILED",
                    ran_on[static_cast<std::size_t>(job)], took, done, n, eta);
     };
+    // the next ready job for rank `to`; wait_job while the rest wait for a packing, -1 when every
+    // job has started
     auto hand_out = [&](int to) {
-      const int job = next < n ? next++ : -1;
+      const long next = queue.take();
+      const int job = next >= 0 ? static_cast<int>(next) : queue.all_started() ? -1 : wait_job;
       if (job >= 0) {
         started[static_cast<std::size_t>(job)] = clock::now();
         ran_on[static_cast<std::size_t>(job)] = to;
@@ -109,11 +123,14 @@ class MpiDistribution final : public Distribution {
     };
     while (done < n || retired < size_ - 1) {
       bool progressed = false;
-      if (local_pid < 0 && next < n) {
-        local_job = hand_out(0);
-        local_pid = start(local_job);
-        if (local_pid < 0) finished(local_job, 127);
-        progressed = true;
+      if (local_pid < 0 && !queue.all_started()) {
+        const int job = hand_out(0);
+        if (job >= 0) {
+          local_job = job;
+          local_pid = start(local_job);
+          if (local_pid < 0) finished(local_job, 127);
+          progressed = true;
+        }
       }
       int flag = 0;
       MPI_Status status;
@@ -123,7 +140,7 @@ class MpiDistribution final : public Distribution {
         MPI_Recv(message, 2, MPI_INT, status.MPI_SOURCE, request_tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
         if (message[0] >= 0 && message[0] < n) finished(message[0], message[1]);
         int job = hand_out(status.MPI_SOURCE);
-        if (job < 0) ++retired;
+        if (job == -1) ++retired;
         MPI_Send(&job, 1, MPI_INT, status.MPI_SOURCE, job_tag, MPI_COMM_WORLD);
         progressed = true;
       }
