@@ -321,6 +321,7 @@ Point make_point(const MeasuredPoint& m, const PointPrediction& pr,
     p.residual = (m.mean > 0 && pr.mean > 0) ? std::log(m.mean / pr.mean) : std::numeric_limits<double>::quiet_NaN();
   }
   p.uncertainty = std::max(1e-3, std::sqrt(meas_rel_var / m.n + sim_var));
+  p.model_uncertainty = std::min(p.uncertainty, std::sqrt(sim_var));
   return p;
 }
 
@@ -480,6 +481,31 @@ std::pair<double, double> weighted_mean(const std::vector<double>& r, const std:
   return {m, std::sqrt(inflate / sw)};
 }
 
+}  // namespace
+
+WeightedLevel weighted_level(const std::vector<double>& r, const std::vector<double>& u,
+                             const std::vector<double>& shared) {
+  double sw = 0, sr = 0;
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    sw += 1 / (u[i] * u[i]);
+    sr += r[i] / (u[i] * u[i]);
+  }
+  WeightedLevel l;
+  l.mean = sr / sw;
+  double chi2 = 0, independent = 0, common = 0;
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    const double w = 1 / (u[i] * u[i]);
+    chi2 += (r[i] - l.mean) * (r[i] - l.mean) * w;
+    independent += w * w * std::max(0.0, u[i] * u[i] - shared[i] * shared[i]);
+    common += w * shared[i];
+  }
+  const double inflate = r.size() >= 4 ? std::max(1.0, chi2 / (static_cast<double>(r.size()) - 1)) : 1.0;
+  l.se = std::sqrt((inflate * independent + common * common) / (sw * sw));
+  return l;
+}
+
+namespace {
+
 std::string fmt(double v, int digits = 3) {
   std::ostringstream s;
   s.precision(digits);
@@ -503,14 +529,16 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
     CauseTest t;
     t.name = "level";
     t.description = "overall bias: all measured values above or below the simulated ones (a calibration offset)";
-    std::vector<double> r, u;
+    std::vector<double> r, u, shared;
     for (const auto& p : pts)
       if (usable(p)) {
         r.push_back(p.residual);
         u.push_back(p.uncertainty);
+        shared.push_back(p.model_uncertainty);
       }
     if (r.size() >= 1) {
-      const auto [m, se] = weighted_mean(r, u);
+      // the model's seeds are one set of packings at every condition: their offset is common
+      const auto [m, se] = weighted_level(r, u, shared);
       t.applicable = true;
       t.effect = m;
       t.effect_error = se;
