@@ -124,24 +124,30 @@ const ExtensionFit* fit_of(const ValidationResult& r, const std::string& name) {
 }  // namespace
 
 TEST(ValidationLevel, TheModelsSharedUncertaintyDoesNotAverageOutByHand) {
-  // Two residuals 0.1 and 0.3, each +- 0.1 of which 0.05 is the model's seeds (common to both):
-  // w = 100 each, W = 200, mean 0.2; independent part 2 x 100^2 x (0.01 - 0.0025) / 200^2 =
-  // 0.00375, common part (2 x 100 x 0.05)^2 / 200^2 = 0.0025: se = sqrt(0.00625) = 0.0790569,
-  // where independent points would give sqrt(1 / 200) = 0.0707107. Tolerance: round-off.
-  const WeightedLevel shared = weighted_level({0.1, 0.3}, {0.1, 0.1}, {0.05, 0.05});
+  // Two residuals 0.1 and 0.3, each +- 0.1 of which 0.05 is the model's seeds, both conditions on
+  // one specimen's packings (two rates): w = 100 each, W = 200, mean 0.2; independent part
+  // 2 x 100^2 x (0.01 - 0.0025) / 200^2 = 0.00375, common part (2 x 100 x 0.05)^2 / 200^2 =
+  // 0.0025: se = sqrt(0.00625) = 0.0790569. On packings of their own (two sizes) the parts are
+  // independent: sqrt(1 / 200) = 0.0707107. Tolerance: round-off.
+  const WeightedLevel shared = weighted_level({0.1, 0.3}, {0.1, 0.1}, {0.05, 0.05}, {"cylinder 0.006", "cylinder 0.006"});
   EXPECT_NEAR(shared.mean, 0.2, 1e-15);
   EXPECT_NEAR(shared.se, std::sqrt(0.00625), 1e-15);
-  const WeightedLevel independent = weighted_level({0.1, 0.3}, {0.1, 0.1}, {0.0, 0.0});
-  EXPECT_NEAR(independent.se, std::sqrt(1.0 / 200.0), 1e-15);
+  const WeightedLevel own = weighted_level({0.1, 0.3}, {0.1, 0.1}, {0.05, 0.05}, {"cylinder 0.004", "cylinder 0.008"});
+  EXPECT_NEAR(own.se, std::sqrt(1.0 / 200.0), 1e-15);
+  const WeightedLevel none = weighted_level({0.1, 0.3}, {0.1, 0.1}, {0.0, 0.0}, {"disc 0.008", "disc 0.008"});
+  EXPECT_NEAR(none.se, std::sqrt(1.0 / 200.0), 1e-15);
   // all of it shared: the mean is as uncertain as one point, however many there are
-  const WeightedLevel all = weighted_level({0.1, 0.1, 0.1, 0.1, 0.1}, {0.1, 0.1, 0.1, 0.1, 0.1}, {0.1, 0.1, 0.1, 0.1, 0.1});
+  const std::vector<std::string> one(5, "cylinder 0.006");
+  const WeightedLevel all = weighted_level({0.1, 0.1, 0.1, 0.1, 0.1}, {0.1, 0.1, 0.1, 0.1, 0.1}, {0.1, 0.1, 0.1, 0.1, 0.1}, one);
   EXPECT_NEAR(all.se, 0.1, 1e-15);
-  // four points scattered beyond their uncertainty: the independent part grows by the reduced chi2
-  // (residuals -0.2, 0, 0, 0.2 about 0: chi2 = 8 over 3 dof), the common part does not:
-  // se^2 = (8/3) x 4 x 100^2 x 0.0075 / 400^2 + (4 x 100 x 0.05)^2 / 400^2 = 0.005 + 0.0025
-  const WeightedLevel scattered = weighted_level({-0.2, 0.0, 0.0, 0.2}, {0.1, 0.1, 0.1, 0.1}, {0.05, 0.05, 0.05, 0.05});
+  // four points scattered beyond their uncertainty, two packings of two points each: the
+  // independent part grows by the reduced chi2 (residuals -0.2, 0, 0, 0.2 about 0: chi2 = 8 over
+  // 3 dof), the common parts do not: se^2 = (8/3) x 4 x 100^2 x 0.0075 / 400^2 +
+  // 2 x (2 x 100 x 0.05)^2 / 400^2 = 0.005 + 0.00125
+  const WeightedLevel scattered = weighted_level({-0.2, 0.0, 0.0, 0.2}, {0.1, 0.1, 0.1, 0.1}, {0.05, 0.05, 0.05, 0.05},
+                                                 {"cylinder 0.006", "cylinder 0.006", "disc 0.008", "disc 0.008"});
   EXPECT_NEAR(scattered.mean, 0.0, 1e-15);
-  EXPECT_NEAR(scattered.se, std::sqrt(0.0075), 1e-15);
+  EXPECT_NEAR(scattered.se, std::sqrt(0.00625), 1e-15);
 }
 
 TEST(ShippedConfigs, EveryCaseAndMaterialReads) {

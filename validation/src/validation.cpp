@@ -484,7 +484,7 @@ std::pair<double, double> weighted_mean(const std::vector<double>& r, const std:
 }  // namespace
 
 WeightedLevel weighted_level(const std::vector<double>& r, const std::vector<double>& u,
-                             const std::vector<double>& shared) {
+                             const std::vector<double>& shared, const std::vector<std::string>& packing) {
   double sw = 0, sr = 0;
   for (std::size_t i = 0; i < r.size(); ++i) {
     sw += 1 / (u[i] * u[i]);
@@ -492,15 +492,18 @@ WeightedLevel weighted_level(const std::vector<double>& r, const std::vector<dou
   }
   WeightedLevel l;
   l.mean = sr / sw;
-  double chi2 = 0, independent = 0, common = 0;
+  double chi2 = 0, independent = 0;
+  std::map<std::string, double> common;  // per packing: sum of w shared
   for (std::size_t i = 0; i < r.size(); ++i) {
     const double w = 1 / (u[i] * u[i]);
     chi2 += (r[i] - l.mean) * (r[i] - l.mean) * w;
     independent += w * w * std::max(0.0, u[i] * u[i] - shared[i] * shared[i]);
-    common += w * shared[i];
+    common[packing[i]] += w * shared[i];
   }
+  double correlated = 0;
+  for (const auto& [key, c] : common) correlated += c * c;
   const double inflate = r.size() >= 4 ? std::max(1.0, chi2 / (static_cast<double>(r.size()) - 1)) : 1.0;
-  l.se = std::sqrt((inflate * independent + common * common) / (sw * sw));
+  l.se = std::sqrt((inflate * independent + correlated) / (sw * sw));
   return l;
 }
 
@@ -530,15 +533,17 @@ std::vector<CauseTest> cause_tests(const std::vector<Point>& pts, const std::vec
     t.name = "level";
     t.description = "overall bias: all measured values above or below the simulated ones (a calibration offset)";
     std::vector<double> r, u, shared;
+    std::vector<std::string> packing;
     for (const auto& p : pts)
       if (usable(p)) {
         r.push_back(p.residual);
         u.push_back(p.uncertainty);
         shared.push_back(p.model_uncertainty);
+        packing.push_back(packing_of(groups[p.condition].conditions));
       }
     if (r.size() >= 1) {
-      // the model's seeds are one set of packings at every condition: their offset is common
-      const auto [m, se] = weighted_level(r, u, shared);
+      // the conditions that reuse a specimen's packings share the model's offset there
+      const auto [m, se] = weighted_level(r, u, shared, packing);
       t.applicable = true;
       t.effect = m;
       t.effect_error = se;

@@ -85,22 +85,23 @@ struct Point {
   int seeds = 0;
   double residual = 0.0;     // ln(measured / simulated)
   double uncertainty = 0.0;  // of the residual
-  // the model's part of it (its seeds' standard error): the same packings simulate every
-  // condition, so this part is common to the points, not independent between them
+  // the model's part of it (its seeds' standard error): the conditions that reuse a specimen's
+  // packings share it, so it is common to their points, not independent between them
   double model_uncertainty = 0.0;
 };
 
 // The inverse-variance weighted mean of residuals r (uncertainties u, w = 1/u^2, W = sum w) and
-// its standard error when the part `shared` of each u is common to all points (the model's seeds:
-// an offset of the analysis' packings does not average out over the conditions):
-// se^2 = S sum w^2 (u^2 - shared^2) / W^2 + (sum w shared)^2 / W^2, S the reduced chi2 about the
-// mean where there are 4 points or more and it exceeds 1, else 1. shared = 0 gives the
-// independent points' sqrt(S / W).
+// its standard error when the part `shared` of each u is common to the points of one packing
+// (the model's seeds: the conditions that reuse a specimen geometry's packings, at other rates
+// or crushed and pulled apart, share their offset, which does not average out over them):
+// se^2 = S sum_i w_i^2 (u_i^2 - shared_i^2) / W^2 + sum_packings (sum_{i in it} w_i shared_i)^2 / W^2,
+// S the reduced chi2 about the mean where there are 4 points or more and it exceeds 1, else 1.
+// Every point a packing of its own (or shared = 0) gives the independent points' sqrt(S / W).
 struct WeightedLevel {
   double mean = 0.0, se = 0.0;
 };
 WeightedLevel weighted_level(const std::vector<double>& r, const std::vector<double>& u,
-                             const std::vector<double>& shared);
+                             const std::vector<double>& shared, const std::vector<std::string>& packing);
 
 struct ExtensionFit {
   std::string name;
