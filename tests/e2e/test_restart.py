@@ -47,9 +47,9 @@ image_width = 160
 image_height = 120
 """
 
-# what differs between two runs of one case by nature: timings and the command that ran it
+# what differs between two runs of one case by nature: timings, memory and the command that ran it
 VOLATILE = {"wall_clock_seconds", "loop_seconds", "particle_steps_per_second", "phase_seconds", "provenance",
-            "render_seconds", "render_wait_seconds", "threads"}
+            "render_seconds", "render_wait_seconds", "threads", "peak_rss_bytes"}
 
 
 def agglo(args, timeout=TIMEOUT, threads=1):
