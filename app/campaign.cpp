@@ -60,6 +60,14 @@ void JobQueue::finish(std::size_t job) { finished_[job] = 1; }
 
 // Runs the jobs, `slots` at a time, each child with OMP_NUM_THREADS=threads; no shell.
 // Returns the exit code of each job.
+void report_job_end(const char* who, const std::string& name, int code, int rank, double took, double elapsed,
+                    std::size_t done, std::size_t total) {
+  const double eta = elapsed / static_cast<double>(done) * static_cast<double>(total - done);
+  const std::string on = rank >= 0 ? " on rank " + std::to_string(rank) : std::string();
+  std::fprintf(stderr, "%s: %s %s%s in %.1f s (%zu/%zu, ETA %.0f s)\n", who, name.c_str(), code == 0 ? "done" : "FAILED",
+               on.c_str(), took, done, total, eta);
+}
+
 std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, int slots, int threads, const char* who) {
   std::vector<int> codes(jobs.size(), -1);
   std::map<pid_t, std::size_t> running;
@@ -107,11 +115,9 @@ std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, 
     if (it == running.end()) continue;
     codes[it->second] = exited.code;
     queue.finish(it->second);
-    const double took = std::chrono::duration<double>(clock::now() - started[it->second]).count();
-    const double elapsed = std::chrono::duration<double>(clock::now() - batch_start).count();
-    const double eta = elapsed / static_cast<double>(done + 1) * static_cast<double>(jobs.size() - done - 1);
-    std::fprintf(stderr, "%s: %s %s in %.1f s (%zu/%zu, ETA %.0f s)\n", who, jobs[it->second].name.c_str(),
-                 codes[it->second] == 0 ? "done" : "FAILED", took, done + 1, jobs.size(), eta);
+    report_job_end(who, jobs[it->second].name, codes[it->second], -1,
+                   std::chrono::duration<double>(clock::now() - started[it->second]).count(),
+                   std::chrono::duration<double>(clock::now() - batch_start).count(), done + 1, jobs.size());
     running.erase(it);
     ++done;
   }
@@ -197,9 +203,8 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   if (options.jobs > 0) c.parallel = options.jobs;
   const fs::path out = c.out;
   const bool sharded = options.shard_count > 0;
-  if (sharded && (options.shard_index < 1 || options.shard_index > options.shard_count))
-    throw InputError("--shard " + std::to_string(options.shard_index) + "/" + std::to_string(options.shard_count) +
-                     ": expected I/N with 1 <= I <= N");
+  if (sharded)  // the options may come from elsewhere than the command line: the same rule, the same message
+    parse_shard(std::to_string(options.shard_index) + "/" + std::to_string(options.shard_count));
   const std::string shard_name =
       sharded ? "shard_" + std::to_string(options.shard_index) + "_of_" + std::to_string(options.shard_count) : "";
   // under mpirun, rank 0 owns the folder and the report; every rank runs cases
@@ -337,10 +342,14 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
   };
 
   // what each case's summary must record to count as done: the hash of the config it runs
+  // (resolved once per case: a campaign of thousands of cases reads its base config that often)
   std::vector<bool> done(cases.size());
-  for (std::size_t i = 0; i < cases.size(); ++i)
-    done[i] = mine[i] && completed_as(out / "cases" / cases[i].name, config_hash(read_case_config(c.base, run_sets(cases[i]))),
-                                      cases[i].name, leader);
+  std::vector<std::string> hash(cases.size());
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    if (!mine[i]) continue;
+    hash[i] = config_hash(read_case_config(c.base, run_sets(cases[i])));
+    done[i] = completed_as(out / "cases" / cases[i].name, hash[i], cases[i].name, leader);
+  }
 
   // 1. pack each (shape, seed) once; a case reuses the cached agglomerate, and starts once its
   // packing has ended (largest first: case costs differ a hundredfold, and the last to start sets
@@ -386,7 +395,7 @@ int run_campaign(const std::string& campaign_path, const std::string& self_exe, 
     }
     const std::string log = (out / "logs" / (k.name + ".log")).string();
     // a killed case goes on from its checkpoint (bit-identical to an uninterrupted run)
-    if (!resumable_checkpoint(dir, config_hash(read_case_config(c.base, run_sets(k)))).empty()) {
+    if (!resumable_checkpoint(dir, hash[i]).empty()) {
       if (leader) std::fprintf(stderr, "campaign: %s was stopped: resumed from its checkpoint\n", k.name.c_str());
       runs.emplace_back(relative_cost(k), after_packing(k, Job{k.name, {"resume", dir.string()}, log}));
       continue;

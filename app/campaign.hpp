@@ -33,6 +33,12 @@ class JobQueue {
 std::vector<int> run_jobs(const std::string& exe, const std::vector<Job>& jobs, int slots, int threads,
                           const char* who = "campaign");
 
+// The line a finished job gets on stderr: "WHO: NAME done|FAILED[ on rank R] in T s (DONE/TOTAL,
+// ETA E s)", the ETA from the mean time per finished job so far (`elapsed` since the round began);
+// rank < 0 leaves the rank out (a campaign on one machine).
+void report_job_end(const char* who, const std::string& name, int code, int rank, double took, double elapsed,
+                    std::size_t done, std::size_t total);
+
 // The threads a campaign (or validate) may use in all: OMP_NUM_THREADS when set, else every core.
 int thread_budget();
 

@@ -427,9 +427,6 @@ int execute_run(const agglo::CaseConfig& c, const std::string& case_path, std::c
                              : std::vector<agglo::JsonObject>{};
     if (tty) std::fputs("\n", stderr);
     const double wall_clock = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    agglo::JsonObject timers;
-    for (std::size_t k = 0; k < agglo::phase_names.size(); ++k)
-      timers.set(std::string(agglo::phase_names[k]), r.timers.seconds(static_cast<agglo::Phase>(k)));
     agglo::JsonObject s;
     s.set("status", "completed")
         .set("config_hash", hash)
@@ -441,19 +438,10 @@ int execute_run(const agglo::CaseConfig& c, const std::string& case_path, std::c
         .set("bonds_broken_shear", static_cast<std::uint64_t>(r.bonds_broken_shear))
         .set("damage_ratio", r.damage_ratio)
         .set("max_wall_force", r.max_wall_force)
-        .set("max_wall_force_tangential", r.max_wall_force_tangential)
-        .set("steps", r.steps)
-        .set("time_step", r.time_step)
-        .set("critical_time_step", r.critical_time_step)
-        .set("simulated_time", r.simulated_time)
-        .set("threads", threads())
-        .set("wall_clock_seconds", wall_clock)
-        .set("loop_seconds", r.loop_seconds)
-        .set("particle_steps_per_second",
-             r.loop_seconds > 0 ? static_cast<double>(r.particles) * static_cast<double>(r.steps) / r.loop_seconds : 0.0)
-        .set("phase_seconds", timers)
-        .set("peak_rss_bytes", agglo::peak_rss_bytes())
-        .set("shape", c.specimen.shape)
+        .set("max_wall_force_tangential", r.max_wall_force_tangential);
+    agglo::set_run_cost(s, {r.steps, r.time_step, r.critical_time_step, r.simulated_time, threads(), wall_clock,
+                            r.loop_seconds, r.particles, &r.timers});
+    s.set("shape", c.specimen.shape)
         .set("mode", c.specimen.shape == "particles" ? std::string("file") : c.impact.mode)
         .set("velocity", c.impact.velocity)
         .set("angle", c.impact.angle)

@@ -20,13 +20,6 @@ namespace {
 
 constexpr int wait_job = -2;  // rank 0's answer while no job is ready
 
-// The environment of a process that mpirun (Open MPI, MPICH's hydra, PMIx, SLURM's srun) started.
-bool started_by_mpirun() {
-  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_SIZE", "PMI_RANK", "MPI_LOCALNRANKS"})
-    if (std::getenv(name)) return true;
-  return false;
-}
-
 class MpiDistribution final : public Distribution {
  public:
   MpiDistribution() {
@@ -102,12 +95,10 @@ class MpiDistribution final : public Distribution {
       codes[static_cast<std::size_t>(job)] = code;
       queue.finish(static_cast<std::size_t>(job));
       ++done;
-      const double took = std::chrono::duration<double>(clock::now() - started[static_cast<std::size_t>(job)]).count();
-      const double elapsed = std::chrono::duration<double>(clock::now() - round_start).count();
-      const double eta = elapsed / static_cast<double>(done) * static_cast<double>(n - done);
-      std::fprintf(stderr, "%s: %s %s on rank %d in %.1f s (%d/%d, ETA %.0f s)\n", who,
-                   jobs[static_cast<std::size_t>(job)].name.c_str(), code == 0 ? "done" : "FAILED",
-                   ran_on[static_cast<std::size_t>(job)], took, done, n, eta);
+      report_job_end(who, jobs[static_cast<std::size_t>(job)].name, code, ran_on[static_cast<std::size_t>(job)],
+                     std::chrono::duration<double>(clock::now() - started[static_cast<std::size_t>(job)]).count(),
+                     std::chrono::duration<double>(clock::now() - round_start).count(), static_cast<std::size_t>(done),
+                     static_cast<std::size_t>(n));
     };
     // the next ready job for rank `to`; wait_job while the rest wait for a packing, -1 when every
     // job has started
@@ -168,7 +159,7 @@ std::unique_ptr<MpiDistribution> the_distribution;
 }  // namespace
 
 void start_distribution(int* argc, char*** argv) {
-  if (!started_by_mpirun()) return;
+  if (mpirun_ranks() == 0) return;
   MPI_Init(argc, argv);
   mpi_started = true;
   int size = 1;

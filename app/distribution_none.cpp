@@ -4,18 +4,18 @@
 #include <string>
 
 #include "distribution.hpp"
+#include "process.hpp"
 
 namespace agglo {
 
 // Started by mpirun with several ranks, this build would run the campaign once per rank, all in
 // one folder: refused, with what to do.
 void start_distribution(int*, char***) {
-  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"})
-    if (const char* v = std::getenv(name); v && std::atoi(v) > 1) {
-      std::fprintf(stderr, "agglo: error: started by mpirun as one of %s ranks, but this agglo was built without MPI "
-                           "(install libopenmpi-dev, scripts/install-deps does, and rebuild)\n", v);
-      std::exit(2);
-    }
+  if (const int ranks = mpirun_ranks(); ranks > 1) {
+    std::fprintf(stderr, "agglo: error: started by mpirun as one of %d ranks, but this agglo was built without MPI "
+                         "(install libopenmpi-dev, scripts/install-deps does, and rebuild)\n", ranks);
+    std::exit(2);
+  }
 }
 void end_distribution() {}
 Distribution* distribution() { return nullptr; }

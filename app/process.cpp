@@ -1,6 +1,8 @@
 #include "process.hpp"
 
+#include <algorithm>
 #include <cerrno>
+#include <cstdlib>
 
 #include <fcntl.h>
 #include <spawn.h>
@@ -46,6 +48,14 @@ std::vector<std::string> environment_without(std::vector<std::string> env, const
 const std::vector<std::string>& mpi_environment_prefixes() {
   static const std::vector<std::string> prefixes = {"OMPI_", "PMIX_", "PMI_", "HYDRA_", "MPI_LOCAL", "OPAL_"};
   return prefixes;
+}
+
+int mpirun_ranks() {
+  for (const char* size : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "MPI_LOCALNRANKS"})
+    if (const char* v = std::getenv(size)) return std::max(1, std::atoi(v));
+  for (const char* rank : {"PMIX_RANK", "PMI_RANK"})
+    if (std::getenv(rank)) return 1;
+  return 0;
 }
 
 pid_t start_process(const std::vector<std::string>& argv, const std::string& log, const std::vector<std::string>* env) {

@@ -18,6 +18,10 @@ std::vector<std::string> environment_without(std::vector<std::string> env, const
 // The names' starts of MPI ranks' variables (Open MPI, PMIx, PMI, MPICH's hydra).
 const std::vector<std::string>& mpi_environment_prefixes();
 
+// The ranks of the mpirun (Open MPI, MPICH's hydra, PMIx, SLURM's srun) that started this
+// process, from its environment: 0 when no mpirun did, 1 when its variables give no world size.
+int mpirun_ranks();
+
 // Starts argv[0] (a path: PATH is not searched) with `env` (the parent's environment when
 // null), stdout and stderr to `log` (created or truncated; the parent's when empty).
 // Returns the child's pid, or -1 when it could not be started.

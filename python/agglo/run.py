@@ -133,18 +133,12 @@ def run(case, out=None, sets=None, overwrite=False, threads=None, check=True, in
             if code != 0 and check:
                 raise AggloError(code, f"agglo: error: the run ended with status {code}")
             return json.loads((folder / "summary.json").read_text())
-        args = [agglo_executable(), "run", str(path)]
+        args = [str(path)]
         if out is not None:
             args += ["--out", str(out)]
-        for s in _set_args(sets):
-            args += ["--set", s]
         if overwrite:
             args.append("--overwrite")
-        if threads:
-            args += ["--threads", str(threads)]
-        r = subprocess.run(args, capture_output=True, text=True, errors="replace")
-        if r.returncode != 0 and check:
-            raise AggloError(r.returncode, r.stderr)
+        r = _run_executable("run", args, sets, threads, check)
         folder = Path(out) if out is not None else None
         if folder is None:
             folder = _output_dir_of(r.stderr)
@@ -159,18 +153,24 @@ def resume(folder, sets=None, threads=None, check=True, in_process=False):
     if in_process:
         code = _in_process(core().resume_case, str(folder), _set_args(sets), int(threads or 0))
     else:
-        args = [agglo_executable(), "resume", str(folder)]
-        for s in _set_args(sets):
-            args += ["--set", s]
-        if threads:
-            args += ["--threads", str(threads)]
-        r = subprocess.run(args, capture_output=True, text=True, errors="replace")
-        code = r.returncode
-        if code != 0 and check:
-            raise AggloError(code, r.stderr)
+        code = _run_executable("resume", [str(folder)], sets, threads, check).returncode
     if code != 0 and check:
         raise AggloError(code, f"agglo: error: the resumed run ended with status {code}")
     return json.loads((folder / "summary.json").read_text())
+
+
+def _run_executable(command, args, sets, threads, check):
+    """`agglo COMMAND ARGS --set ... --threads N` as a child process; its CompletedProcess.
+    Raises AggloError with agglo's stderr when it exits non-zero (with check=True)."""
+    argv = [agglo_executable(), command, *args]
+    for s in _set_args(sets):
+        argv += ["--set", s]
+    if threads:
+        argv += ["--threads", str(threads)]
+    r = subprocess.run(argv, capture_output=True, text=True, errors="replace")
+    if r.returncode != 0 and check:
+        raise AggloError(r.returncode, r.stderr)
+    return r
 
 
 def _absolute_paths(case):

@@ -261,6 +261,24 @@ SettleReport settle_agglomerate(Particles& particles, Bonds& bonds, const Materi
   return r;
 }
 
+void set_run_cost(JsonObject& summary, const RunCost& cost) {
+  JsonObject timers;
+  for (std::size_t k = 0; k < phase_names.size(); ++k)
+    timers.set(std::string(phase_names[k]), cost.timers ? cost.timers->seconds(static_cast<Phase>(k)) : 0.0);
+  summary.set("steps", cost.steps)
+      .set("time_step", cost.time_step)
+      .set("critical_time_step", cost.critical_time_step)
+      .set("simulated_time", cost.simulated_time)
+      .set("threads", cost.threads)
+      .set("wall_clock_seconds", cost.wall_clock_seconds)
+      .set("loop_seconds", cost.loop_seconds)
+      .set("particle_steps_per_second", cost.loop_seconds > 0 ? static_cast<double>(cost.particles) *
+                                                                    static_cast<double>(cost.steps) / cost.loop_seconds
+                                                              : 0.0)
+      .set("phase_seconds", timers)
+      .set("peak_rss_bytes", peak_rss_bytes());
+}
+
 JsonObject specimen_json(const SpecimenReport& sr, bool from_cache) {
   JsonObject o;
   o.set("genesis", sr.genesis)

@@ -544,9 +544,6 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
 #ifdef _OPENMP
   threads = omp_get_max_threads();
 #endif
-  JsonObject timers;
-  for (std::size_t k = 0; k < phase_names.size(); ++k)
-    timers.set(std::string(phase_names[k]), r.timers.seconds(static_cast<Phase>(k)));
   JsonObject s;
   s.set("status", "completed").set("config_hash", config_hash(c)).set("provenance", provenance_json()).set("test", to_string(r.kind)).set("shape", c.specimen.shape);
   if (r.kind == TestKind::uniaxial)
@@ -582,18 +579,9 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
       .set("bond_effective_tensile_strength", c.material.bond.effective_tensile_strength())
       .set("peak_cracks", static_cast<std::uint64_t>(r.peak_cracks))
       .set("peak_cracks_near_platens", r.peak_cracks_near_platens)
-      .set("samples", static_cast<std::uint64_t>(r.curve.size()))
-      .set("steps", r.steps)
-      .set("time_step", r.time_step)
-      .set("critical_time_step", r.critical_time_step)
-      .set("simulated_time", r.simulated_time)
-      .set("threads", threads)
-      .set("wall_clock_seconds", wall_clock)
-      .set("loop_seconds", r.loop_seconds)
-      .set("particle_steps_per_second",
-           r.loop_seconds > 0 ? static_cast<double>(r.particles) * static_cast<double>(r.steps) / r.loop_seconds : 0.0)
-      .set("phase_seconds", timers)
-      .set("peak_rss_bytes", peak_rss_bytes());
+      .set("samples", static_cast<std::uint64_t>(r.curve.size()));
+  set_run_cost(s, {r.steps, r.time_step, r.critical_time_step, r.simulated_time, threads, wall_clock, r.loop_seconds,
+                   r.particles, &r.timers});
   if (r.flat_joint.initial > 0) s.set("flat_joint_elements", flat_joint_json(r.flat_joint));
   s.set("specimen", specimen_json(sr, from_cache));
   s.set("units", summary_units());  // last: readers that take a key's first occurrence see the value

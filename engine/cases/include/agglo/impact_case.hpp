@@ -37,6 +37,19 @@ SettleReport settle_agglomerate(Particles& particles, Bonds& bonds, const Materi
 // The specimen object of summary.json: how the packed specimen was made and how dense it is.
 class JsonObject;
 JsonObject specimen_json(const SpecimenReport& report, bool from_cache);
+// What a run cost, as every summary.json (impact and laboratory) records it: the steps and their
+// time, the threads, the wall-clock and loop seconds, the particle-steps per second, the phases'
+// seconds and the peak resident memory. One place, so the two kinds of summary cannot drift apart.
+struct RunCost {
+  std::uint64_t steps = 0;
+  double time_step = 0.0, critical_time_step = 0.0, simulated_time = 0.0;
+  int threads = 1;
+  double wall_clock_seconds = 0.0, loop_seconds = 0.0;
+  std::size_t particles = 0;
+  const PhaseTimers* timers = nullptr;
+};
+// Appends the run-cost keys to `summary`, in the order the summaries have always written them.
+void set_run_cost(JsonObject& summary, const RunCost& cost);
 // summary.json's flat_joint_elements: elements bonded at the start, broken in tension and in
 // shear, and their damage ratio (broken / initially bonded).
 JsonObject flat_joint_json(const FlatJointDamage& damage);
