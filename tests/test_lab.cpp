@@ -316,6 +316,22 @@ TEST(Calibration, RecoversHiddenMicroParameters) {
               1e-12);
 }
 
+TEST(Calibration, ATargetMetAtItsBoundIsReachable) {
+  // seam 13 (2026-12-22): phi-bar at its 80-degree bound, sigma_t 0.3 % off with a 3 % tolerance,
+  // was reported out of reach because an earlier step had stood at the bound 3.3 % off. Here
+  // `want` is ln(target / achieved) signed so that > 0 asks the unknown to rise; tolerance 0.03.
+  const double tol = 0.03;
+  EXPECT_EQ(bounded_target_reachable(false, true, 0.0035, tol, true), std::optional<bool>(true));   // met at the max
+  EXPECT_EQ(bounded_target_reachable(true, false, -0.0035, tol, false), std::optional<bool>(true)); // met at the min
+  EXPECT_EQ(bounded_target_reachable(false, true, 0.033, tol, false), std::optional<bool>(false));  // must rise past the max
+  EXPECT_EQ(bounded_target_reachable(true, false, -0.033, tol, true), std::optional<bool>(false));  // must fall past the min
+  // at the max but asked to fall: inside reach, though not yet met (left as it was)
+  EXPECT_EQ(bounded_target_reachable(false, true, -0.033, tol, true), std::nullopt);
+  // inside the bounds: reachable while iterating, the final state alone leaves it as it was
+  EXPECT_EQ(bounded_target_reachable(false, false, 0.2, tol, false), std::optional<bool>(true));
+  EXPECT_EQ(bounded_target_reachable(false, false, 0.2, tol, true), std::nullopt);
+}
+
 TEST(Calibration, RecoversAHiddenBondFrictionAngleFromTheDirectTensileStrength) {
   // Four targets (E, nu, UCS and the direct tensile strength) made by hidden micro-parameters
   // with a bond friction angle of 55 degrees on the small cylinder, in compression and pulled

@@ -176,6 +176,15 @@ void log_evaluation(std::ostream* log, const std::string& what, const Evaluation
 
 }  // namespace
 
+std::optional<bool> bounded_target_reachable(bool at_min, bool at_max, double want, double tolerance, bool final_state) {
+  // met: a target reached at a bound is reached (seam 13's sigma_t, 0.3 % off at phi-bar's bound,
+  // was reported out of reach because an earlier step had stood at the bound 3.3 % off)
+  if (std::abs(want) <= tolerance) return true;
+  if ((at_max && want > tolerance) || (at_min && want < -tolerance)) return false;
+  if (!final_state && !at_max && !at_min) return true;
+  return std::nullopt;
+}
+
 CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start, const CalibrationOptions& o,
                             const LabSpecimens* tension) {
   const MacroProperties& target = o.target;
@@ -232,10 +241,7 @@ CalibrationResult calibrate(const LabSpecimens& uniaxial, const Material& start,
       const int i = b.index;
       const bool at_max = x[i] >= hi[i] - 1e-12, at_min = x[i] <= lo[i] + 1e-12;
       const double want = b.sign * (y_target[i] - y[i]);  // > 0: x must rise
-      if ((at_max && want > b.tolerance) || (at_min && want < -b.tolerance))
-        *b.reachable = false;
-      else if (!final_state && !at_max && !at_min)
-        *b.reachable = true;
+      if (const auto reach = bounded_target_reachable(at_min, at_max, want, b.tolerance, final_state)) *b.reachable = *reach;
     }
   };
 

@@ -95,6 +95,13 @@ struct CalibrationOptions {
   std::ostream* log = nullptr;
 };
 
+// Whether a bounded unknown's target (nu through kappa, sigma_t through phi-bar) is within reach,
+// from where the unknown is and `want`, the residual in the direction the unknown must move (> 0:
+// it must rise) against its tolerance: reachable wherever it is once the target is met; out of
+// reach at a bound with the residual still beyond it; reachable inside the bounds during the
+// iterations (`final_state` false); otherwise unchanged (nullopt).
+std::optional<bool> bounded_target_reachable(bool at_min, bool at_max, double want, double tolerance, bool final_state);
+
 struct CalibrationResult {
   std::vector<Evaluation> history;  // every evaluation, the start first
   std::size_t best = 0;             // index in history of the one returned
