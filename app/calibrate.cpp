@@ -164,6 +164,31 @@ int run_calibration(const std::string& path, const std::string& out_override, st
         << " MPa), UCS / sigma_t = " << fin.mean.ucs / direct.mean << "\n";
   }
 
+  // The fit's specimens were packed with the case's material, a user's are packed with the fitted
+  // one, and P&C's genesis depends on the contact modulus (the overlaps at its isotropic stress):
+  // a seed names a packing only together with it. So the fitted material is rerun on packings of
+  // its own, the same seeds: what a user of the result gets (seam 13: UCS 7.59 MPa on the fit's
+  // packings, 7.67 on its own, 8.06 on the rounded material file's; docs/validation.md).
+  std::optional<Evaluation> own;
+  if (cfg.check_own_packings) {
+    CaseConfig uo = u;
+    uo.material = result.material;
+    uo.specimen.cache = (fs::path(out) / "cache" / "uniaxial_own.h5").string();
+    const LabSpecimens own_uniaxial = prepare_specimens(uo, cfg.seeds, o.parallel);
+    std::optional<LabSpecimens> own_tension;
+    if (fit_tension) {
+      CaseConfig own_d = d;
+      own_d.material = result.material;
+      own_d.specimen.cache = (fs::path(out) / "cache" / "tension_own.h5").string();
+      own_tension = prepare_specimens(own_d, cfg.seeds, o.parallel);
+    }
+    own = evaluate_material(own_uniaxial, own_tension ? &*own_tension : nullptr, result.material, o.parallel);
+    log << "calibrate: on packings of the fitted material itself: E " << own->mean.youngs_modulus / 1e9 << " GPa, nu "
+        << own->mean.poisson_ratio << ", UCS " << own->mean.ucs / 1e6 << " MPa";
+    if (fit_tension) log << ", direct sigma_t " << own->mean.direct_tensile_strength / 1e6 << " MPa";
+    log << " (" << cfg.seeds.size() << " seeds)\n";
+  }
+
   // the second step: impact targets fitted by the unknowns compression leaves free
   std::optional<ImpactStepResult> impact;
   if (!cfg.impact_targets.empty()) {
@@ -193,6 +218,12 @@ int run_calibration(const std::string& path, const std::string& out_override, st
     m << ".\n# Fitted: moduli (bond and contact scaled together), stiffness ratios, bond strengths (tensile and\n"
       << "# cohesion scaled together)" << (fit_tension ? ", the bond friction angle (to the direct tensile strength)" : "")
       << "; everything else from the start material.\n";
+    if (own) {
+      m << "# On packings of its own (the same seeds packed with this material): E " << own->mean.youngs_modulus / 1e9
+        << " GPa, nu " << own->mean.poisson_ratio << ", UCS " << own->mean.ucs / 1e6 << " MPa";
+      if (fit_tension) m << ", direct sigma_t " << own->mean.direct_tensile_strength / 1e6 << " MPa";
+      m << ".\n";
+    }
     if (impact) {
       const MacroProperties& a = impact->compression.mean;
       m << "# Impact step (" << impact->status << ", " << impact->fit.history.size() << " evaluations of "
@@ -295,6 +326,24 @@ int run_calibration(const std::string& path, const std::string& out_override, st
         nu.push_back(v);
       }
       j.set("poisson_ceiling", JsonObject().set("stiffness_ratio", k).set("poisson_ratio", nu));
+    }
+    if (own) {
+      auto own_column = [&](auto get) {
+        std::vector<double> v;
+        for (const auto& m : own->per_seed) v.push_back(get(m));
+        return v;
+      };
+      JsonObject t;
+      t.set("youngs_modulus", target_json(cfg.youngs_modulus, own->mean.youngs_modulus, own->std.youngs_modulus,
+                                          own_column([](const MacroProperties& m) { return m.youngs_modulus; }), true));
+      t.set("poisson_ratio", target_json(cfg.poisson_ratio, own->mean.poisson_ratio, own->std.poisson_ratio,
+                                         own_column([](const MacroProperties& m) { return m.poisson_ratio; }), false));
+      t.set("ucs", target_json(cfg.ucs, own->mean.ucs, own->std.ucs, own_column([](const MacroProperties& m) { return m.ucs; }), true));
+      if (fit_tension)
+        t.set("direct_tensile_strength",
+              target_json(cfg.direct_tensile_strength, own->mean.direct_tensile_strength, own->std.direct_tensile_strength,
+                          own_column([](const MacroProperties& m) { return m.direct_tensile_strength; }), true));
+      j.set("on_own_packings", t);
     }
     if (impact) j.set("impact", impact_step_json(cfg, *impact));
     j.set("particles", static_cast<std::uint64_t>(specimens.particles.empty() ? 0 : specimens.particles[0].size()))

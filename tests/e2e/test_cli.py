@@ -1465,12 +1465,12 @@ class LabTests(unittest.TestCase):
             case.close()
 
     @staticmethod
-    def write_calibration(case, more_targets=""):
+    def write_calibration(case, more_targets="", own=False):
         """A one-seed, one-iteration calibration of the case beside its direct tension twin."""
         (case.dir / "tension.toml").write_text(case.case.read_text().replace('kind = "uniaxial"', 'kind = "tension"'))
         (case.dir / "calib.toml").write_text(
             '[calibration]\nuniaxial = "case.toml"\ntension = "tension.toml"\nseeds = [1]\niterations = 1\n'
-            'out = "cal"\n'
+            f'out = "cal"\ncheck_own_packings = {"true" if own else "false"}\n'
             '[calibration.targets]\nyoungs_modulus = 2.0e9\npoisson_ratio = 0.2\nucs = 30e6\n' + more_targets)
 
     def test_calibrate_writes_a_runnable_material(self):
@@ -1481,6 +1481,7 @@ class LabTests(unittest.TestCase):
             self.assertEqual(r.returncode, 0, r.stderr)
             j = json.loads((case.dir / "cal" / "calibration.json").read_text())
             self.assertEqual(j["evaluations"], 2)
+            self.assertNotIn("on_own_packings", j)  # check_own_packings = false (write_calibration)
             for key in ["youngs_modulus", "poisson_ratio", "ucs"]:
                 self.assertIn("measured", j["targets"][key])
                 self.assertIn("achieved", j["targets"][key])
@@ -1507,13 +1508,23 @@ class LabTests(unittest.TestCase):
     def test_calibrate_fits_the_bond_friction_angle_to_a_direct_tensile_target(self):
         case = self.case("cylinder", "uniaxial")
         try:
-            self.write_calibration(case, 'direct_tensile_strength = 3e6\n[calibration.bounds]\nfriction_angle_max = 70\n')
+            self.write_calibration(case, 'direct_tensile_strength = 3e6\n[calibration.bounds]\nfriction_angle_max = 70\n',
+                                   own=True)
             r = run(["calibrate", str(case.dir / "calib.toml")])
             self.assertEqual(r.returncode, 0, r.stderr)
             j = json.loads((case.dir / "cal" / "calibration.json").read_text())
             direct = j["targets"]["direct_tensile_strength"]
             self.assertTrue(direct["fitted"])
             self.assertEqual(direct["measured"], 3e6)
+            # the result rerun on specimens packed with it: every fitted target, one value per seed
+            own = j["on_own_packings"]
+            for key in ["youngs_modulus", "poisson_ratio", "ucs", "direct_tensile_strength"]:
+                self.assertEqual(own[key]["measured"], j["targets"][key]["measured"])
+                self.assertEqual(len(own[key]["per_seed"]), 1)
+                self.assertEqual(own[key]["achieved"], own[key]["per_seed"][0])
+            self.assertGreater(own["ucs"]["achieved"], 0)
+            self.assertTrue((case.dir / "cal" / "cache").is_dir())
+            self.assertIn("on packings of the fitted material itself", r.stderr)
             # the achieved value is the fitted evaluation's, the peak of its own record
             rows = read_csv(case.dir / "cal" / "final" / "tension_s1.csv")
             self.assertEqual(direct["per_seed"][0], max(row["stress"] for row in rows))

@@ -834,6 +834,7 @@ CalibrationConfig read_calibration_config(const std::string& path) {
   if (!(c.friction_angle_min < c.friction_angle_max && c.friction_angle_max < 90.0))
     throw InputError(path + ": [calibration.bounds] friction_angle_min (" + format_double(c.friction_angle_min) +
                      ") must be below friction_angle_max (" + format_double(c.friction_angle_max) + "), and that below 90 degrees");
+  r.boolean("calibration.check_own_packings", c.check_own_packings);
   r.mark_known("calibration.poisson_sweep");
   if (const toml::node* n = r.node("calibration.poisson_sweep")) {
     c.poisson_sweep.clear();

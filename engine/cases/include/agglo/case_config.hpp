@@ -189,6 +189,9 @@ struct CalibrationConfig {
   double stiffness_ratio_min = 1.0, stiffness_ratio_max = 10.0;
   double friction_angle_min = 5.0, friction_angle_max = 80.0;  // degrees
   std::vector<double> poisson_sweep = {1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0};  // ceiling table when nu is out of reach
+  // the fitted material rerun on specimens packed with it (P&C's genesis depends on the contact
+  // modulus, and the fit's specimens were packed with the start's): reported, not fitted
+  bool check_own_packings = true;
   std::vector<std::pair<std::string, std::string>> set;  // overrides for every case
   // [calibration.impact] and [[calibration.targets.impact]]: the second step
   std::string impact_case;                            // resolved path of an impact case, or empty
