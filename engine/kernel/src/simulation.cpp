@@ -1,5 +1,9 @@
 #include "agglo/simulation.hpp"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -14,6 +18,36 @@
 namespace agglo {
 
 namespace {
+
+// This thread's particles [first, last) of 0..n-1 in a pass over a half list (`start`, CSR by
+// the smaller index of each pair), cut so that every thread gets as many pairs plus particles as
+// the others. Equal counts of particles do not: in a packing's random order the first particles
+// hold most of the pairs (a particle holds its partners of higher index), and one of two threads
+// had 2.5 times the other's contacts, so two threads packed no faster than one. Each particle's
+// arithmetic is the same whichever thread runs it: results stay bit-identical.
+std::pair<std::size_t, std::size_t> thread_share(const std::vector<Index>& start, std::size_t n) {
+#ifdef _OPENMP
+  const auto t = static_cast<std::size_t>(omp_get_thread_num()), threads = static_cast<std::size_t>(omp_get_num_threads());
+#else
+  const std::size_t t = 0, threads = 1;
+#endif
+  if (threads == 1) return {0, n};
+  // work before particle i: its predecessors' pairs plus one unit per particle
+  const auto before = [&](std::size_t i) { return static_cast<double>(start[i]) + static_cast<double>(i); };
+  const double total = before(n);
+  const auto cut = [&](std::size_t k) {
+    if (k == 0) return std::size_t{0};
+    if (k >= threads) return n;
+    const double at = total * static_cast<double>(k) / static_cast<double>(threads);
+    std::size_t lo = 0, hi = n;  // the first i with before(i) >= at
+    while (lo < hi) {
+      const std::size_t mid = lo + (hi - lo) / 2;
+      (before(mid) < at ? lo = mid + 1 : hi = mid);
+    }
+    return lo;
+  };
+  return {cut(t), cut(t + 1)};
+}
 
 constexpr std::size_t wall_block = 1024;  // particles per fixed block of the wall-force sum
 
@@ -414,9 +448,10 @@ void Simulation::compute_contacts(const Law& law) {
   const RollingResistanceLaw rolling{material_.contact.rolling_friction};
   constexpr bool track = Track;
   const bool damped = track && law.has_damping();  // else the dashpot parts are all zero
-#pragma omp parallel for schedule(static) if (ni > parallel_threshold)
-  for (std::int64_t ii = 0; ii < ni; ++ii) {
-    const auto i = static_cast<std::size_t>(ii);
+#pragma omp parallel if (ni > parallel_threshold)
+  {
+  const auto [first, last] = thread_share(nl.start, n);
+  for (std::size_t i = first; i < last; ++i) {
     Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
     Vec3 fdi = Vec3::Zero(), tdi = Vec3::Zero();  // dashpot part (energy budget)
     double lost = 0.0;                            // J, slip and reset shear springs (energy budget)
@@ -498,6 +533,7 @@ void Simulation::compute_contacts(const Law& law) {
       friction_[i] += lost;
       contact_strain_[i] = strain;
     }
+  }
   }
 }
 
@@ -730,9 +766,10 @@ void Simulation::compute_bonds(const Contact& contact, const Bond& bond) {
   // else the dashpot parts are all zero
   const bool damped = track && (contact.has_damping() || bond_dashpots);
   std::size_t newly_broken = 0;
-#pragma omp parallel for schedule(static) if (ni > parallel_threshold) reduction(+ : newly_broken)
-  for (std::int64_t ii = 0; ii < ni; ++ii) {
-    const auto a = static_cast<std::size_t>(ii);
+#pragma omp parallel if (ni > parallel_threshold) reduction(+ : newly_broken)
+  {
+  const auto [first, last] = thread_share(B.start, n);
+  for (std::size_t a = first; a < last; ++a) {
     if (B.start[a] == B.start[a + 1]) {
       if (track) bond_strain_[a] = 0.0;
       continue;
@@ -870,6 +907,7 @@ void Simulation::compute_bonds(const Contact& contact, const Bond& bond) {
       contact_strain_[a] += g.strain_contacts;
     }
     newly_broken += g.newly_broken;
+  }
   }
   broken_ += newly_broken;
 }
