@@ -1,8 +1,11 @@
 // Conservation, objectivity and determinism of the integrator and the bond law.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <numeric>
+#include <random>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -210,7 +213,9 @@ TEST(Objectivity, ARigidlyTumblingBondedPairCarriesNoShear) {
 TEST(Determinism, OneAndTwoThreadsGiveBitIdenticalResults) {
   // An FCC ball of ~4,200 particles (above the parallel threshold) breaking on the wall: the
   // whole state after the impact, and the energy budget, must be the same bit for bit on 1
-  // and 2 threads.
+  // and 2 threads. Its particles in a shuffled order, as a packing leaves them: the half lists
+  // then hold most pairs at low indices and the kernels cut the threads' shares by pairs, far
+  // from the middle (thread_share in simulation.cpp).
   auto run = [](int threads) {
     omp_set_num_threads(threads);
     Material m = elastic_linear(2.5e9, 1400.0);
@@ -219,7 +224,13 @@ TEST(Determinism, OneAndTwoThreadsGiveBitIdenticalResults) {
     m.bond.friction_angle = 0.0;
     m.bond.installation_gap = 0.05 * 0.5e-3;
     m.damping.viscous_ratio = 0.3;  // every path of the energy budget, the dashpot slots included
-    Particles p = fcc_ball(0.5e-3, 8.6e-3, m.density);
+    const Particles ordered = fcc_ball(0.5e-3, 8.6e-3, m.density);
+    std::vector<std::size_t> order(ordered.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::mt19937_64 shuffle(7);
+    std::shuffle(order.begin(), order.end(), shuffle);
+    Particles p;
+    for (std::size_t i : order) p.add(ordered.position[i], ordered.radius[i], m.density);
     place_above_floor(p, Vec3(0.3, 0, -10.0));
     Bonds b = install_bonds(p, m.bond, 3);
     SimulationOptions o;

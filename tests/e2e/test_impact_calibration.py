@@ -93,6 +93,7 @@ uniaxial = "uniaxial.toml"
 seeds = [1, 2, 3, 4]
 iterations = 6
 out = "cal"
+check_own_packings = false  # the impact step is under test (the lab fit's own-packing rerun is in test_cli.py)
 
 [calibration.targets]
 youngs_modulus = {statistics.mean(x["youngs_modulus"] for x in lab)}

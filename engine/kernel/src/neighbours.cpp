@@ -22,7 +22,7 @@ void NeighbourList::build(const Particles& p) {
   const double skin = skin_;
   count_.resize(n);
   const auto ni = static_cast<std::int64_t>(n);
-#pragma omp parallel for schedule(static) if (ni > parallel_threshold)
+#pragma omp parallel for schedule(static) if (ni > parallel_threshold())
   for (std::int64_t ii = 0; ii < ni; ++ii) {
     const auto i = static_cast<Index>(ii);
     Index c = 0;
@@ -43,7 +43,7 @@ void NeighbourList::build(const Particles& p) {
   slot_force_j.resize(pairs);
   slot_torque_j.resize(pairs);
 
-#pragma omp parallel for schedule(static) if (ni > parallel_threshold)
+#pragma omp parallel for schedule(static) if (ni > parallel_threshold())
   for (std::int64_t ii = 0; ii < ni; ++ii) {
     const auto i = static_cast<Index>(ii);
     Index k = start[i];

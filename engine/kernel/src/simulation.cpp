@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <memory>
 #include <sstream>
@@ -16,6 +17,17 @@
 #include "agglo/scalar3.hpp"
 
 namespace agglo {
+
+std::int64_t parallel_threshold() {
+  static const std::int64_t threshold = [] {
+    const char* v = std::getenv("AGGLO_PARALLEL_THRESHOLD");
+    if (!v || !*v) return parallel_threshold_default;
+    char* end = nullptr;
+    const long long t = std::strtoll(v, &end, 10);
+    return end && *end == '\0' && t >= 0 ? static_cast<std::int64_t>(t) : parallel_threshold_default;
+  }();
+  return threshold;
+}
 
 namespace {
 
@@ -283,7 +295,7 @@ void Simulation::rebuild_neighbours() {
   auto& nl = neighbours_;
   auto& B = bonds_;
   const auto ni = static_cast<std::int64_t>(p_.size());
-#pragma omp parallel for schedule(static) if (ni > parallel_threshold)
+#pragma omp parallel for schedule(static) if (ni > parallel_threshold())
   for (std::int64_t ii = 0; ii < ni; ++ii) {
     const auto a = static_cast<std::size_t>(ii);
     Index q = nl.start[a];
@@ -354,7 +366,7 @@ void Simulation::step() {
   {
     ScopedPhase timer(timers_, Phase::integration);
     const auto& x0 = neighbours_.positions_at_build();
-#pragma omp parallel for schedule(static) if (ni > parallel_threshold) reduction(max : max_move2) reduction(&& : finite)
+#pragma omp parallel for schedule(static) if (ni > parallel_threshold()) reduction(max : max_move2) reduction(&& : finite)
     for (std::int64_t ii = 0; ii < ni; ++ii) {
       const auto i = static_cast<std::size_t>(ii);
       v[i] += (half_dt / m[i]) * p_.force[i];
@@ -448,7 +460,7 @@ void Simulation::compute_contacts(const Law& law) {
   const RollingResistanceLaw rolling{material_.contact.rolling_friction};
   constexpr bool track = Track;
   const bool damped = track && law.has_damping();  // else the dashpot parts are all zero
-#pragma omp parallel if (ni > parallel_threshold)
+#pragma omp parallel if (ni > parallel_threshold())
   {
   const auto [first, last] = thread_share(nl.start, n);
   for (std::size_t i = first; i < last; ++i) {
@@ -766,7 +778,7 @@ void Simulation::compute_bonds(const Contact& contact, const Bond& bond) {
   // else the dashpot parts are all zero
   const bool damped = track && (contact.has_damping() || bond_dashpots);
   std::size_t newly_broken = 0;
-#pragma omp parallel if (ni > parallel_threshold) reduction(+ : newly_broken)
+#pragma omp parallel if (ni > parallel_threshold()) reduction(+ : newly_broken)
   {
   const auto [first, last] = thread_share(B.start, n);
   for (std::size_t a = first; a < last; ++a) {
@@ -924,7 +936,7 @@ void Simulation::compute_walls(const Law& law) {
   const auto blocks = static_cast<std::int64_t>((n + wall_block - 1) / wall_block);
   const RollingResistanceLaw rolling{material_.contact.rolling_friction};
   const bool rolling_at_walls = rolling.active() && material_.contact.rolling_at_walls;
-#pragma omp parallel for schedule(static) if (static_cast<std::int64_t>(n) > parallel_threshold)
+#pragma omp parallel for schedule(static) if (static_cast<std::int64_t>(n) > parallel_threshold())
   for (std::int64_t bb = 0; bb < blocks; ++bb) {
     const auto blk = static_cast<std::size_t>(bb);
     for (std::size_t wi = 0; wi < nw; ++wi) wall_block_force_[blk * nw + wi].setZero();
@@ -1066,7 +1078,7 @@ void Simulation::integrate_with() {
   const bool damped = track && std::visit([](const auto& law) { return law.has_damping(); }, contact_law_);
   auto& nl = neighbours_;
   auto& B = bonds_;
-#pragma omp parallel for schedule(static) if (ni > parallel_threshold)
+#pragma omp parallel for schedule(static) if (ni > parallel_threshold())
   for (std::int64_t ii = 0; ii < ni; ++ii) {
     const auto i = static_cast<std::size_t>(ii);
     Vec3 f = p_.force[i], t = p_.torque[i];

@@ -26,7 +26,10 @@ class SimulationError : public std::runtime_error {
 
 // Loops over fewer items than this run on one thread: below it, starting a parallel region
 // costs more than the work (a two-particle test would spend its time in OpenMP).
-inline constexpr std::int64_t parallel_threshold = 2048;
+inline constexpr std::int64_t parallel_threshold_default = 2048;
+// The threshold in force: parallel_threshold_default, or AGGLO_PARALLEL_THRESHOLD from the
+// environment (read once), so that `bench/thread-speedup` can measure where threads start to pay.
+std::int64_t parallel_threshold();
 
 inline constexpr double pi = 3.14159265358979323846;
 
