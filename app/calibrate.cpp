@@ -170,23 +170,26 @@ int run_calibration(const std::string& path, const std::string& out_override, st
   // its own, the same seeds: what a user of the result gets (seam 13: UCS 7.59 MPa on the fit's
   // packings, 7.67 on its own, 8.06 on the rounded material file's; docs/validation.md).
   std::optional<Evaluation> own;
+  // "E ... GPa, nu ..., UCS ... MPa[, direct sigma_t ... MPa]", for the log and material.toml
+  auto properties_text = [&](const MacroProperties& p) {
+    std::ostringstream t;
+    t.precision(4);
+    t << "E " << p.youngs_modulus / 1e9 << " GPa, nu " << p.poisson_ratio << ", UCS " << p.ucs / 1e6 << " MPa";
+    if (fit_tension) t << ", direct sigma_t " << p.direct_tensile_strength / 1e6 << " MPa";
+    return t.str();
+  };
   if (cfg.check_own_packings) {
-    CaseConfig uo = u;
-    uo.material = result.material;
-    uo.specimen.cache = (fs::path(out) / "cache" / "uniaxial_own.h5").string();
-    const LabSpecimens own_uniaxial = prepare_specimens(uo, cfg.seeds, o.parallel);
+    auto packed_with_result = [&](CaseConfig c, const char* file) {
+      c.material = result.material;
+      c.specimen.cache = (fs::path(out) / "cache" / file).string();
+      return prepare_specimens(c, cfg.seeds, o.parallel);
+    };
+    const LabSpecimens own_uniaxial = packed_with_result(u, "uniaxial_own.h5");
     std::optional<LabSpecimens> own_tension;
-    if (fit_tension) {
-      CaseConfig own_d = d;
-      own_d.material = result.material;
-      own_d.specimen.cache = (fs::path(out) / "cache" / "tension_own.h5").string();
-      own_tension = prepare_specimens(own_d, cfg.seeds, o.parallel);
-    }
+    if (fit_tension) own_tension = packed_with_result(d, "tension_own.h5");
     own = evaluate_material(own_uniaxial, own_tension ? &*own_tension : nullptr, result.material, o.parallel);
-    log << "calibrate: on packings of the fitted material itself: E " << own->mean.youngs_modulus / 1e9 << " GPa, nu "
-        << own->mean.poisson_ratio << ", UCS " << own->mean.ucs / 1e6 << " MPa";
-    if (fit_tension) log << ", direct sigma_t " << own->mean.direct_tensile_strength / 1e6 << " MPa";
-    log << " (" << cfg.seeds.size() << " seeds)\n";
+    log << "calibrate: on packings of the fitted material itself: " << properties_text(own->mean) << " ("
+        << cfg.seeds.size() << " seeds)\n";
   }
 
   // the second step: impact targets fitted by the unknowns compression leaves free
@@ -218,12 +221,9 @@ int run_calibration(const std::string& path, const std::string& out_override, st
     m << ".\n# Fitted: moduli (bond and contact scaled together), stiffness ratios, bond strengths (tensile and\n"
       << "# cohesion scaled together)" << (fit_tension ? ", the bond friction angle (to the direct tensile strength)" : "")
       << "; everything else from the start material.\n";
-    if (own) {
-      m << "# On packings of its own (the same seeds packed with this material): E " << own->mean.youngs_modulus / 1e9
-        << " GPa, nu " << own->mean.poisson_ratio << ", UCS " << own->mean.ucs / 1e6 << " MPa";
-      if (fit_tension) m << ", direct sigma_t " << own->mean.direct_tensile_strength / 1e6 << " MPa";
-      m << ".\n";
-    }
+    if (own)
+      m << "# On packings of its own (the same seeds packed with this material): " << properties_text(own->mean)
+        << ".\n";
     if (impact) {
       const MacroProperties& a = impact->compression.mean;
       m << "# Impact step (" << impact->status << ", " << impact->fit.history.size() << " evaluations of "
@@ -261,17 +261,23 @@ int run_calibration(const std::string& path, const std::string& out_override, st
   }
   // calibration.json
   {
-    auto column = [&](auto get) {
-      std::vector<double> v;
-      for (const auto& m : fin.per_seed) v.push_back(get(m));
-      return v;
+    // E, nu and UCS of an evaluation against their targets (mean, seed std, per seed), and its
+    // direct sigma_t `with_direct`
+    auto lab_targets = [&](const Evaluation& e, bool with_direct) {
+      auto target = [&](double measured, double MacroProperties::*field, bool relative) {
+        std::vector<double> per_seed;
+        for (const auto& m : e.per_seed) per_seed.push_back(m.*field);
+        return target_json(measured, e.mean.*field, e.std.*field, per_seed, relative);
+      };
+      JsonObject t;
+      t.set("youngs_modulus", target(cfg.youngs_modulus, &MacroProperties::youngs_modulus, true));
+      t.set("poisson_ratio", target(cfg.poisson_ratio, &MacroProperties::poisson_ratio, false));
+      t.set("ucs", target(cfg.ucs, &MacroProperties::ucs, true));
+      if (with_direct)
+        t.set("direct_tensile_strength", target(cfg.direct_tensile_strength, &MacroProperties::direct_tensile_strength, true));
+      return t;
     };
-    JsonObject targets;
-    targets.set("youngs_modulus", target_json(cfg.youngs_modulus, fin.mean.youngs_modulus, fin.std.youngs_modulus,
-                                              column([](const MacroProperties& m) { return m.youngs_modulus; }), true));
-    targets.set("poisson_ratio", target_json(cfg.poisson_ratio, fin.mean.poisson_ratio, fin.std.poisson_ratio,
-                                             column([](const MacroProperties& m) { return m.poisson_ratio; }), false));
-    targets.set("ucs", target_json(cfg.ucs, fin.mean.ucs, fin.std.ucs, column([](const MacroProperties& m) { return m.ucs; }), true));
+    JsonObject targets = lab_targets(fin, false);  // the direct sigma_t below, from its tension runs
     if (!brazilian.per_seed.empty()) {
       JsonObject t;
       if (cfg.tensile_strength > 0.0) t.set("measured", cfg.tensile_strength);
@@ -327,24 +333,7 @@ int run_calibration(const std::string& path, const std::string& out_override, st
       }
       j.set("poisson_ceiling", JsonObject().set("stiffness_ratio", k).set("poisson_ratio", nu));
     }
-    if (own) {
-      auto own_column = [&](auto get) {
-        std::vector<double> v;
-        for (const auto& m : own->per_seed) v.push_back(get(m));
-        return v;
-      };
-      JsonObject t;
-      t.set("youngs_modulus", target_json(cfg.youngs_modulus, own->mean.youngs_modulus, own->std.youngs_modulus,
-                                          own_column([](const MacroProperties& m) { return m.youngs_modulus; }), true));
-      t.set("poisson_ratio", target_json(cfg.poisson_ratio, own->mean.poisson_ratio, own->std.poisson_ratio,
-                                         own_column([](const MacroProperties& m) { return m.poisson_ratio; }), false));
-      t.set("ucs", target_json(cfg.ucs, own->mean.ucs, own->std.ucs, own_column([](const MacroProperties& m) { return m.ucs; }), true));
-      if (fit_tension)
-        t.set("direct_tensile_strength",
-              target_json(cfg.direct_tensile_strength, own->mean.direct_tensile_strength, own->std.direct_tensile_strength,
-                          own_column([](const MacroProperties& m) { return m.direct_tensile_strength; }), true));
-      j.set("on_own_packings", t);
-    }
+    if (own) j.set("on_own_packings", lab_targets(*own, fit_tension));
     if (impact) j.set("impact", impact_step_json(cfg, *impact));
     j.set("particles", static_cast<std::uint64_t>(specimens.particles.empty() ? 0 : specimens.particles[0].size()))
         .set("strain_rate", u.test.strain_rate)

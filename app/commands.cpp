@@ -440,7 +440,7 @@ int execute_run(const agglo::CaseConfig& c, const std::string& case_path, std::c
         .set("max_wall_force", r.max_wall_force)
         .set("max_wall_force_tangential", r.max_wall_force_tangential);
     agglo::set_run_cost(s, {r.steps, r.time_step, r.critical_time_step, r.simulated_time, threads(), wall_clock,
-                            r.loop_seconds, r.particles, &r.timers});
+                            r.loop_seconds, r.particles, r.timers});
     s.set("shape", c.specimen.shape)
         .set("mode", c.specimen.shape == "particles" ? std::string("file") : c.impact.mode)
         .set("velocity", c.impact.velocity)

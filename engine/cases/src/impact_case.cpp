@@ -264,7 +264,7 @@ SettleReport settle_agglomerate(Particles& particles, Bonds& bonds, const Materi
 void set_run_cost(JsonObject& summary, const RunCost& cost) {
   JsonObject timers;
   for (std::size_t k = 0; k < phase_names.size(); ++k)
-    timers.set(std::string(phase_names[k]), cost.timers ? cost.timers->seconds(static_cast<Phase>(k)) : 0.0);
+    timers.set(std::string(phase_names[k]), cost.timers.seconds(static_cast<Phase>(k)));
   summary.set("steps", cost.steps)
       .set("time_step", cost.time_step)
       .set("critical_time_step", cost.critical_time_step)

@@ -581,7 +581,7 @@ LabResult run_lab_case(const CaseConfig& c, const std::string& out_dir, std::ost
       .set("peak_cracks_near_platens", r.peak_cracks_near_platens)
       .set("samples", static_cast<std::uint64_t>(r.curve.size()));
   set_run_cost(s, {r.steps, r.time_step, r.critical_time_step, r.simulated_time, threads, wall_clock, r.loop_seconds,
-                   r.particles, &r.timers});
+                   r.particles, r.timers});
   if (r.flat_joint.initial > 0) s.set("flat_joint_elements", flat_joint_json(r.flat_joint));
   s.set("specimen", specimen_json(sr, from_cache));
   s.set("units", summary_units());  // last: readers that take a key's first occurrence see the value

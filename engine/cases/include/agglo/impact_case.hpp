@@ -46,7 +46,7 @@ struct RunCost {
   int threads = 1;
   double wall_clock_seconds = 0.0, loop_seconds = 0.0;
   std::size_t particles = 0;
-  const PhaseTimers* timers = nullptr;
+  const PhaseTimers& timers;
 };
 // Appends the run-cost keys to `summary`, in the order the summaries have always written them.
 void set_run_cost(JsonObject& summary, const RunCost& cost);
